@@ -1,0 +1,157 @@
+"""The interface every solver adapter implements, and the one result they all return.
+
+An adapter turns a :class:`~uavbench.formulations.model.LinearModel` into one solver's own model,
+runs it with that solver's own time limit, thread count and gap tolerance, and translates the answer
+into a :class:`SolverResult` with one unified :class:`Status`. It knows nothing of formulations.
+"""
+
+from __future__ import annotations
+
+import enum
+import importlib.metadata
+import time
+from abc import ABC, abstractmethod
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from uavbench.formulations.model import LinearModel, Separator
+
+
+class Capability(str, enum.Enum):
+    MIP = "mip"  # integer variables
+    CONTINUOUS = "continuous"  # continuous variables (CP-SAT only takes implied-integer ones)
+    FRACTIONAL_ROWS = "fractional_rows"  # non-integer row coefficients or bounds
+    LP_DUALS = "lp_duals"
+    FARKAS_RAYS = "farkas_rays"
+    LAZY_CONSTRAINTS = "lazy_constraints"  # reject incumbents with rows from a callback
+    MIP_START = "mip_start"
+    THREADS = "threads"
+    TIME_LIMIT = "time_limit"
+    GAP_TOLERANCE = "gap_tolerance"
+
+
+class Status(str, enum.Enum):
+    OPTIMAL = "optimal"
+    TIME_LIMIT = "time_limit"  # with or without a solution: see SolverResult.has_solution
+    INFEASIBLE = "infeasible"
+    UNBOUNDED = "unbounded"
+    ERROR = "error"
+    NOT_APPLICABLE = "not_applicable"
+
+
+class SolverUnavailable(RuntimeError):
+    """The solver's package is missing, or its licence refuses the model."""
+
+
+@dataclass(frozen=True)
+class Availability:
+    available: bool
+    version: str | None
+    reason: str = ""
+
+
+@dataclass(frozen=True)
+class SolveOptions:
+    time_limit_s: float | None = None
+    threads: int = 1
+    #: relative and absolute MIP gap at which a solver may stop and call its answer optimal
+    mip_rel_gap: float = 1e-9
+    mip_abs_gap: float = 1e-9
+    verbose: bool = False
+    mip_start: np.ndarray | None = None
+
+
+@dataclass
+class SolverResult:
+    status: Status
+    x: np.ndarray | None = None
+    objective: float | None = None
+    bound: float | None = None
+    nodes: int | None = None
+    solve_time_s: float = 0.0
+    build_time_s: float = 0.0
+    message: str = ""
+    lazy_rows_added: int = 0
+    extra: dict[str, object] = field(default_factory=dict)
+
+    @property
+    def has_solution(self) -> bool:
+        return self.x is not None
+
+    @property
+    def gap(self) -> float | None:
+        """Relative gap |objective - bound| / max(|objective|, 1e-10), as most MIP solvers define it."""
+        if self.objective is None or self.bound is None:
+            return None
+        return abs(self.objective - self.bound) / max(abs(self.objective), 1e-10)
+
+
+class SolverAdapter(ABC):
+    """One solver. Subclasses set ``name``, ``package`` and ``capabilities``."""
+
+    name: str = ""
+    package: str = ""  # distribution whose version is reported
+    description: str = ""
+    capabilities: frozenset[Capability] = frozenset()
+
+    def probe(self) -> Availability:
+        """Is the solver importable (and licensed)? Never raises."""
+        try:
+            self._import()
+        except Exception as exc:  # any import failure means "not available", with its reason
+            return Availability(False, None, f"{type(exc).__name__}: {exc}".splitlines()[0])
+        return Availability(True, self.version())
+
+    def version(self) -> str | None:
+        try:
+            return importlib.metadata.version(self.package)
+        except importlib.metadata.PackageNotFoundError:
+            return None
+
+    def can_solve(self, model: LinearModel, lazy: bool = False) -> str | None:
+        """Why this adapter cannot take the model, or None if it can."""
+        caps = self.capabilities
+        if model.is_integer.any() and Capability.MIP not in caps:
+            return f"{self.name} solves no integer programs"
+        if lazy and Capability.LAZY_CONSTRAINTS not in caps:
+            return f"{self.name} has no working lazy-constraint callback"
+        if Capability.CONTINUOUS not in caps:
+            free = ~model.is_integer & ~model.implied_integer
+            if free.any():
+                return f"{self.name} takes only integer variables; '{model.var_names[int(np.argmax(free))]}' is continuous"
+        if Capability.FRACTIONAL_ROWS not in caps:
+            data = model.matrix.data
+            bounds = np.concatenate([model.row_lower, model.row_upper, model.lb, model.ub])
+            bounds = bounds[np.isfinite(bounds)]
+            if np.any(data != np.round(data)) or np.any(bounds != np.round(bounds)):
+                return f"{self.name} takes only integer row coefficients and bounds"
+        return None
+
+    @abstractmethod
+    def _import(self) -> object:
+        """Import the solver's module (raises if missing)."""
+
+    @abstractmethod
+    def solve(self, model: LinearModel, options: SolveOptions, separator: Separator | None = None) -> SolverResult:
+        """Solve the model; with a separator, reject incumbents by its lazy rows."""
+
+
+@contextmanager
+def stopwatch() -> Iterator[list[float]]:
+    """``with stopwatch() as t: ...`` leaves the elapsed seconds in ``t[0]``."""
+    box = [0.0]
+    start = time.perf_counter()
+    try:
+        yield box
+    finally:
+        box[0] = time.perf_counter() - start
+
+
+def round_integers(model: LinearModel, x: np.ndarray) -> np.ndarray:
+    """Integer variables rounded to the nearest integer (callback values are not exactly 0/1)."""
+    out = np.array(x, dtype=float)
+    out[model.is_integer] = np.round(out[model.is_integer])
+    return out
