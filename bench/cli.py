@@ -1,1 +1,362 @@
-def main(): print("ok")
+"""The ``uavbench`` command line. Each subcommand parses, calls the library, prints, and exits.
+
+Exit codes: 0 success; 1 a solver error or infeasible answer; 2 bad input or an impossible request
+(one line on stderr, never a traceback); 3 a time limit reached (the best result is still printed);
+4 a mismatch between a solver's claim and the independent checker.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import warnings
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from uavbench.errors import UserError
+
+EXIT_OK, EXIT_SOLVER, EXIT_INPUT, EXIT_TIME_LIMIT, EXIT_MISMATCH = 0, 1, 2, 3, 4
+
+
+def _weights_arg(text: str) -> tuple[float, float]:
+    parts = text.split(",")
+    if len(parts) != 2:
+        raise argparse.ArgumentTypeError(f"expected A,B (two numbers), got {text!r}")
+    try:
+        return float(parts[0]), float(parts[1])
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected A,B (two numbers), got {text!r}") from None
+
+
+def _data_arg(text: str) -> float | tuple[float, float]:
+    try:
+        if ":" in text:
+            low, high = text.split(":", 1)
+            return float(low), float(high)
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected MBIT or LOW:HIGH, got {text!r}") from None
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a number >= 1, got {value}")
+    return value
+
+
+def _add_objective(p: argparse.ArgumentParser) -> None:
+    group = p.add_mutually_exclusive_group(required=True)
+    group.add_argument("--lambda", dest="lam", type=float, help="P2 scalarisation weight in [0, 1]")
+    group.add_argument(
+        "--weights", type=_weights_arg, metavar="A,B", help="raw weights: A * energy + B * sum of AoI"
+    )
+
+
+def _load_instance(path: str) -> Any:
+    from uavbench.instances.fileformat import load
+
+    return load(path)
+
+
+def _print_json(data: object) -> None:
+    print(json.dumps(data, indent=1, default=float))
+
+
+def cmd_generate(args: argparse.Namespace) -> int:
+    from uavbench.instances.fileformat import save
+    from uavbench.instances.generate import generate
+
+    instance = generate(
+        args.sensors,
+        seed=args.seed,
+        layout=args.layout,
+        side_m=args.side,
+        depot=args.depot,
+        speed=args.speed,
+        data_mbit=args.data_mbit,
+        hover_power_source=args.hover_power,
+    )
+    save(instance, args.output)
+    print(f"wrote {args.output}: {instance.name}, K = {instance.num_sensors}, hash {instance.content_hash()[:12]}")
+    return EXIT_OK
+
+
+def cmd_import_dat(args: argparse.Namespace) -> int:
+    from uavbench.instances.fileformat import import_coefficients, save
+
+    instance = import_coefficients(args.t_coef, args.e_coef, name=args.name)
+    save(instance, args.output)
+    print(f"wrote {args.output}: {instance.name}, K = {instance.num_sensors} (use --weights 1,1 for the authors' objective)")
+    return EXIT_OK
+
+
+def _result_exit(result: Any) -> int:
+    status = result.status
+    if status in ("optimal", "feasible"):
+        return EXIT_OK
+    if status == "time_limit":
+        gap = "no solution" if result.trips is None else (
+            f"gap {result.gap:.3%}" if result.gap is not None else "gap unknown"
+        )
+        print(f"uavbench: time limit of {result.time_limit_s:g} s reached ({gap})", file=sys.stderr)
+        return EXIT_TIME_LIMIT
+    if status == "not_applicable":
+        print(f"uavbench: error: not applicable: {result.message}", file=sys.stderr)
+        return EXIT_INPUT
+    if status == "mismatch":
+        print(f"uavbench: mismatch: {result.message}", file=sys.stderr)
+        return EXIT_MISMATCH
+    print(f"uavbench: solver ended '{status}': {result.message}", file=sys.stderr)
+    return EXIT_SOLVER
+
+
+def _format_result(r: Any) -> str:
+    lines = [f"{r.formulation} / {r.solver} on {r.instance} (K = {r.num_sensors}): {r.status}"]
+    if r.objective is not None:
+        bound = "n/a" if r.bound is None else f"{r.bound:.10g}"
+        gap = "n/a" if r.gap is None else f"{r.gap:.2e}"
+        lines.append(f"  objective {r.objective:.10g}   bound {bound}   gap {gap}")
+        lines.append(f"  energy {r.energy_j:.6g} J   average AoI {r.avg_aoi_s:.6g} s   trips {len(r.trips)}")
+        lines.append("  trips: " + "  ".join("0-" + "-".join(map(str, t)) + "-0" for t in r.trips))
+    lines.append(f"  build {r.build_time_s:.3f} s   solve {r.solve_time_s:.3f} s   nodes {r.nodes}")
+    if r.normalisation:
+        n = r.normalisation
+        lines.append(
+            f"  normalisation ({n['method']}): E in [{n['e_min']:.6g}, {n['e_max']:.6g}] J, "
+            f"avg AoI in [{n['a_min']:.6g}, {n['a_max']:.6g}] s"
+        )
+    if r.message and r.status not in ("optimal",):
+        lines.append(f"  note: {r.message}")
+    return "\n".join(lines)
+
+
+def cmd_solve(args: argparse.Namespace) -> int:
+    from uavbench.solve import run_solve
+
+    from uavbench.formulations.solvers.base import native_stdout_to_stderr
+
+    instance = _load_instance(args.instance)
+    with native_stdout_to_stderr():  # keep stdout for the result alone
+        result = run_solve(
+            instance,
+            args.formulation,
+            args.solver,
+            weights=args.weights,
+            lam=args.lam,
+            time_limit_s=args.time_limit,
+            threads=args.threads,
+            verbose=args.verbose,
+        )
+    if args.json:
+        _print_json(result.to_dict())
+    else:
+        print(_format_result(result))
+    return _result_exit(result)
+
+
+def cmd_solvers(args: argparse.Namespace) -> int:
+    from uavbench.formulations.solvers import get_solver, solver_names
+
+    rows = []
+    for name in solver_names():
+        adapter = get_solver(name)
+        probe = adapter.probe()
+        rows.append(
+            {
+                "name": name,
+                "available": probe.available,
+                "version": probe.version,
+                "capabilities": sorted(c.value for c in adapter.capabilities),
+                "reason": probe.reason,
+                "description": adapter.description,
+            }
+        )
+    if args.json:
+        _print_json(rows)
+        return EXIT_OK
+    for row in rows:
+        state = f"{row['version']}" if row["available"] else f"unavailable ({row['reason']})"
+        print(f"{row['name']:<13} {state}")
+        print(f"{'':<13} {', '.join(row['capabilities'])}")
+    return EXIT_OK
+
+
+def cmd_formulations(args: argparse.Namespace) -> int:
+    from uavbench.formulations import formulation_names, get_formulation
+
+    for name in formulation_names():
+        info = get_formulation(name).info
+        print(f"{name:<15} {info.kind:<13} {info.mode:<7} {info.description}")
+    return EXIT_OK
+
+
+def cmd_export_mps(args: argparse.Namespace) -> int:
+    from uavbench.formulations import MilpFormulation
+    from uavbench.formulations.base import optimised_weights
+    from uavbench.formulations.solvers import SolveOptions
+    from uavbench.formulations.solvers.highs import HighsAdapter
+    from uavbench.instances.evaluation import Weights
+    from uavbench.normalisation import compute_normalisation
+    from uavbench.solve import resolve_formulation, resolve_solver
+
+    instance = _load_instance(args.instance)
+    form = resolve_formulation(args.formulation)
+    if not isinstance(form, MilpFormulation):
+        raise UserError(f"formulation {args.formulation!r} builds no MILP model to export")
+    if args.lam is not None:
+        adapter = resolve_solver(args.solver)
+        weights = compute_normalisation(instance, form, adapter, SolveOptions()).weights(args.lam, instance.num_sensors)
+    else:
+        weights = Weights(*args.weights)
+    built = form.build(instance, optimised_weights(form.info, weights))
+    if built.separator is not None:
+        print("uavbench: warning: this model relies on lazy rows, which an MPS file cannot hold", file=sys.stderr)
+    HighsAdapter().write_mps(built.model, args.output)
+    m = built.model
+    print(f"wrote {args.output}: {m.num_vars} variables ({m.num_integer} integer), {m.num_rows} rows")
+    return EXIT_OK
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    from uavbench.instances.evaluation import evaluate
+
+    instance = _load_instance(args.instance)
+    try:
+        trips = [[int(s) for s in part.split(",") if s.strip()] for part in args.trips.split(";")]
+    except ValueError:
+        raise UserError(f"--trips must look like '1,2;3,4', got {args.trips!r}") from None
+    ev = evaluate(instance, trips)
+    _print_json({"trips": ev.trips, "energy_j": ev.energy_j, "avg_aoi_s": ev.avg_aoi_s, "aoi_sum_s": ev.aoi_sum_s})
+    return EXIT_OK
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from uavbench.demo import run_demo
+
+    return run_demo(args.sensors, args.seed, args.lam)
+
+
+def _refine_hooks() -> tuple[Callable[[argparse.ArgumentParser], None], Callable[[argparse.Namespace], int]] | None:
+    try:
+        from uavbench import refine_command
+    except ImportError:
+        return None
+    return refine_command.add_arguments, refine_command.run
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from uavbench import __version__
+
+    parser = argparse.ArgumentParser(prog="uavbench", description="UAV energy/AoI routing benchmark suite")
+    parser.add_argument("--version", action="version", version=f"uavbench {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("demo", help="generate a small instance, solve it every way, and compare (the default job)")
+    p.add_argument("--sensors", type=_positive_int, default=8)
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--lambda", dest="lam", type=float, default=0.5)
+    p.set_defaults(func=cmd_demo)
+
+    p = sub.add_parser("generate", help="write a seeded random instance")
+    p.add_argument("--sensors", "-K", type=_positive_int, required=True)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--layout", choices=["uniform", "clustered"], default="uniform")
+    p.add_argument("--depot", choices=["centre", "corner"], default="centre")
+    p.add_argument("--side", type=float, default=1000.0, help="side of the square area in metres")
+    p.add_argument("--speed", default="MR", help="ME, MR, MAX or a speed in m/s (default MR)")
+    p.add_argument("--data-mbit", type=_data_arg, default=500.0, help="MBIT for all, or LOW:HIGH uniform")
+    p.add_argument("--hover-power", choices=["table", "model"], default="table",
+                   help="table: 165 W (Table I); model: P(0) = 168.5 W")
+    p.add_argument("-o", "--output", required=True)
+    p.set_defaults(func=cmd_generate)
+
+    p = sub.add_parser("import-dat", help="import the authors' T_coef.dat and E_coef.dat")
+    p.add_argument("t_coef")
+    p.add_argument("e_coef")
+    p.add_argument("--name", default="reference-K8")
+    p.add_argument("-o", "--output", required=True)
+    p.set_defaults(func=cmd_import_dat)
+
+    p = sub.add_parser("solve", help="solve one instance with one formulation and solver")
+    p.add_argument("instance")
+    p.add_argument("--formulation", "-f", required=True)
+    p.add_argument("--solver", "-s", default=None, help="MILP solver (not needed for dp, star)")
+    _add_objective(p)
+    p.add_argument("--time-limit", type=float, default=None, metavar="SEC")
+    p.add_argument("--threads", type=_positive_int, default=1)
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--verbose", action="store_true", help="show the solver's own log")
+    p.set_defaults(func=cmd_solve)
+
+    p = sub.add_parser("check", help="recompute energy and AoI of given trips (the independent checker)")
+    p.add_argument("instance")
+    p.add_argument("--trips", required=True, help="e.g. '1,2;3' for 0-1-2-0 then 0-3-0")
+    p.set_defaults(func=cmd_check)
+
+    p = sub.add_parser("solvers", help="list solvers, versions, availability and capabilities")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_solvers)
+
+    p = sub.add_parser("formulations", help="list formulations")
+    p.set_defaults(func=cmd_formulations)
+
+    p = sub.add_parser("export-mps", help="write a formulation's model as MPS for any external solver")
+    p.add_argument("instance")
+    p.add_argument("--formulation", "-f", required=True)
+    p.add_argument("--solver", "-s", default="highs", help="solver used to normalise for --lambda")
+    _add_objective(p)
+    p.add_argument("-o", "--output", required=True)
+    p.set_defaults(func=cmd_export_mps)
+
+    hooks = _refine_hooks()
+    if hooks is not None:
+        p = sub.add_parser("refine", help="refine passes over sensors by successive convex approximation")
+        hooks[0](p)
+        p.set_defaults(func=hooks[1])
+    return parser
+
+
+def _one_line_warnings() -> None:
+    def show(message: Warning | str, category: type[Warning], *args: object, **kwargs: object) -> None:
+        print(f"uavbench: warning: {message}", file=sys.stderr)
+
+    warnings.showwarning = show  # type: ignore[assignment]
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from uavbench.formulations import FormulationError
+    from uavbench.instances.evaluation import SolutionError
+    from uavbench.instances.instance import InstanceError
+
+    _one_line_warnings()
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        code: int = args.func(args)
+        return code
+    except (UserError, InstanceError, FormulationError, SolutionError) as exc:
+        print(f"uavbench: error: {exc}", file=sys.stderr)
+        return EXIT_INPUT
+    except KeyboardInterrupt:
+        print("uavbench: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return EXIT_OK
+    except Exception as exc:  # the last line of defence: one line, traceback only on request
+        if os.environ.get("UAVBENCH_DEBUG"):
+            raise
+        first = str(exc).splitlines()[0] if str(exc) else ""
+        print(f"uavbench: internal error: {type(exc).__name__}: {first} (set UAVBENCH_DEBUG=1 for details)",
+              file=sys.stderr)
+        return EXIT_SOLVER
+
+
+if __name__ == "__main__":
+    sys.exit(main())

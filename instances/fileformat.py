@@ -74,10 +74,10 @@ def _layout_from_dict(raw: object) -> PhysicalLayout:
         raise InstanceError("'layout' positions and data sizes must be numbers") from None
     if depot.shape != (2,):
         raise InstanceError("'layout.depot_xy' must be [x, y]")
+    if sensors.size == 0:
+        raise InstanceError("an instance needs K >= 1 sensors")
     if sensors.ndim != 2 or sensors.shape[1] != 2:
         raise InstanceError("'layout.sensors_xy' must be a list of [x, y] pairs")
-    if len(sensors) < 1:
-        raise InstanceError("an instance needs K >= 1 sensors")
     if bits.shape != (len(sensors),):
         raise InstanceError(f"'layout.data_bits' must have one entry per sensor ({len(sensors)})")
     params_raw = raw.get("params", {})

@@ -155,3 +155,35 @@ def round_integers(model: LinearModel, x: np.ndarray) -> np.ndarray:
     out = np.array(x, dtype=float)
     out[model.is_integer] = np.round(out[model.is_integer])
     return out
+
+
+@contextmanager
+def native_stdout_to_stderr() -> Iterator[None]:
+    """Send what native solver code writes to file descriptor 1 to stderr instead.
+
+    Some solvers print a banner straight to the C-level stdout (HiGHS does so once per process),
+    which would corrupt machine-readable output such as ``--json``.
+    """
+    import os
+    import sys
+
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        os.dup2(2, 1)
+        yield
+    finally:
+        sys.stdout.flush()
+        _flush_c_stdio()
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+def _flush_c_stdio() -> None:
+    """Flush the C library's stdout buffer (native printf output not yet written)."""
+    import ctypes
+
+    try:
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError):
+        pass

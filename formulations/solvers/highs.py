@@ -13,6 +13,7 @@ from uavbench.formulations.solvers.base import (
     SolverAdapter,
     SolverResult,
     Status,
+    native_stdout_to_stderr,
     stopwatch,
 )
 
@@ -68,7 +69,8 @@ class HighsAdapter(SolverAdapter):
     def _configured(self, model: LinearModel, options: SolveOptions) -> tuple[object, float]:
         hp = self._import()
         with stopwatch() as build:
-            h = hp.Highs()  # type: ignore[attr-defined]
+            with native_stdout_to_stderr():  # HiGHS prints its banner on the first construction
+                h = hp.Highs()  # type: ignore[attr-defined]
             h.setOptionValue("output_flag", bool(options.verbose))
             h.setOptionValue("threads", int(options.threads))
             h.setOptionValue("mip_rel_gap", float(options.mip_rel_gap))

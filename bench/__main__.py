@@ -1,0 +1,5 @@
+import sys
+
+from uavbench.cli import main
+
+sys.exit(main())

@@ -1,0 +1,45 @@
+"""The one result of a route (instance x formulation x solver x objective), as every command reports it."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+#: MIPLIB-style statuses; "optimal" only when the solver says so *and* the checker agrees.
+STATUSES = ("optimal", "feasible", "time_limit", "infeasible", "error", "not_applicable", "mismatch")
+
+
+@dataclass
+class RunResult:
+    status: str
+    formulation: str
+    solver: str
+    instance: str
+    instance_hash: str
+    num_sensors: int
+    objective: float | None = None  # the requested objective, recomputed by the checker
+    bound: float | None = None  # lower bound on it (None when the route optimises something else)
+    gap: float | None = None  # relative gap of the weighted cost (without the normalisation constant)
+    energy_j: float | None = None
+    avg_aoi_s: float | None = None
+    aoi_sum_s: float | None = None
+    trips: list[list[int]] | None = None
+    solve_time_s: float = 0.0
+    build_time_s: float = 0.0
+    nodes: int | None = None
+    weights: dict[str, float] = field(default_factory=dict)
+    optimised: dict[str, Any] = field(default_factory=dict)
+    normalisation: dict[str, Any] | None = None
+    checker: dict[str, Any] = field(default_factory=dict)
+    solver_version: str | None = None
+    threads: int = 1
+    time_limit_s: float | None = None
+    message: str = ""
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def solved(self) -> bool:
+        return self.status == "optimal"
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)

@@ -1,0 +1,324 @@
+"""One route, end to end: instance -> formulation -> solver adapter -> result -> checker.
+
+Every answer goes through :func:`uavbench.instances.evaluation.evaluate`; a solver's claim that the
+checker does not reproduce (to 1e-6 relative) is reported as ``mismatch``, never as solved.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from uavbench.errors import UserError
+from uavbench.formulations import (
+    DecompositionFormulation,
+    DirectFormulation,
+    Formulation,
+    FormulationError,
+    MilpFormulation,
+    UnknownFormulation,
+    get_formulation,
+)
+from uavbench.formulations.base import DirectResult, optimised_weights
+from uavbench.formulations.solvers import SolveOptions, SolverAdapter, Status, UnknownSolver, get_solver
+from uavbench.formulations.solvers.base import SolverResult
+from uavbench.instances.evaluation import SolutionError, Weights, evaluate, relative_difference
+from uavbench.instances.instance import Instance
+from uavbench.result import RunResult
+
+CHECK_RTOL = 1e-6
+#: solver name reported for formulations that need none
+NO_SOLVER = "none"
+
+
+@dataclass(frozen=True)
+class Normalisation:
+    """The lexicographic extremes of the front, which fix the paper's P2 scalarisation.
+
+    (a_min, e_max): minimum average AoI, then minimum energy among those; (e_min, a_max): minimum
+    energy, then minimum AoI among those. A range of 0 (K = 1, say) is replaced by 1.
+    """
+
+    e_min: float
+    e_max: float
+    a_min: float
+    a_max: float
+    method: str = ""
+    time_s: float = 0.0
+
+    def weights(self, lam: float, num_sensors: int) -> Weights:
+        if not 0.0 <= lam <= 1.0 or math.isnan(lam):
+            raise UserError(f"lambda must lie in [0, 1], got {lam}")
+        e_range = (self.e_max - self.e_min) or 1.0
+        a_range = (self.a_max - self.a_min) or 1.0
+        return Weights(
+            energy=(1.0 - lam) / e_range,
+            aoi_sum=lam / (num_sensors * a_range),
+            constant=-lam * self.a_min / a_range - (1.0 - lam) * self.e_min / e_range,
+        )
+
+    def to_dict(self) -> dict[str, float | str]:
+        return {
+            "e_min": self.e_min,
+            "e_max": self.e_max,
+            "a_min": self.a_min,
+            "a_max": self.a_max,
+            "method": self.method,
+            "time_s": self.time_s,
+        }
+
+
+def resolve_formulation(name: str) -> Formulation:
+    try:
+        return get_formulation(name)
+    except UnknownFormulation as exc:
+        raise UserError(str(exc)) from None
+
+
+def resolve_solver(name: str) -> SolverAdapter:
+    try:
+        adapter = get_solver(name)
+    except UnknownSolver as exc:
+        raise UserError(str(exc)) from None
+    probe = adapter.probe()
+    if not probe.available:
+        raise UserError(f"solver {name!r} is not available: {probe.reason}")
+    return adapter
+
+
+def _base_result(instance: Instance, formulation: Formulation, solver: str, weights: Weights) -> RunResult:
+    return RunResult(
+        status="error",
+        formulation=formulation.info.name,
+        solver=solver,
+        instance=instance.name,
+        instance_hash=instance.content_hash(),
+        num_sensors=instance.num_sensors,
+        weights={"energy": weights.energy, "aoi_sum": weights.aoi_sum, "constant": weights.constant},
+    )
+
+
+def _check(
+    result: RunResult,
+    instance: Instance,
+    trips: list[list[int]],
+    requested: Weights,
+    optimised: Weights,
+    claimed_cost: float | None,
+    bound_cost: float | None,
+    proven: bool,
+    optimises_request: bool,
+) -> RunResult:
+    """Recompute the answer; set objective, bound, gap and the final status."""
+    try:
+        ev = evaluate(instance, trips)
+    except SolutionError as exc:
+        result.status = "mismatch"
+        result.message = f"the solver's answer is not a valid route: {exc}"
+        result.trips = trips
+        return result
+    own_cost = optimised.cost(ev.energy_j, ev.aoi_sum_s)
+    diff = relative_difference(own_cost, claimed_cost) if claimed_cost is not None else 0.0
+    result.trips = ev.trips
+    result.energy_j = ev.energy_j
+    result.aoi_sum_s = ev.aoi_sum_s
+    result.avg_aoi_s = ev.avg_aoi_s
+    result.objective = requested.value(ev.energy_j, ev.aoi_sum_s)
+    result.optimised = {
+        "weights": {"energy": optimised.energy, "aoi_sum": optimised.aoi_sum},
+        "cost": own_cost,
+        "claimed_cost": claimed_cost,
+        "bound": bound_cost,
+    }
+    result.checker = {"cost": own_cost, "claimed_cost": claimed_cost, "relative_difference": diff}
+    if bound_cost is not None and optimises_request:
+        result.bound = requested.constant + bound_cost
+        result.gap = max(0.0, own_cost - bound_cost) / max(abs(own_cost), 1e-10)
+    if claimed_cost is not None and diff > CHECK_RTOL:
+        result.status = "mismatch"
+        result.message = (
+            f"solver claims cost {claimed_cost:.12g}, checker recomputes {own_cost:.12g} "
+            f"(relative difference {diff:.2e})"
+        )
+        return result
+    if bound_cost is not None and bound_cost > own_cost * (1 + CHECK_RTOL) + 1e-12:
+        result.status = "mismatch"
+        result.message = f"solver's bound {bound_cost:.12g} exceeds the checked cost {own_cost:.12g}"
+        return result
+    result.checker["agrees"] = True
+    if not proven:
+        return result
+    result.status = "optimal"
+    return result
+
+
+def solve_with_weights(
+    instance: Instance,
+    formulation: Formulation,
+    adapter: SolverAdapter | None,
+    weights: Weights,
+    options: SolveOptions,
+) -> RunResult:
+    """Run one route for fixed weights and check its answer."""
+    solver_name = adapter.name if adapter is not None else NO_SOLVER
+    result = _base_result(instance, formulation, solver_name, weights)
+    result.threads = options.threads
+    result.time_limit_s = options.time_limit_s
+    optimised = optimised_weights(formulation.info, weights)
+    optimises_request = not formulation.info.energy_only
+    if adapter is not None:
+        result.solver_version = adapter.version()
+    try:
+        if isinstance(formulation, MilpFormulation):
+            if adapter is None:
+                raise UserError(f"formulation {formulation.info.name!r} needs a MILP solver (--solver)")
+            return _solve_milp(result, instance, formulation, adapter, weights, optimised, options, optimises_request)
+        if isinstance(formulation, DecompositionFormulation):
+            if adapter is None:
+                raise UserError(f"formulation {formulation.info.name!r} needs a solver (--solver)")
+            direct = formulation.solve(instance, optimised, adapter, options)
+        else:
+            assert isinstance(formulation, DirectFormulation)
+            direct = formulation.solve(instance, optimised, options.time_limit_s)
+    except FormulationError as exc:
+        result.status = "not_applicable"
+        result.message = str(exc)
+        return result
+    return _finish_direct(result, instance, direct, weights, optimised, optimises_request)
+
+
+def _finish_direct(
+    result: RunResult,
+    instance: Instance,
+    direct: DirectResult,
+    requested: Weights,
+    optimised: Weights,
+    optimises_request: bool,
+) -> RunResult:
+    result.solve_time_s = direct.solve_time_s
+    result.message = direct.message
+    result.extra.update(direct.extra)
+    if direct.trips is None:
+        result.status = direct.status if direct.status in ("time_limit", "error", "not_applicable") else "error"
+        return result
+    result.status = "feasible"
+    return _check(
+        result,
+        instance,
+        direct.trips,
+        requested,
+        optimised,
+        direct.objective,
+        direct.bound,
+        proven=direct.status == "optimal",
+        optimises_request=optimises_request,
+    )
+
+
+def _solve_milp(
+    result: RunResult,
+    instance: Instance,
+    formulation: MilpFormulation,
+    adapter: SolverAdapter,
+    requested: Weights,
+    optimised: Weights,
+    options: SolveOptions,
+    optimises_request: bool,
+) -> RunResult:
+    t0 = time.perf_counter()
+    built = formulation.build(instance, optimised)
+    formulation_build_s = time.perf_counter() - t0
+    lazy = built.separator is not None
+    reason = adapter.can_solve(built.model, lazy=lazy)
+    result.extra["formulation_build_s"] = formulation_build_s
+    result.extra["model_size"] = {
+        "variables": built.model.num_vars,
+        "integer": built.model.num_integer,
+        "rows": built.model.num_rows,
+        "nonzeros": int(built.model.matrix.nnz),
+    }
+    if reason is not None:
+        result.status = "not_applicable"
+        result.message = reason
+        return result
+    sres: SolverResult = adapter.solve(built.model, options, built.separator)
+    result.build_time_s = formulation_build_s + sres.build_time_s
+    result.extra["solver_build_s"] = sres.build_time_s
+    result.solve_time_s = sres.solve_time_s
+    result.nodes = sres.nodes
+    result.message = sres.message
+    if sres.lazy_rows_added:
+        result.extra["lazy_rows_added"] = sres.lazy_rows_added
+    result.extra.update(sres.extra)
+    if sres.status in (Status.NOT_APPLICABLE, Status.ERROR, Status.INFEASIBLE, Status.UNBOUNDED):
+        result.status = sres.status.value
+        return result
+    if sres.x is None:
+        result.status = "time_limit" if sres.status == Status.TIME_LIMIT else "error"
+        if sres.bound is not None and optimises_request:
+            result.bound = requested.constant + sres.bound - built.model.objective_constant
+        return result
+    result.status = "time_limit" if sres.status == Status.TIME_LIMIT else "feasible"
+    claimed = None if sres.objective is None else sres.objective - built.model.objective_constant
+    bound = None if sres.bound is None else sres.bound - built.model.objective_constant
+    checked = _check(
+        result,
+        instance,
+        built.decode(np.asarray(sres.x)),
+        requested,
+        optimised,
+        claimed,
+        bound,
+        proven=sres.status == Status.OPTIMAL,
+        optimises_request=optimises_request,
+    )
+    if sres.status == Status.TIME_LIMIT and checked.status == "feasible":
+        checked.status = "time_limit"
+    return checked
+
+
+def run_solve(
+    instance: Instance,
+    formulation: str,
+    solver: str | None,
+    *,
+    weights: tuple[float, float] | None = None,
+    lam: float | None = None,
+    time_limit_s: float | None = None,
+    threads: int = 1,
+    normalisation: Normalisation | None = None,
+    verbose: bool = False,
+) -> RunResult:
+    """The library entry point behind ``uavbench solve``: give raw weights (a, b) or lambda."""
+    from uavbench.normalisation import compute_normalisation
+
+    if (weights is None) == (lam is None):
+        raise UserError("give exactly one of --weights A,B and --lambda L")
+    if threads < 1:
+        raise UserError(f"--threads must be >= 1, got {threads}")
+    if time_limit_s is not None and not time_limit_s > 0:
+        raise UserError(f"--time-limit must be positive, got {time_limit_s}")
+    form = resolve_formulation(formulation)
+    needs_solver = isinstance(form, (MilpFormulation, DecompositionFormulation))
+    adapter = resolve_solver(solver) if (needs_solver and solver not in (None, NO_SOLVER)) else None
+    if needs_solver and adapter is None:
+        raise UserError(f"formulation {formulation!r} needs a solver: give --solver")
+    options = SolveOptions(time_limit_s=time_limit_s, threads=threads, verbose=verbose)
+    if lam is not None:
+        if normalisation is None:
+            normalisation = compute_normalisation(instance, form, adapter, options)
+        w = normalisation.weights(lam, instance.num_sensors)
+    else:
+        assert weights is not None
+        try:
+            w = Weights(float(weights[0]), float(weights[1]))
+        except ValueError as exc:
+            raise UserError(f"bad --weights: {exc}") from None
+    result = solve_with_weights(instance, form, adapter, w, options)
+    if normalisation is not None:
+        result.normalisation = normalisation.to_dict()
+        result.extra["lambda"] = lam
+    return result

@@ -1,0 +1,309 @@
+"""Gurobi through gurobipy's matrix API: one MVar over the columns, rows added from the CSR matrix.
+
+Optional: the suite never needs Gurobi. The pip wheel carries a size-limited licence (2000 variables,
+2000 linear rows); a model above it is refused up front by :meth:`GurobiAdapter.can_solve` and by
+:meth:`GurobiAdapter.solve` with one clear message, never with a crash. Lazy constraints run through a
+MIPSOL callback with ``cbLazy``; the incumbent's integer variables are rounded before the separator
+sees them (Gurobi hands over values up to ~1e-6 away from 0/1).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from uavbench.formulations.model import Cut, LinearModel, Separator
+from uavbench.formulations.solvers.base import (
+    Availability,
+    Capability,
+    SolveOptions,
+    SolverAdapter,
+    SolverResult,
+    Status,
+    round_integers,
+    stopwatch,
+)
+
+#: what the size-limited (pip) licence accepts; larger models raise error 10010 at optimize()
+SIZE_LIMIT_VARS = 2000
+SIZE_LIMIT_ROWS = 2000
+_SIZE_LIMIT_ERRNO = 10010  # GRB.Error.SIZE_LIMIT_EXCEEDED
+
+#: per process: is the licence size-limited? (None = not yet known)
+_LICENCE_LIMITED: bool | None = None
+
+
+def _one_line(exc: BaseException) -> str:
+    text = f"{type(exc).__name__}: {exc}".strip()
+    return text.splitlines()[0] if text else type(exc).__name__
+
+
+def _row_split(model: LinearModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Gurobi rows as (source row index, sense, rhs): equalities '=', one-sided rows '<' or '>', a
+    ranged row as two rows, a free row dropped (addMConstr takes one sense per row)."""
+    lo, up = model.row_lower, model.row_upper
+    has_lo, has_up = np.isfinite(lo), np.isfinite(up)
+    eq = has_lo & has_up & (lo == up)
+    le = has_up & ~eq
+    ge = has_lo & ~eq
+    idx_eq, idx_le, idx_ge = np.flatnonzero(eq), np.flatnonzero(le), np.flatnonzero(ge)
+    index = np.concatenate([idx_eq, idx_le, idx_ge])
+    sense = np.array(["="] * len(idx_eq) + ["<"] * len(idx_le) + [">"] * len(idx_ge), dtype="<U1")
+    rhs = np.concatenate([lo[idx_eq], up[idx_le], lo[idx_ge]])
+    order = np.argsort(index, kind="stable")  # keep the model's row order (a ranged row's two halves adjacent)
+    return index[order], sense[order], rhs[order]
+
+
+def _num_gurobi_rows(model: LinearModel) -> int:
+    return len(_row_split(model)[0])
+
+
+def _licence_message(num_vars: int, num_rows: int) -> str:
+    return (
+        f"gurobi: the size-limited licence refuses this model ({num_vars} variables, {num_rows} rows; "
+        f"limit {SIZE_LIMIT_VARS} variables, {SIZE_LIMIT_ROWS} rows)"
+    )
+
+
+class GurobiAdapter(SolverAdapter):
+    name = "gurobi"
+    package = "gurobipy"
+    description = "Gurobi MIP/LP (gurobipy matrix API; optional, pip licence size-limited)"
+    capabilities = frozenset(
+        {
+            Capability.MIP,
+            Capability.CONTINUOUS,
+            Capability.FRACTIONAL_ROWS,
+            Capability.LAZY_CONSTRAINTS,
+            Capability.MIP_START,
+            Capability.THREADS,
+            Capability.TIME_LIMIT,
+            Capability.GAP_TOLERANCE,
+        }
+    )
+
+    def __init__(self) -> None:
+        self._env: object | None = None
+
+    # ------------------------------------------------------------------ availability and licence
+    def _import(self) -> object:
+        import gurobipy
+
+        return gurobipy
+
+    def _environment(self) -> object:
+        """One silent environment per adapter (starting it checks the licence)."""
+        if self._env is None:
+            gp = self._import()
+            env = gp.Env(empty=True)  # type: ignore[attr-defined]
+            env.setParam("OutputFlag", 0)  # silences the licence banner too
+            env.start()
+            self._env = env
+        return self._env
+
+    def probe(self) -> Availability:
+        """Importable and licensed: a tiny model must optimise. Never raises."""
+        try:
+            gp = self._import()
+            model = gp.Model(env=self._environment())  # type: ignore[attr-defined]
+            model.addVar(lb=0.0, ub=1.0, obj=1.0)
+            model.optimize()
+            model.dispose()
+        except Exception as exc:
+            return Availability(False, self.version(), _one_line(exc))
+        return Availability(True, self.version())
+
+    def licence_size_limited(self) -> bool:
+        """Does the licence refuse a model of SIZE_LIMIT_VARS + 1 variables? (cached per process)"""
+        global _LICENCE_LIMITED
+        if _LICENCE_LIMITED is None:
+            gp = self._import()
+            model = gp.Model(env=self._environment())  # type: ignore[attr-defined]
+            try:
+                model.addMVar(SIZE_LIMIT_VARS + 1)
+                model.optimize()
+                _LICENCE_LIMITED = False
+            except gp.GurobiError as exc:  # type: ignore[attr-defined]
+                if exc.errno != _SIZE_LIMIT_ERRNO:
+                    raise
+                _LICENCE_LIMITED = True
+            finally:
+                model.dispose()
+        return _LICENCE_LIMITED
+
+    def can_solve(self, model: LinearModel, lazy: bool = False) -> str | None:
+        reason = super().can_solve(model, lazy)
+        if reason is not None:
+            return reason
+        if lazy and not model.is_integer.any():
+            return "gurobi calls lazy-constraint callbacks only on MIPs; this model has no integer variable"
+        rows = _num_gurobi_rows(model)
+        if model.num_vars > SIZE_LIMIT_VARS or rows > SIZE_LIMIT_ROWS:
+            try:
+                limited = self.licence_size_limited()
+            except Exception as exc:  # not importable or unlicensed: say so
+                return f"gurobi unavailable: {_one_line(exc)}"
+            if limited:
+                return _licence_message(model.num_vars, rows)
+        return None
+
+    # ------------------------------------------------------------------ build and solve
+    def _build(self, model: LinearModel, options: SolveOptions) -> tuple[object, object]:
+        gp = self._import()
+        grb = gp.GRB  # type: ignore[attr-defined]
+        m = gp.Model(model.name or "model", env=self._environment())  # type: ignore[attr-defined]
+        m.Params.OutputFlag = 1 if options.verbose else 0
+        m.Params.Threads = int(options.threads)
+        if options.time_limit_s is not None:
+            m.Params.TimeLimit = max(0.0, float(options.time_limit_s))
+        m.Params.MIPGap = float(options.mip_rel_gap)
+        m.Params.MIPGapAbs = float(options.mip_abs_gap)
+        big = grb.INFINITY
+        lb = np.where(np.isneginf(model.lb), -big, model.lb)
+        ub = np.where(np.isposinf(model.ub), big, model.ub)
+        vtype = np.where(model.is_integer, grb.INTEGER, grb.CONTINUOUS)
+        x = m.addMVar(model.num_vars, lb=lb, ub=ub, obj=np.asarray(model.objective, dtype=float), vtype=vtype)
+        m.ObjCon = float(model.objective_constant)
+        m.ModelSense = grb.MINIMIZE
+        index, sense, rhs = _row_split(model)
+        if len(index):
+            m.addMConstr(model.matrix[index], x, sense, rhs)
+        if options.mip_start is not None:
+            start = np.asarray(options.mip_start, dtype=float)
+            x.Start = np.where(np.isnan(start), grb.UNDEFINED, start)
+        m.update()  # gurobipy adds lazily: make the build time include the real model load
+        return m, x
+
+    def solve(self, model: LinearModel, options: SolveOptions, separator: Separator | None = None) -> SolverResult:
+        try:
+            return self._solve(model, options, separator)
+        except Exception as exc:  # never escapes: one line, status ERROR
+            gp = _gurobipy_or_none()
+            if gp is not None and isinstance(exc, gp.GurobiError) and exc.errno == _SIZE_LIMIT_ERRNO:
+                return SolverResult(
+                    Status.NOT_APPLICABLE, message=_licence_message(model.num_vars, _num_gurobi_rows(model))
+                )
+            return SolverResult(Status.ERROR, message=f"gurobi: {_one_line(exc)}")
+
+    def _solve(self, model: LinearModel, options: SolveOptions, separator: Separator | None) -> SolverResult:
+        reason = self.can_solve(model, lazy=separator is not None)
+        if reason is not None:
+            return SolverResult(Status.NOT_APPLICABLE, message=reason)
+        gp = self._import()
+        grb = gp.GRB  # type: ignore[attr-defined]
+        with stopwatch() as build:
+            m, x = self._build(model, options)
+        try:
+            state: dict[str, object] = {"lazy": 0, "calls": 0, "error": None}
+            callback = None
+            if separator is not None:
+                m.Params.LazyConstraints = 1
+                callback = _lazy_callback(gp, model, x.tolist(), x, separator, state)
+            with stopwatch() as run:
+                m.optimize(callback)
+                if m.Status == grb.INF_OR_UNBD and state["error"] is None:
+                    m.Params.DualReductions = 0  # tell infeasible from unbounded
+                    m.optimize(callback)
+            return self._result(model, m, x, state, build[0], run[0])
+        finally:
+            m.dispose()
+
+    def _result(
+        self, model: LinearModel, m: object, x: object, state: dict[str, object], build_s: float, run_s: float
+    ) -> SolverResult:
+        gp = self._import()
+        grb = gp.GRB  # type: ignore[attr-defined]
+        code = int(m.Status)  # type: ignore[attr-defined]
+        names = {getattr(grb.Status, k): k for k in dir(grb.Status) if k.isupper()}
+        is_mip = bool(model.is_integer.any())
+        status = {
+            grb.OPTIMAL: Status.OPTIMAL,
+            grb.INFEASIBLE: Status.INFEASIBLE,
+            grb.UNBOUNDED: Status.UNBOUNDED,
+            grb.INF_OR_UNBD: Status.INFEASIBLE,
+            grb.TIME_LIMIT: Status.TIME_LIMIT,
+        }.get(code, Status.ERROR)
+        message = names.get(code, str(code)).lower()
+        if state["error"] is not None:
+            status, message = Status.ERROR, f"gurobi: the separator raised {state['error']}"
+        sol_count = int(m.SolCount)  # type: ignore[attr-defined]
+        xv = objective = None
+        if sol_count > 0 and status not in (Status.INFEASIBLE, Status.UNBOUNDED):
+            xv = np.array(x.X, dtype=float)  # type: ignore[attr-defined]
+            objective = float(m.ObjVal)  # type: ignore[attr-defined]
+        if status == Status.OPTIMAL and xv is None:
+            status, message = Status.ERROR, "gurobi: OPTIMAL without a solution"
+        bound = None
+        if is_mip:
+            try:
+                bound = float(m.ObjBound)  # type: ignore[attr-defined]  (includes ObjCon)
+            except Exception:  # not available (e.g. infeasible at presolve)
+                bound = None
+        elif status == Status.OPTIMAL:
+            bound = objective
+        if bound is not None and (not np.isfinite(bound) or abs(bound) >= grb.INFINITY):
+            bound = None
+        return SolverResult(
+            status=status,
+            x=xv,
+            objective=objective,
+            bound=bound,
+            nodes=int(m.NodeCount) if is_mip else 0,  # type: ignore[attr-defined]
+            solve_time_s=run_s,
+            build_time_s=build_s,
+            message=message,
+            lazy_rows_added=int(state["lazy"]),  # type: ignore[call-overload]
+            extra={
+                "gurobi_status": code,
+                "gurobi_runtime_s": float(m.Runtime),  # type: ignore[attr-defined]
+                "simplex_iterations": int(m.IterCount),  # type: ignore[attr-defined]
+                "separator_calls": int(state["calls"]),  # type: ignore[call-overload]
+                "solutions": sol_count,
+            },
+        )
+
+
+def _gurobipy_or_none() -> object | None:
+    try:
+        import gurobipy
+
+        return gurobipy
+    except Exception:
+        return None
+
+
+def _lazy_callback(
+    gp: object, model: LinearModel, var_list: list[object], x: object, separator: Separator, state: dict[str, object]
+) -> object:
+    """A MIPSOL callback: round the incumbent's integers, ask the separator, add its rows with cbLazy.
+    An exception in the separator stops the solve (an unchecked incumbent must never be accepted)."""
+    grb = gp.GRB  # type: ignore[attr-defined]
+
+    def add(m: object, cut: Cut) -> int:
+        expr = gp.LinExpr(list(map(float, cut.coefs)), [var_list[i] for i in cut.index])  # type: ignore[attr-defined]
+        lo, up = cut.lower, cut.upper
+        if np.isfinite(lo) and np.isfinite(up) and lo == up:
+            m.cbLazy(expr == lo)  # type: ignore[attr-defined]
+            return 1
+        added = 0
+        if np.isfinite(up):
+            m.cbLazy(expr <= up)  # type: ignore[attr-defined]
+            added += 1
+        if np.isfinite(lo):
+            m.cbLazy(expr >= lo)  # type: ignore[attr-defined]
+            added += 1
+        return added
+
+    def callback(m: object, where: int) -> None:
+        if where != grb.Callback.MIPSOL or state["error"] is not None:
+            return
+        try:
+            values = round_integers(model, np.asarray(m.cbGetSolution(x), dtype=float))  # type: ignore[attr-defined]
+            state["calls"] = int(state["calls"]) + 1  # type: ignore[call-overload]
+            for cut in separator(values):
+                add(m, cut)
+                state["lazy"] = int(state["lazy"]) + 1  # type: ignore[call-overload]
+        except Exception as exc:
+            state["error"] = _one_line(exc)
+            m.terminate()  # type: ignore[attr-defined]
+
+    return callback
