@@ -12,8 +12,7 @@ import json
 import os
 import sys
 import warnings
-from collections.abc import Callable, Sequence
-from pathlib import Path
+from collections.abc import Sequence
 from typing import Any
 
 from uavbench.errors import UserError
@@ -54,9 +53,7 @@ def _positive_int(text: str) -> int:
 def _add_objective(p: argparse.ArgumentParser) -> None:
     group = p.add_mutually_exclusive_group(required=True)
     group.add_argument("--lambda", dest="lam", type=float, help="P2 scalarisation weight in [0, 1]")
-    group.add_argument(
-        "--weights", type=_weights_arg, metavar="A,B", help="raw weights: A * energy + B * sum of AoI"
-    )
+    group.add_argument("--weights", type=_weights_arg, metavar="A,B", help="raw weights: A * energy + B * sum of AoI")
 
 
 def _load_instance(path: str) -> Any:
@@ -93,7 +90,10 @@ def cmd_import_dat(args: argparse.Namespace) -> int:
 
     instance = import_coefficients(args.t_coef, args.e_coef, name=args.name)
     save(instance, args.output)
-    print(f"wrote {args.output}: {instance.name}, K = {instance.num_sensors} (use --weights 1,1 for the authors' objective)")
+    print(
+        f"wrote {args.output}: {instance.name}, K = {instance.num_sensors} "
+        "(use --weights 1,1 for the authors' objective)"
+    )
     return EXIT_OK
 
 
@@ -102,8 +102,10 @@ def _result_exit(result: Any) -> int:
     if status in ("optimal", "feasible"):
         return EXIT_OK
     if status == "time_limit":
-        gap = "no solution" if result.trips is None else (
-            f"gap {result.gap:.3%}" if result.gap is not None else "gap unknown"
+        gap = (
+            "no solution"
+            if result.trips is None
+            else (f"gap {result.gap:.3%}" if result.gap is not None else "gap unknown")
         )
         print(f"uavbench: time limit of {result.time_limit_s:g} s reached ({gap})", file=sys.stderr)
         return EXIT_TIME_LIMIT
@@ -138,9 +140,8 @@ def _format_result(r: Any) -> str:
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
-    from uavbench.solve import run_solve
-
     from uavbench.formulations.solvers.base import native_stdout_to_stderr
+    from uavbench.solve import run_solve
 
     instance = _load_instance(args.instance)
     with native_stdout_to_stderr():  # keep stdout for the result alone
@@ -243,12 +244,30 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return run_demo(args.sensors, args.seed, args.lam)
 
 
-def _refine_hooks() -> tuple[Callable[[argparse.ArgumentParser], None], Callable[[argparse.Namespace], int]] | None:
-    try:
-        from uavbench import refine_command
-    except ImportError:
-        return None
-    return refine_command.add_arguments, refine_command.run
+#: subcommands that live in modules of their own: name -> (module, help)
+COMMAND_MODULES: dict[str, tuple[str, str]] = {
+    "refine": ("uavbench.refine_command", "refine passes over sensors by successive convex approximation"),
+    "front": ("uavbench.front_command", "build the energy-AoI Pareto front of an instance"),
+    "run": ("uavbench.run_command", "run a benchmark matrix into a results store"),
+    "report": ("uavbench.report_command", "turn a results store into tables, figures and an HTML report"),
+}
+
+
+def _module_commands() -> list[tuple[str, str, object]]:
+    """(name, help, module) for each command module that is present; each exposes
+    ``add_arguments(parser)`` and ``run(args) -> int``."""
+    import importlib
+
+    found: list[tuple[str, str, object]] = []
+    for name, (module_name, help_text) in COMMAND_MODULES.items():
+        try:
+            module = importlib.import_module(module_name)
+        except ModuleNotFoundError as exc:
+            if exc.name == module_name:
+                continue
+            raise
+        found.append((name, help_text, module))
+    return found
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -272,8 +291,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--side", type=float, default=1000.0, help="side of the square area in metres")
     p.add_argument("--speed", default="MR", help="ME, MR, MAX or a speed in m/s (default MR)")
     p.add_argument("--data-mbit", type=_data_arg, default=500.0, help="MBIT for all, or LOW:HIGH uniform")
-    p.add_argument("--hover-power", choices=["table", "model"], default="table",
-                   help="table: 165 W (Table I); model: P(0) = 168.5 W")
+    p.add_argument(
+        "--hover-power",
+        choices=["table", "model"],
+        default="table",
+        help="table: 165 W (Table I); model: P(0) = 168.5 W",
+    )
     p.add_argument("-o", "--output", required=True)
     p.set_defaults(func=cmd_generate)
 
@@ -315,11 +338,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", required=True)
     p.set_defaults(func=cmd_export_mps)
 
-    hooks = _refine_hooks()
-    if hooks is not None:
-        p = sub.add_parser("refine", help="refine passes over sensors by successive convex approximation")
-        hooks[0](p)
-        p.set_defaults(func=hooks[1])
+    for name, help_text, module in _module_commands():
+        p = sub.add_parser(name, help=help_text)
+        module.add_arguments(p)  # type: ignore[attr-defined]
+        p.set_defaults(func=module.run)  # type: ignore[attr-defined]
     return parser
 
 
@@ -327,7 +349,7 @@ def _one_line_warnings() -> None:
     def show(message: Warning | str, category: type[Warning], *args: object, **kwargs: object) -> None:
         print(f"uavbench: warning: {message}", file=sys.stderr)
 
-    warnings.showwarning = show  # type: ignore[assignment]
+    warnings.showwarning = show
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -353,8 +375,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         if os.environ.get("UAVBENCH_DEBUG"):
             raise
         first = str(exc).splitlines()[0] if str(exc) else ""
-        print(f"uavbench: internal error: {type(exc).__name__}: {first} (set UAVBENCH_DEBUG=1 for details)",
-              file=sys.stderr)
+        print(
+            f"uavbench: internal error: {type(exc).__name__}: {first} (set UAVBENCH_DEBUG=1 for details)",
+            file=sys.stderr,
+        )
         return EXIT_SOLVER
 
 

@@ -17,8 +17,10 @@ BASELINES = [("dp-hamiltonian", None), ("hamiltonian", "highs"), ("tsp-mtz", "hi
 
 def run_demo(num_sensors: int = 8, seed: int = 1, lam: float = 0.5) -> int:
     instance = generate(num_sensors, seed=seed)
-    print(f"instance {instance.name}: K = {num_sensors} sensors, uniform in a 1000 m square, depot at the centre, "
-          f"MR speed, lambda = {lam}")
+    print(
+        f"instance {instance.name}: K = {num_sensors} sensors, uniform in a 1000 m square, depot at the centre, "
+        f"MR speed, lambda = {lam}"
+    )
     norm = compute_normalisation(instance, None, None, SolveOptions())
     routes = list(MULTI_ROUTES)
     for name in solver_names():
@@ -26,7 +28,10 @@ def run_demo(num_sensors: int = 8, seed: int = 1, lam: float = 0.5) -> int:
             routes.append(("flow-strong", name))
     routes += BASELINES
     results: list[RunResult] = []
-    header = f"{'formulation':<15} {'solver':<13} {'status':<15} {'objective':>10} {'energy J':>10} {'avg AoI s':>10} {'time s':>8}  trips"
+    header = (
+        f"{'formulation':<15} {'solver':<13} {'status':<15} {'objective':>10} {'energy J':>10} "
+        f"{'avg AoI s':>10} {'time s':>8}  trips"
+    )
     print(header)
     print("-" * len(header))
     for formulation, solver in routes:
@@ -36,16 +41,20 @@ def run_demo(num_sensors: int = 8, seed: int = 1, lam: float = 0.5) -> int:
         energy = "-" if r.energy_j is None else f"{r.energy_j:.1f}"
         aoi = "-" if r.avg_aoi_s is None else f"{r.avg_aoi_s:.2f}"
         trips = "" if r.trips is None else " ".join("-".join(map(str, t)) for t in r.trips)
-        print(f"{formulation:<15} {r.solver:<13} {r.status:<15} {obj:>10} {energy:>10} {aoi:>10} "
-              f"{r.solve_time_s + r.build_time_s:>8.3f}  {trips}")
+        print(
+            f"{formulation:<15} {r.solver:<13} {r.status:<15} {obj:>10} {energy:>10} {aoi:>10} "
+            f"{r.solve_time_s + r.build_time_s:>8.3f}  {trips}"
+        )
         sys.stdout.flush()
     multi = [r for r in results if r.formulation in ("dp", "flow", "flow-strong") and r.status == "optimal"]
     reference = next(r for r in results if r.formulation == "dp")
     bad = [r for r in multi if relative_difference(r.objective or 0.0, reference.objective or 0.0) > 1e-6]
     failed = [r for r in results if r.status not in ("optimal", "feasible")]
     print()
-    print(f"multi-return optimum {reference.objective:.9f} (dynamic program); "
-          f"{len(multi)} exact routes agree: {'yes' if not bad else 'NO'}")
+    print(
+        f"multi-return optimum {reference.objective:.9f} (dynamic program); "
+        f"{len(multi)} exact routes agree: {'yes' if not bad else 'NO'}"
+    )
     for r in bad + failed:
         print(f"  problem: {r.formulation}/{r.solver} {r.status} {r.objective} {r.message}")
     return 0 if not bad and not failed else 4

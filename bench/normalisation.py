@@ -23,8 +23,8 @@ from uavbench.instances.evaluation import Trips, Weights, evaluate
 from uavbench.instances.instance import Instance
 from uavbench.solve import Normalisation
 
-#: up to this K the extremes come from the exact dynamic program (well under a second)
-DP_NORMALISATION_MAX_K = 12
+#: up to this K the extremes come from the exact dynamic program (about 2 s at K = 14)
+DP_NORMALISATION_MAX_K = 14
 ENERGY = Weights(1.0, 0.0)
 AOI = Weights(0.0, 1.0)
 
@@ -38,12 +38,22 @@ def _lexicographic_milp(
     coefs = {"energy": built.energy_coefs, "aoi": built.aoi_coefs}
     second = "aoi" if first == "energy" else "energy"
     stage1 = adapter.solve(built.model.with_objective(coefs[first]), options)
+    if stage1.status == Status.TIME_LIMIT:
+        raise UserError(
+            f"normalisation (the exact lexicographic extremes) hit the time limit while minimising {first} "
+            f"with {formulation.info.name}/{adapter.name}: raise --time-limit, or use --weights"
+        )
     if stage1.status != Status.OPTIMAL or stage1.objective is None:
         raise UserError(f"normalisation failed: minimising {first} ended '{stage1.status.value}' {stage1.message}")
     best = stage1.objective
     nz = np.nonzero(coefs[first])[0]
     cap = Cut(tuple(int(i) for i in nz), tuple(float(v) for v in coefs[first][nz]), upper=best * (1 + 1e-9) + 1e-9)
     stage2 = adapter.solve(built.model.with_rows([cap]).with_objective(coefs[second]), options)
+    if stage2.status == Status.TIME_LIMIT:
+        raise UserError(
+            f"normalisation (the exact lexicographic extremes) hit the time limit while minimising {second} "
+            f"at the best {first} with {formulation.info.name}/{adapter.name}: raise --time-limit, or use --weights"
+        )
     if stage2.status != Status.OPTIMAL or stage2.x is None:
         raise UserError(f"normalisation failed: minimising {second} at best {first} ended '{stage2.status.value}'")
     return built.decode(stage2.x)
@@ -53,7 +63,7 @@ def compute_normalisation(
     instance: Instance, formulation: Formulation | None, adapter: SolverAdapter | None, options: SolveOptions
 ) -> Normalisation:
     """Exact extremes: by dynamic programming for small K, else by two lexicographic MILP solves each
-    (with the requested formulation if it is a multi-return MILP, otherwise ``flow-strong``)."""
+    (with the requested formulation if it is a multi-return MILP, otherwise ``position``)."""
     start = time.perf_counter()
     if instance.num_sensors <= DP_NORMALISATION_MAX_K:
         a_trips = solve_dp(instance, AOI, ENERGY, "multi")
@@ -67,7 +77,7 @@ def compute_normalisation(
             )
         milp = formulation
         if not (isinstance(milp, MilpFormulation) and milp.info.mode == "multi" and not milp.info.energy_only):
-            milp = get_formulation("flow-strong")
+            milp = get_formulation("position")
         assert isinstance(milp, MilpFormulation)
         a_trips = _lexicographic_milp(instance, milp, adapter, "aoi", options)
         e_trips = _lexicographic_milp(instance, milp, adapter, "energy", options)

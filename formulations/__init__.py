@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+from typing import TypeAlias
 
 from uavbench.formulations.base import (
     DecompositionFormulation,
@@ -12,12 +13,13 @@ from uavbench.formulations.base import (
     MilpFormulation,
 )
 
-Formulation = MilpFormulation | DirectFormulation | DecompositionFormulation
+Formulation: TypeAlias = MilpFormulation | DirectFormulation | DecompositionFormulation
 
 #: name -> "module:class"; modules are imported on first use
 FORMULATION_PATHS: dict[str, str] = {
     "flow": "uavbench.formulations.flow:FlowFormulation",
     "flow-strong": "uavbench.formulations.flow:StrongFlowFormulation",
+    "position": "uavbench.formulations.position:PositionFormulation",
     "hamiltonian": "uavbench.formulations.flow:HamiltonianFormulation",
     "tsp-mtz": "uavbench.formulations.tsp_mtz:TspMtzFormulation",
     "star": "uavbench.formulations.star:StarFormulation",

@@ -12,6 +12,7 @@ baseline). Results of routes with the same mode, optimised objective and instanc
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -45,7 +46,7 @@ class BuiltModel:
     """A model plus how to read it: trips from a solution, and the two objective parts as vectors."""
 
     model: LinearModel
-    trips_from_solution: object  # Callable[[np.ndarray], Trips]
+    trips_from_solution: Callable[[np.ndarray], Trips]
     #: per-variable coefficients of energy (J) and of the AoI sum (s), so that the model's cost is
     #: weights.energy * energy_coefs + weights.aoi_sum * aoi_coefs; None when not expressible
     energy_coefs: np.ndarray
@@ -53,7 +54,7 @@ class BuiltModel:
     separator: Separator | None = None
 
     def decode(self, x: np.ndarray) -> Trips:
-        return self.trips_from_solution(x)  # type: ignore[operator, no-any-return]
+        return self.trips_from_solution(x)
 
 
 @dataclass

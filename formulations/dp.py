@@ -59,9 +59,7 @@ def _take(a: np.ndarray, idx: np.ndarray, axis: int) -> np.ndarray:
 
 
 class _Solver:
-    def __init__(
-        self, instance: Instance, primary: Weights, secondary: Weights | None, deadline: float | None
-    ) -> None:
+    def __init__(self, instance: Instance, primary: Weights, secondary: Weights | None, deadline: float | None) -> None:
         self.k = instance.num_sensors
         self.deadline = deadline
         e, t = instance.energy_j, instance.time_s
@@ -84,9 +82,7 @@ class _Solver:
         parent = np.full((n_masks, k), -1, dtype=np.int8 if k < 127 else np.int16)
         for lvl, w in enumerate(self.weights):
             best[lvl][1 << np.arange(k), np.arange(k)] = w.energy * self.e_out
-        arc_cost = [
-            [w.energy * self.e_ss + w.aoi_sum * pos * self.t_ss for pos in range(k + 1)] for w in self.weights
-        ]
+        arc_cost = [[w.energy * self.e_ss + w.aoi_sum * pos * self.t_ss for pos in range(k + 1)] for w in self.weights]
         popcount = np.array([bin(m).count("1") for m in range(n_masks)], dtype=np.int64)
         bits = 1 << np.arange(k)
         for mask in range(1, n_masks):
@@ -140,7 +136,11 @@ class _Solver:
             low = mask & -mask
             rest = mask ^ low
             positions = [b for b in range(k) if rest >> b & 1]
-            subs = sub_tables[len(positions)] @ (1 << np.array(positions, dtype=np.int64)) if positions else np.zeros(1, dtype=np.int64)
+            subs = (
+                sub_tables[len(positions)] @ (1 << np.array(positions, dtype=np.int64))
+                if positions
+                else np.zeros(1, dtype=np.int64)
+            )
             trips = low | subs
             others = mask ^ trips
             p = trip_cost[0][trips] + opt[0][others]

@@ -52,9 +52,7 @@ def build_flow(instance: Instance, weights: Weights, *, strong: bool, single_tri
     for i, j in arcs:
         # (P1.5) y_0i = 0 is a row in the paper's model; the strong model fixes it as a bound.
         upper = 0.0 if (strong and i == 0) else float(k)
-        y[i, j] = b.add_var(
-            f"y_{i}_{j}", 0.0, upper, cost=weights.aoi_sum * t_mat[i, j], implied_integer=True
-        )
+        y[i, j] = b.add_var(f"y_{i}_{j}", 0.0, upper, cost=weights.aoi_sum * t_mat[i, j], implied_integer=True)
 
     depot_out = [(x[0, j], 1.0) for j in sensors]
     depot_in = [(x[i, 0], 1.0) for i in sensors]
@@ -105,9 +103,7 @@ def build_flow(instance: Instance, weights: Weights, *, strong: bool, single_tri
 class FlowFormulation(MilpFormulation):
     """P1 exactly as the paper writes it: all seven constraint groups, nothing added."""
 
-    info = FormulationInfo(
-        "flow", "milp", "multi", False, "the paper's flow MILP (P1/P3), exactly as written"
-    )
+    info = FormulationInfo("flow", "milp", "multi", False, "the paper's flow MILP (P1/P3), exactly as written")
 
     def build(self, instance: Instance, weights: Weights) -> BuiltModel:
         return build_flow(instance, weights, strong=False, single_trip=False, name=self.info.name)

@@ -88,7 +88,9 @@ class LinearModel:
         cuts = list(cuts)
         if not cuts:
             return self
-        data, rows, cols = [], [], []
+        data: list[float] = []
+        rows: list[int] = []
+        cols: list[int] = []
         for r, cut in enumerate(cuts):
             rows.extend([r] * len(cut.index))
             cols.extend(cut.index)

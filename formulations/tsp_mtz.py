@@ -25,7 +25,12 @@ class TspMtzFormulation(MilpFormulation):
         sensors = range(1, k + 1)
         e_mat = instance.energy_j
         b = ModelBuilder(self.info.name)
-        x = {(i, j): b.add_var(f"x_{i}_{j}", 0, 1, integer=True, cost=e_mat[i, j]) for i in nodes for j in nodes if i != j}
+        x = {
+            (i, j): b.add_var(f"x_{i}_{j}", 0, 1, integer=True, cost=e_mat[i, j])
+            for i in nodes
+            for j in nodes
+            if i != j
+        }
         u = {i: b.add_var(f"u_{i}", 1.0, float(k), integer=True) for i in sensors}
         b.add_row([(x[0, j], 1.0) for j in sensors], 1.0, 1.0, "one_departure")
         b.add_row([(x[i, 0], 1.0) for i in sensors], 1.0, 1.0, "one_return")

@@ -98,7 +98,7 @@ def evaluate(instance: Instance, trips: Sequence[Sequence[int]]) -> Evaluation:
     aoi = np.zeros(instance.num_sensors)
     for trip in clean:
         stops = [0, *trip, 0]
-        for a, b in zip(stops[:-1], stops[1:]):
+        for a, b in zip(stops[:-1], stops[1:], strict=True):
             energy += float(e_mat[a, b])
         age = 0.0
         for pos in range(len(trip) - 1, -1, -1):

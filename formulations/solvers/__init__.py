@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import importlib
 
+from uavbench.formulations.model import LinearModel, Separator
 from uavbench.formulations.solvers.base import (
     Availability,
     Capability,
@@ -27,10 +28,12 @@ SOLVER_PATHS: dict[str, str] = {
     "cpsat": "uavbench.formulations.solvers.cpsat:CpSatAdapter",
     "gurobi": "uavbench.formulations.solvers.gurobi:GurobiAdapter",
     "pyomo-highs": "uavbench.formulations.solvers.pyomo_highs:PyomoHighsAdapter",
+    "clarabel": "uavbench.formulations.solvers.clarabel:ClarabelAdapter",
+    "osqp": "uavbench.formulations.solvers.osqp:OsqpAdapter",
 }
 
 #: solvers the default test run requires (all others are tested when available)
-REQUIRED_SOLVERS = ("highs", "scip", "mathopt-scip", "cbc", "cpsat", "pyomo-highs")
+REQUIRED_SOLVERS = ("highs", "scip", "mathopt-scip", "cbc", "cpsat", "pyomo-highs", "clarabel", "osqp")
 
 
 class UnknownSolver(KeyError):
@@ -68,7 +71,7 @@ class _Missing(SolverAdapter):
     def _import(self) -> object:
         raise SolverUnavailable(self._reason)
 
-    def solve(self, model, options, separator=None):  # type: ignore[no-untyped-def]
+    def solve(self, model: LinearModel, options: SolveOptions, separator: Separator | None = None) -> SolverResult:
         raise SolverUnavailable(self._reason)
 
 

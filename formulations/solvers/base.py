@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import enum
 import importlib.metadata
+import math
 import time
 from abc import ABC, abstractmethod
 from collections.abc import Iterator
@@ -31,6 +32,7 @@ class Capability(str, enum.Enum):
     THREADS = "threads"
     TIME_LIMIT = "time_limit"
     GAP_TOLERANCE = "gap_tolerance"
+    BENDERS_FRAMEWORK = "benders_framework"  # the solver's own Benders decomposition (solve_benders)
 
 
 class Status(str, enum.Enum):
@@ -62,6 +64,9 @@ class SolveOptions:
     mip_abs_gap: float = 1e-9
     verbose: bool = False
     mip_start: np.ndarray | None = None
+    #: decomposition methods only: the adapter (by name) that solves their LP subproblems through
+    #: :meth:`SolverAdapter.solve_lp`; None lets the method choose (Benders: its closed form)
+    subproblem_solver: str | None = None
 
 
 @dataclass
@@ -87,6 +92,66 @@ class SolverResult:
         if self.objective is None or self.bound is None:
             return None
         return abs(self.objective - self.bound) / max(abs(self.objective), 1e-10)
+
+
+@dataclass
+class LPResult:
+    """The answer of :meth:`SolverAdapter.solve_lp` for ``min c x  s.t.  L <= A x <= U,  l <= x <= u``.
+
+    Sign conventions (the same for every adapter, whatever the solver's own):
+
+    * Duals: ``row_duals`` y and ``col_duals`` z satisfy ``c = A^T y + z``; ``y_i > 0`` prices the
+      lower side of row i, ``y_i < 0`` its upper side (likewise z for the column bounds). The dual
+      objective is ``sum L y+ + U y- + l z+ + u z-`` (see :func:`dual_objective`).
+    * Infeasibility: ``farkas_rows`` y and ``farkas_cols`` z with ``A^T y + z = 0`` and
+      ``sum L y+ + U y- + l z+ + u z- > 0`` (see :func:`farkas_value`), which no feasible x allows.
+      ``farkas_cols`` may be None; then it is ``-A^T y``.
+
+    The values are the solver's, unpolished: an interior-point or first-order solver returns them only
+    to its tolerances, and the caller decides what to do with inexact ones.
+    """
+
+    status: Status
+    x: np.ndarray | None = None
+    objective: float | None = None
+    row_duals: np.ndarray | None = None
+    col_duals: np.ndarray | None = None
+    farkas_rows: np.ndarray | None = None
+    farkas_cols: np.ndarray | None = None
+    solve_time_s: float = 0.0
+    build_time_s: float = 0.0
+    message: str = ""
+    iterations: int | None = None
+    extra: dict[str, object] = field(default_factory=dict)
+
+
+def _side_sum(lower: np.ndarray, upper: np.ndarray, mult: np.ndarray) -> float:
+    """sum lower * mult+ + upper * mult- with 0 * inf = 0 and a price on an infinite side = -inf."""
+    pos, neg = np.maximum(mult, 0.0), np.minimum(mult, 0.0)
+    total = 0.0
+    for side, m in ((lower, pos), (upper, neg)):
+        used = m != 0.0
+        if np.any(~np.isfinite(side[used])):
+            return -math.inf
+        total += float(np.dot(side[used], m[used]))
+    return total
+
+
+def dual_objective(model: LinearModel, row_duals: np.ndarray, col_duals: np.ndarray) -> float:
+    """The dual objective of (y, z) in the conventions of :class:`LPResult` (plus the constant)."""
+    return (
+        _side_sum(model.row_lower, model.row_upper, np.asarray(row_duals, dtype=float))
+        + _side_sum(model.lb, model.ub, np.asarray(col_duals, dtype=float))
+        + model.objective_constant
+    )
+
+
+def farkas_value(model: LinearModel, rows: np.ndarray, cols: np.ndarray | None = None) -> float:
+    """The certificate's value ``sum L y+ + U y- + l z+ + u z-`` (> 0 proves infeasibility); with
+    ``cols`` None the column part is ``-A^T y``."""
+    rows = np.asarray(rows, dtype=float)
+    z = -(model.matrix.T @ rows) if cols is None else np.asarray(cols, dtype=float)
+    return _side_sum(model.row_lower, model.row_upper, rows) + _side_sum(model.lb, model.ub, z)
 
 
 class SolverAdapter(ABC):
@@ -121,7 +186,9 @@ class SolverAdapter(ABC):
         if Capability.CONTINUOUS not in caps:
             free = ~model.is_integer & ~model.implied_integer
             if free.any():
-                return f"{self.name} takes only integer variables; '{model.var_names[int(np.argmax(free))]}' is continuous"
+                return (
+                    f"{self.name} takes only integer variables; '{model.var_names[int(np.argmax(free))]}' is continuous"
+                )
         if Capability.FRACTIONAL_ROWS not in caps:
             data = model.matrix.data
             bounds = np.concatenate([model.row_lower, model.row_upper, model.lb, model.ub])
@@ -137,6 +204,16 @@ class SolverAdapter(ABC):
     @abstractmethod
     def solve(self, model: LinearModel, options: SolveOptions, separator: Separator | None = None) -> SolverResult:
         """Solve the model; with a separator, reject incumbents by its lazy rows."""
+
+    def solve_lp(self, model: LinearModel, options: SolveOptions) -> LPResult:
+        """Solve a continuous model and return duals, or a Farkas certificate if it is infeasible
+        (conventions in :class:`LPResult`). Adapters with :attr:`Capability.LP_DUALS` override it."""
+        return LPResult(Status.NOT_APPLICABLE, message=f"{self.name} gives no LP duals through this suite")
+
+    def solve_benders(self, problem: object, options: SolveOptions) -> SolverResult:
+        """Solve a :class:`~uavbench.formulations.solvers.scip_benders.BendersProblem` with the solver's
+        own Benders framework. Adapters with :attr:`Capability.BENDERS_FRAMEWORK` override it."""
+        return SolverResult(Status.NOT_APPLICABLE, message=f"{self.name} has no Benders framework of its own")
 
 
 @contextmanager

@@ -5,16 +5,23 @@ CBC is run on it as a subprocess in a temporary directory that is always removed
 read back from CBC's solution file (values) and its log (status, best bound, node count).
 
 Why not ``pulp.PULP_CBC_CMD``: PuLP exposes neither CBC's best bound nor its node count, after a time
-limit its ``value(objective)`` can be a meaningless number with status "Not Solved", it cannot set
-CBC's wall-clock time mode, and ``PULP_CBC_CMD`` is deprecated (to be removed in PuLP 4.0). Only the
-binary's location is taken from PuLP.
+limit its ``value(objective)`` can be a meaningless number with status "Not Solved", it needs a PuLP
+model built variable by variable, and ``PULP_CBC_CMD`` is deprecated (to be removed in PuLP 4.0).
+Only the binary's location is taken from PuLP.
 
-CBC options used: ``-sec`` with ``-timeMode elapsed`` (wall-clock, not CPU, seconds), ``-threads``,
-``-ratio`` (relative gap), ``-allow`` (absolute gap), ``-mips`` (MIP start, a solution file).
+CBC options used: ``-sec`` with ``-timeMode elapsed`` (wall-clock, not CPU, seconds), ``-ratio``
+(relative gap), ``-allow`` (absolute gap), ``-mips`` (MIP start, a solution file), and ``-threads N``
+only for N >= 2: ``-threads 1`` runs CBC's parallel tree search with one worker thread (another
+search: 1313 nodes and 3.2 s against 3458 nodes and 2.6 s serial on the K = 8 reference flow model),
+while without the option CBC's serial code runs.
 
-Bounds: CBC prints a ``Lower bound`` line only when it stops early (time limit, gap); after a
-completed search it prints none, so the bound then is the objective (the search proved it, up to
-the ratio/absolute gap and CBC's cutoff increment on integral objectives).
+Bounds: CBC prints a ``Lower bound`` line (3 decimals) only when it stops early (time limit, gap);
+after a completed search it prints none, so the bound then is the objective (the search proved it, up
+to the ratio/absolute gap and CBC's cutoff increment on integral objectives).
+
+Values: CBC's solution file has 8 significant digits. Integer variables are rounded, implied-integer
+ones too when within 1e-6 of an integer; the objective is recomputed from the point (plus the
+constant), so on the routing models it is exact. Other continuous values carry about 1e-8 relative.
 """
 
 from __future__ import annotations
@@ -23,6 +30,7 @@ import os
 import re
 import shutil
 import subprocess
+import sys
 import tempfile
 from pathlib import Path
 
@@ -202,6 +210,18 @@ def parse_log(log: str) -> dict[str, object]:
     return facts
 
 
+def _tidy(model: LinearModel, values: np.ndarray) -> np.ndarray:
+    """Integer variables rounded; implied-integer ones too when within 1e-6 of an integer.
+
+    CBC's solution file has 8 significant digits, so a flow of 13 may read 12.999999985; the model
+    guarantees such variables are integral at every feasible point with integral integers.
+    """
+    x = round_integers(model, values)
+    near = model.implied_integer & (np.abs(x - np.round(x)) <= 1e-6)
+    x[near] = np.round(x[near])
+    return x
+
+
 class CbcAdapter(SolverAdapter):
     name = "cbc"
     package = "pulp"
@@ -246,7 +266,10 @@ class CbcAdapter(SolverAdapter):
                 args = [binary, mps]
                 if options.time_limit_s is not None:
                     args += ["-sec", _num(max(float(options.time_limit_s), 0.0)), "-timeMode", "elapsed"]
-                args += ["-threads", str(int(options.threads))]
+                if int(options.threads) > 1:
+                    # "-threads 1" would run CBC's parallel tree search with one worker thread (a
+                    # different, here slower, search); without the option CBC's serial code runs
+                    args += ["-threads", str(int(options.threads))]
                 args += ["-ratio", _num(options.mip_rel_gap), "-allow", _num(options.mip_abs_gap)]
                 if options.mip_start is not None:
                     start = os.path.join(tmp, "start.sol")
@@ -260,15 +283,14 @@ class CbcAdapter(SolverAdapter):
                 )
             log = proc.stdout + proc.stderr
             if options.verbose:
-                print(log)
-            return self._result(model, options, log, proc.returncode, sol, build[0], run[0])
+                print(log, file=sys.stderr)
+            return self._result(model, log, proc.returncode, sol, build[0], run[0])
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
 
     def _result(
         self,
         model: LinearModel,
-        options: SolveOptions,
         log: str,
         returncode: int,
         sol: str,
@@ -287,7 +309,8 @@ class CbcAdapter(SolverAdapter):
         head, values = read_solution(model, sol)
         word = head.split()[0] if head else ""
         is_mip = bool(model.is_integer.any())
-        nodes = facts.get("nodes") if is_mip else 0
+        parsed_nodes = facts.get("nodes")
+        nodes = (parsed_nodes if isinstance(parsed_nodes, int) else None) if is_mip else 0
         message = result or head
 
         if word in ("Infeasible", "Integer") or "infeasible" in result.lower():
@@ -297,11 +320,14 @@ class CbcAdapter(SolverAdapter):
 
         # Does the solution file hold a point? After a time limit without an incumbent CBC writes
         # "Stopped on time (no integer solution - continuous used)" and the LP point: no solution.
-        x: np.ndarray | None = round_integers(model, values) if is_mip else values
+        x: np.ndarray | None = _tidy(model, values)
         if word != "Optimal" and ("no integer solution" in head or "No feasible solution" in log):
             x = None
-        if x is not None and word != "Optimal" and model.max_violation(x) > _FEAS_TOL:
-            x = None  # never hand out an infeasible point as a solution
+        if x is not None:
+            violation = model.max_violation(x)
+            extra["max_violation"] = violation
+            if word != "Optimal" and violation > _FEAS_TOL:
+                x = None  # never hand out an infeasible point as a solution
         objective = model.objective_value(x) if x is not None else None
 
         if word == "Optimal":
@@ -312,9 +338,7 @@ class CbcAdapter(SolverAdapter):
             return SolverResult(Status.ERROR, message=f"unexpected CBC outcome: {head} / {result}", **base)
 
         bound = self._bound(facts, objective, model.objective_constant, status)
-        return SolverResult(
-            status=status, x=x, objective=objective, bound=bound, nodes=nodes, message=message, **base
-        )
+        return SolverResult(status=status, x=x, objective=objective, bound=bound, nodes=nodes, message=message, **base)
 
     @staticmethod
     def _bound(facts: dict[str, object], objective: float | None, constant: float, status: Status) -> float | None:

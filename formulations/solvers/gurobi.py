@@ -1,16 +1,18 @@
 """Gurobi through gurobipy's matrix API: one MVar over the columns, rows added from the CSR matrix.
 
-Optional: the suite never needs Gurobi. The pip wheel carries a size-limited licence (2000 variables,
-2000 linear rows); a model above it is refused up front by :meth:`GurobiAdapter.can_solve` and by
-:meth:`GurobiAdapter.solve` with one clear message, never with a crash. Lazy constraints run through a
-MIPSOL callback with ``cbLazy``; the incumbent's integer variables are rounded before the separator
-sees them (Gurobi hands over values up to ~1e-6 away from 0/1).
+Optional: the suite never needs Gurobi. The pip wheel carries a size-limited licence (2000
+variables, 2000 linear rows); a model above it is refused up front by
+:meth:`GurobiAdapter.can_solve` and by :meth:`GurobiAdapter.solve` with one clear message, never
+with a crash. Lazy constraints run through a MIPSOL callback with ``cbLazy``; the incumbent's
+integer variables are rounded before the separator sees them (Gurobi hands over values up to
+~1e-6 away from 0/1).
 """
 
 from __future__ import annotations
 
-import numpy as np
+from typing import Any
 
+import numpy as np
 from uavbench.formulations.model import Cut, LinearModel, Separator
 from uavbench.formulations.solvers.base import (
     Availability,
@@ -49,7 +51,9 @@ def _row_split(model: LinearModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     index = np.concatenate([idx_eq, idx_le, idx_ge])
     sense = np.array(["="] * len(idx_eq) + ["<"] * len(idx_le) + [">"] * len(idx_ge), dtype="<U1")
     rhs = np.concatenate([lo[idx_eq], up[idx_le], lo[idx_ge]])
-    order = np.argsort(index, kind="stable")  # keep the model's row order (a ranged row's two halves adjacent)
+    order = np.argsort(
+        index, kind="stable"
+    )  # keep the model's row order (a ranged row's two halves adjacent)
     return index[order], sense[order], rhs[order]
 
 
@@ -59,7 +63,8 @@ def _num_gurobi_rows(model: LinearModel) -> int:
 
 def _licence_message(num_vars: int, num_rows: int) -> str:
     return (
-        f"gurobi: the size-limited licence refuses this model ({num_vars} variables, {num_rows} rows; "
+        "gurobi: the size-limited licence refuses this model "
+        f"({num_vars} variables, {num_rows} rows; "
         f"limit {SIZE_LIMIT_VARS} variables, {SIZE_LIMIT_ROWS} rows)"
     )
 
@@ -82,19 +87,19 @@ class GurobiAdapter(SolverAdapter):
     )
 
     def __init__(self) -> None:
-        self._env: object | None = None
+        self._env: Any = None
 
     # ------------------------------------------------------------------ availability and licence
-    def _import(self) -> object:
+    def _import(self) -> Any:
         import gurobipy
 
         return gurobipy
 
-    def _environment(self) -> object:
+    def _environment(self) -> Any:
         """One silent environment per adapter (starting it checks the licence)."""
         if self._env is None:
             gp = self._import()
-            env = gp.Env(empty=True)  # type: ignore[attr-defined]
+            env = gp.Env(empty=True)
             env.setParam("OutputFlag", 0)  # silences the licence banner too
             env.start()
             self._env = env
@@ -104,7 +109,7 @@ class GurobiAdapter(SolverAdapter):
         """Importable and licensed: a tiny model must optimise. Never raises."""
         try:
             gp = self._import()
-            model = gp.Model(env=self._environment())  # type: ignore[attr-defined]
+            model = gp.Model(env=self._environment())
             model.addVar(lb=0.0, ub=1.0, obj=1.0)
             model.optimize()
             model.dispose()
@@ -117,12 +122,12 @@ class GurobiAdapter(SolverAdapter):
         global _LICENCE_LIMITED
         if _LICENCE_LIMITED is None:
             gp = self._import()
-            model = gp.Model(env=self._environment())  # type: ignore[attr-defined]
+            model = gp.Model(env=self._environment())
             try:
                 model.addMVar(SIZE_LIMIT_VARS + 1)
                 model.optimize()
                 _LICENCE_LIMITED = False
-            except gp.GurobiError as exc:  # type: ignore[attr-defined]
+            except gp.GurobiError as exc:
                 if exc.errno != _SIZE_LIMIT_ERRNO:
                     raise
                 _LICENCE_LIMITED = True
@@ -135,7 +140,7 @@ class GurobiAdapter(SolverAdapter):
         if reason is not None:
             return reason
         if lazy and not model.is_integer.any():
-            return "gurobi calls lazy-constraint callbacks only on MIPs; this model has no integer variable"
+            return "gurobi calls lazy-constraint callbacks only on MIPs; no variable is integer"
         rows = _num_gurobi_rows(model)
         if model.num_vars > SIZE_LIMIT_VARS or rows > SIZE_LIMIT_ROWS:
             try:
@@ -147,10 +152,10 @@ class GurobiAdapter(SolverAdapter):
         return None
 
     # ------------------------------------------------------------------ build and solve
-    def _build(self, model: LinearModel, options: SolveOptions) -> tuple[object, object]:
+    def _build(self, model: LinearModel, options: SolveOptions) -> tuple[Any, Any]:
         gp = self._import()
-        grb = gp.GRB  # type: ignore[attr-defined]
-        m = gp.Model(model.name or "model", env=self._environment())  # type: ignore[attr-defined]
+        grb = gp.GRB
+        m = gp.Model(model.name or "model", env=self._environment())
         m.Params.OutputFlag = 1 if options.verbose else 0
         m.Params.Threads = int(options.threads)
         if options.time_limit_s is not None:
@@ -161,7 +166,9 @@ class GurobiAdapter(SolverAdapter):
         lb = np.where(np.isneginf(model.lb), -big, model.lb)
         ub = np.where(np.isposinf(model.ub), big, model.ub)
         vtype = np.where(model.is_integer, grb.INTEGER, grb.CONTINUOUS)
-        x = m.addMVar(model.num_vars, lb=lb, ub=ub, obj=np.asarray(model.objective, dtype=float), vtype=vtype)
+        x = m.addMVar(
+            model.num_vars, lb=lb, ub=ub, obj=np.asarray(model.objective, dtype=float), vtype=vtype
+        )
         m.ObjCon = float(model.objective_constant)
         m.ModelSense = grb.MINIMIZE
         index, sense, rhs = _row_split(model)
@@ -173,27 +180,36 @@ class GurobiAdapter(SolverAdapter):
         m.update()  # gurobipy adds lazily: make the build time include the real model load
         return m, x
 
-    def solve(self, model: LinearModel, options: SolveOptions, separator: Separator | None = None) -> SolverResult:
+    def solve(
+        self, model: LinearModel, options: SolveOptions, separator: Separator | None = None
+    ) -> SolverResult:
         try:
             return self._solve(model, options, separator)
         except Exception as exc:  # never escapes: one line, status ERROR
             gp = _gurobipy_or_none()
-            if gp is not None and isinstance(exc, gp.GurobiError) and exc.errno == _SIZE_LIMIT_ERRNO:
+            if (
+                gp is not None
+                and isinstance(exc, gp.GurobiError)
+                and exc.errno == _SIZE_LIMIT_ERRNO
+            ):
                 return SolverResult(
-                    Status.NOT_APPLICABLE, message=_licence_message(model.num_vars, _num_gurobi_rows(model))
+                    Status.NOT_APPLICABLE,
+                    message=_licence_message(model.num_vars, _num_gurobi_rows(model)),
                 )
             return SolverResult(Status.ERROR, message=f"gurobi: {_one_line(exc)}")
 
-    def _solve(self, model: LinearModel, options: SolveOptions, separator: Separator | None) -> SolverResult:
+    def _solve(
+        self, model: LinearModel, options: SolveOptions, separator: Separator | None
+    ) -> SolverResult:
         reason = self.can_solve(model, lazy=separator is not None)
         if reason is not None:
             return SolverResult(Status.NOT_APPLICABLE, message=reason)
         gp = self._import()
-        grb = gp.GRB  # type: ignore[attr-defined]
+        grb = gp.GRB
         with stopwatch() as build:
             m, x = self._build(model, options)
         try:
-            state: dict[str, object] = {"lazy": 0, "calls": 0, "error": None}
+            state: dict[str, Any] = {"lazy": 0, "calls": 0, "error": None}
             callback = None
             if separator is not None:
                 m.Params.LazyConstraints = 1
@@ -202,17 +218,25 @@ class GurobiAdapter(SolverAdapter):
                 m.optimize(callback)
                 if m.Status == grb.INF_OR_UNBD and state["error"] is None:
                     m.Params.DualReductions = 0  # tell infeasible from unbounded
+                    if options.time_limit_s is not None:  # within the one time limit
+                        m.Params.TimeLimit = max(0.0, float(options.time_limit_s) - m.Runtime)
                     m.optimize(callback)
             return self._result(model, m, x, state, build[0], run[0])
         finally:
             m.dispose()
 
     def _result(
-        self, model: LinearModel, m: object, x: object, state: dict[str, object], build_s: float, run_s: float
+        self,
+        model: LinearModel,
+        m: Any,
+        x: Any,
+        state: dict[str, Any],
+        build_s: float,
+        run_s: float,
     ) -> SolverResult:
         gp = self._import()
-        grb = gp.GRB  # type: ignore[attr-defined]
-        code = int(m.Status)  # type: ignore[attr-defined]
+        grb = gp.GRB
+        code = int(m.Status)
         names = {getattr(grb.Status, k): k for k in dir(grb.Status) if k.isupper()}
         is_mip = bool(model.is_integer.any())
         status = {
@@ -225,17 +249,17 @@ class GurobiAdapter(SolverAdapter):
         message = names.get(code, str(code)).lower()
         if state["error"] is not None:
             status, message = Status.ERROR, f"gurobi: the separator raised {state['error']}"
-        sol_count = int(m.SolCount)  # type: ignore[attr-defined]
+        sol_count = int(m.SolCount)
         xv = objective = None
         if sol_count > 0 and status not in (Status.INFEASIBLE, Status.UNBOUNDED):
-            xv = np.array(x.X, dtype=float)  # type: ignore[attr-defined]
-            objective = float(m.ObjVal)  # type: ignore[attr-defined]
+            xv = np.array(x.X, dtype=float)
+            objective = float(m.ObjVal)
         if status == Status.OPTIMAL and xv is None:
             status, message = Status.ERROR, "gurobi: OPTIMAL without a solution"
         bound = None
         if is_mip:
             try:
-                bound = float(m.ObjBound)  # type: ignore[attr-defined]  (includes ObjCon)
+                bound = float(m.ObjBound)  # includes ObjCon
             except Exception:  # not available (e.g. infeasible at presolve)
                 bound = None
         elif status == Status.OPTIMAL:
@@ -247,22 +271,22 @@ class GurobiAdapter(SolverAdapter):
             x=xv,
             objective=objective,
             bound=bound,
-            nodes=int(m.NodeCount) if is_mip else 0,  # type: ignore[attr-defined]
+            nodes=int(m.NodeCount) if is_mip else 0,
             solve_time_s=run_s,
             build_time_s=build_s,
             message=message,
-            lazy_rows_added=int(state["lazy"]),  # type: ignore[call-overload]
+            lazy_rows_added=int(state["lazy"]),
             extra={
                 "gurobi_status": code,
-                "gurobi_runtime_s": float(m.Runtime),  # type: ignore[attr-defined]
-                "simplex_iterations": int(m.IterCount),  # type: ignore[attr-defined]
-                "separator_calls": int(state["calls"]),  # type: ignore[call-overload]
+                "gurobi_runtime_s": float(m.Runtime),
+                "simplex_iterations": int(m.IterCount),
+                "separator_calls": int(state["calls"]),
                 "solutions": sol_count,
             },
         )
 
 
-def _gurobipy_or_none() -> object | None:
+def _gurobipy_or_none() -> Any | None:
     try:
         import gurobipy
 
@@ -272,38 +296,44 @@ def _gurobipy_or_none() -> object | None:
 
 
 def _lazy_callback(
-    gp: object, model: LinearModel, var_list: list[object], x: object, separator: Separator, state: dict[str, object]
-) -> object:
-    """A MIPSOL callback: round the incumbent's integers, ask the separator, add its rows with cbLazy.
-    An exception in the separator stops the solve (an unchecked incumbent must never be accepted)."""
-    grb = gp.GRB  # type: ignore[attr-defined]
+    gp: Any,
+    model: LinearModel,
+    var_list: list[Any],
+    x: Any,
+    separator: Separator,
+    state: dict[str, Any],
+) -> Any:
+    """A MIPSOL callback: round the incumbent's integers, ask the separator, add its rows with
+    cbLazy. An exception in the separator stops the solve (an unchecked incumbent must never be
+    accepted)."""
+    grb = gp.GRB
 
-    def add(m: object, cut: Cut) -> int:
-        expr = gp.LinExpr(list(map(float, cut.coefs)), [var_list[i] for i in cut.index])  # type: ignore[attr-defined]
+    def add(m: Any, cut: Cut) -> int:
+        expr = gp.LinExpr(list(map(float, cut.coefs)), [var_list[i] for i in cut.index])
         lo, up = cut.lower, cut.upper
         if np.isfinite(lo) and np.isfinite(up) and lo == up:
-            m.cbLazy(expr == lo)  # type: ignore[attr-defined]
+            m.cbLazy(expr == lo)
             return 1
         added = 0
         if np.isfinite(up):
-            m.cbLazy(expr <= up)  # type: ignore[attr-defined]
+            m.cbLazy(expr <= up)
             added += 1
         if np.isfinite(lo):
-            m.cbLazy(expr >= lo)  # type: ignore[attr-defined]
+            m.cbLazy(expr >= lo)
             added += 1
         return added
 
-    def callback(m: object, where: int) -> None:
+    def callback(m: Any, where: int) -> None:
         if where != grb.Callback.MIPSOL or state["error"] is not None:
             return
         try:
-            values = round_integers(model, np.asarray(m.cbGetSolution(x), dtype=float))  # type: ignore[attr-defined]
-            state["calls"] = int(state["calls"]) + 1  # type: ignore[call-overload]
+            values = round_integers(model, np.asarray(m.cbGetSolution(x), dtype=float))
+            state["calls"] = int(state["calls"]) + 1
             for cut in separator(values):
                 add(m, cut)
-                state["lazy"] = int(state["lazy"]) + 1  # type: ignore[call-overload]
+                state["lazy"] = int(state["lazy"]) + 1
         except Exception as exc:
             state["error"] = _one_line(exc)
-            m.terminate()  # type: ignore[attr-defined]
+            m.terminate()
 
     return callback

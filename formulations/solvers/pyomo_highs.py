@@ -1,8 +1,8 @@
-"""HiGHS through Pyomo's modelling layer: the same solver as ``highs.py``, reached the long way round.
+"""HiGHS through Pyomo's modelling layer: the solver of ``highs.py``, reached the long way round.
 
 The model is rebuilt as a Pyomo ``ConcreteModel`` (an indexed ``Var`` over the columns, one
-``Constraint`` per CSR row written as a Pyomo linear expression, an ``Objective``) and handed to HiGHS
-by Pyomo's persistent HiGHS interface (``pyomo.contrib.solver.solvers.highs.Highs``, what
+``Constraint`` per CSR row written as a Pyomo linear expression, an ``Objective``) and handed to
+HiGHS by Pyomo's persistent HiGHS interface (``pyomo.contrib.solver.solvers.highs.Highs``, what
 ``SolverFactory('highs')`` resolves to in Pyomo 6.10; it drives highspy in process, no files).
 
 The point of this route is the modelling layer's cost against the direct matrix build, so the
@@ -22,9 +22,9 @@ interface offers no warm start in 6.10).
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
-
 from uavbench.formulations.model import LinearModel, Separator
 from uavbench.formulations.solvers.base import (
     Availability,
@@ -46,18 +46,18 @@ def _finite_or_none(v: float) -> float | None:
     return float(v) if math.isfinite(v) else None
 
 
-def _pyomo_model(pyo: object, expr_mod: object, model: LinearModel) -> tuple[object, list[int]]:
+def _pyomo_model(pyo: Any, expr_mod: Any, model: LinearModel) -> tuple[Any, list[int]]:
     """The LinearModel as a Pyomo ConcreteModel; also the rows that are empty (no nonzeros)."""
-    LinearExpression = expr_mod.LinearExpression  # type: ignore[attr-defined]
+    LinearExpression = expr_mod.LinearExpression
     n = model.num_vars
     lb = [_finite_or_none(v) for v in model.lb]
     ub = [_finite_or_none(v) for v in model.ub]
     integer = model.is_integer.tolist()
-    m = pyo.ConcreteModel(name=model.name or "model")  # type: ignore[attr-defined]
-    m.J = pyo.RangeSet(0, n - 1) if n else pyo.Set(initialize=[])  # type: ignore[attr-defined]
-    m.x = pyo.Var(  # type: ignore[attr-defined]
+    m = pyo.ConcreteModel(name=model.name or "model")
+    m.J = pyo.RangeSet(0, n - 1) if n else pyo.Set(initialize=[])
+    m.x = pyo.Var(
         m.J,
-        domain=lambda _m, j: pyo.Integers if integer[j] else pyo.Reals,  # type: ignore[attr-defined]
+        domain=lambda _m, j: pyo.Integers if integer[j] else pyo.Reals,
         bounds=lambda _m, j: (lb[j], ub[j]),
     )
     xs = [m.x[j] for j in range(n)]
@@ -66,31 +66,31 @@ def _pyomo_model(pyo: object, expr_mod: object, model: LinearModel) -> tuple[obj
     lo, up = model.row_lower, model.row_upper
     empty: list[int] = []
 
-    def row_rule(_m: object, r: int) -> object:
+    def row_rule(_m: Any, r: int) -> Any:
         a, b = int(indptr[r]), int(indptr[r + 1])
         if a == b:  # Pyomo rejects a constant constraint: handled by the caller
             empty.append(r)
-            return pyo.Constraint.Skip  # type: ignore[attr-defined]
+            return pyo.Constraint.Skip
         expr = LinearExpression(
             constant=0.0, linear_coefs=data[a:b], linear_vars=[xs[j] for j in indices[a:b]]
         )
         low, high = float(lo[r]), float(up[r])
         if not (math.isfinite(low) or math.isfinite(high)):  # a free row constrains nothing
-            return pyo.Constraint.Skip  # type: ignore[attr-defined]
+            return pyo.Constraint.Skip
         if low == high:
             return expr == low
         return (_finite_or_none(low), expr, _finite_or_none(high))
 
-    m.R = pyo.RangeSet(0, model.num_rows - 1) if model.num_rows else pyo.Set(initialize=[])  # type: ignore[attr-defined]
-    m.rows = pyo.Constraint(m.R, rule=row_rule)  # type: ignore[attr-defined]
+    m.R = pyo.RangeSet(0, model.num_rows - 1) if model.num_rows else pyo.Set(initialize=[])
+    m.rows = pyo.Constraint(m.R, rule=row_rule)
     nz = np.flatnonzero(model.objective)
-    m.obj = pyo.Objective(  # type: ignore[attr-defined]
+    m.obj = pyo.Objective(
         expr=LinearExpression(
             constant=float(model.objective_constant),
             linear_coefs=model.objective[nz].tolist(),
             linear_vars=[xs[j] for j in nz],
         ),
-        sense=pyo.minimize,  # type: ignore[attr-defined]
+        sense=pyo.minimize,
     )
     return m, empty
 
@@ -98,7 +98,9 @@ def _pyomo_model(pyo: object, expr_mod: object, model: LinearModel) -> tuple[obj
 class PyomoHighsAdapter(SolverAdapter):
     name = "pyomo-highs"
     package = "pyomo"
-    description = "HiGHS MIP/LP through Pyomo's modelling layer (pyomo.contrib.solver HiGHS interface)"
+    description = (
+        "HiGHS MIP/LP through Pyomo's modelling layer (pyomo.contrib.solver HiGHS interface)"
+    )
     capabilities = frozenset(
         {
             Capability.MIP,
@@ -110,7 +112,7 @@ class PyomoHighsAdapter(SolverAdapter):
         }
     )
 
-    def _import(self) -> object:
+    def _import(self) -> Any:
         import pyomo.environ as pyo
         from pyomo.contrib.solver.solvers.highs import Highs
 
@@ -128,11 +130,14 @@ class PyomoHighsAdapter(SolverAdapter):
             return Availability(False, avail.version, _one_line(exc))
         return avail
 
-    def solve(self, model: LinearModel, options: SolveOptions, separator: Separator | None = None) -> SolverResult:
+    def solve(
+        self, model: LinearModel, options: SolveOptions, separator: Separator | None = None
+    ) -> SolverResult:
         if separator is not None:
             return SolverResult(
                 Status.NOT_APPLICABLE,
-                message="pyomo-highs has no working lazy-constraint callback (HiGHS cannot reject incumbents)",
+                message="pyomo-highs has no working lazy-constraint callback "
+                "(HiGHS cannot reject incumbents)",
             )
         try:
             return self._solve(model, options)
@@ -154,7 +159,9 @@ class PyomoHighsAdapter(SolverAdapter):
             cfg.load_solutions = False
             cfg.raise_exception_on_nonoptimal_result = False
             cfg.threads = int(options.threads)
-            cfg.time_limit = None if options.time_limit_s is None else max(0.0, float(options.time_limit_s))
+            cfg.time_limit = (
+                None if options.time_limit_s is None else max(0.0, float(options.time_limit_s))
+            )
             cfg.rel_gap = float(options.mip_rel_gap)
             cfg.abs_gap = float(options.mip_abs_gap)
             # the model does not change between set_instance and solve: skip Pyomo's change scan
@@ -206,14 +213,22 @@ class PyomoHighsAdapter(SolverAdapter):
                 values = getter(vars_to_load=variables)
                 x = np.array([values[v] for v in variables], dtype=float)
                 objective = results.incumbent_objective
-                objective = None if objective is None else float(objective)  # includes the constant (HiGHS offset)
+                objective = (
+                    None if objective is None else float(objective)
+                )  # includes the constant (HiGHS offset)
         if status == Status.OPTIMAL and x is None:
             status, message = Status.ERROR, "optimal without a primal solution"
         is_mip = bool(model.is_integer.any())
         bound = results.objective_bound  # mip_dual_bound for a MIP, the objective for a solved LP
         bound = float(bound) if bound is not None and math.isfinite(bound) else None
-        node_count = getattr(results.extra_info, "mip_node_count", None)  # exposed by Pyomo's extra_info
-        nodes = (int(node_count) if node_count is not None and node_count >= 0 else None) if is_mip else 0
+        node_count = getattr(
+            results.extra_info, "mip_node_count", None
+        )  # exposed by Pyomo's extra_info
+        nodes = (
+            (int(node_count) if node_count is not None and node_count >= 0 else None)
+            if is_mip
+            else 0
+        )
         return SolverResult(
             status=status,
             x=x,
@@ -234,7 +249,7 @@ class PyomoHighsAdapter(SolverAdapter):
         )
 
 
-def _translate(opt: object, pm: object) -> None:
+def _translate(opt: Any, pm: Any) -> None:
     """Load the ConcreteModel into the persistent solver with the columns in the model's own order.
 
     ``set_instance`` alone adds a variable when a constraint first mentions it, which permutes the
@@ -243,19 +258,19 @@ def _translate(opt: object, pm: object) -> None:
     row or objective mentions. So: start an empty instance, add all variables in index order, then
     the rows and the objective, all through the persistent interface's public methods.
     """
-    pm.rows.deactivate()  # type: ignore[attr-defined]
-    pm.obj.deactivate()  # type: ignore[attr-defined]
+    pm.rows.deactivate()
+    pm.obj.deactivate()
     try:
-        opt.set_instance(pm)  # type: ignore[attr-defined]  (a fresh highspy.Highs, nothing active yet)
+        opt.set_instance(pm)  # a fresh highspy.Highs, nothing active yet
     finally:
-        pm.rows.activate()  # type: ignore[attr-defined]
-        pm.obj.activate()  # type: ignore[attr-defined]
-    opt.add_variables(list(pm.x.values()))  # type: ignore[attr-defined]
-    opt.add_constraints(list(pm.rows.values()))  # type: ignore[attr-defined]
-    opt.set_objective(pm.obj)  # type: ignore[attr-defined]
+        pm.rows.activate()
+        pm.obj.activate()
+    opt.add_variables(list(pm.x.values()))
+    opt.add_constraints(list(pm.rows.values()))
+    opt.set_objective(pm.obj)
 
 
-def _timer_total(timer: object, name: str) -> float:
+def _timer_total(timer: Any, name: str) -> float:
     """Seconds a HierarchicalTimer spent in the (possibly nested) timer called ``name``."""
     total = 0.0
     stack = [timer]

@@ -2,10 +2,13 @@
 
 Lazy constraints use a constraint handler of our own, which is how SCIP rejects candidate solutions:
 ``conscheck`` judges every candidate (LP, pseudo and heuristic solutions, sub-MIP solutions copied
-back, the user's start), ``consenfolp``/``consenfops`` add the separator's rows as global linear
-constraints, and ``conslock`` locks every variable both ways so that presolve makes no dual reduction
-a later row could invalidate. The handler runs after all model constraints (priority below the linear
-handler's -1e6), so the separator only sees integral points that satisfy every model row.
+back, the user's start) and only *records* the rows of a rejected one (adding constraints is not
+allowed in every stage a check runs in); ``consenfolp``/``consenfops`` judge the node's point and,
+like ``conssepalp``, hand the recorded rows to SCIP as global linear constraints; ``conslock`` locks
+every variable both ways so that presolve makes no dual reduction a later row could invalidate. The
+handler runs after all model constraints (priority below the linear handler's -1e6), so the separator
+sees integral points that satisfy every model row; a point another handler already declared
+infeasible (``solinfeasible``) is not shown to it.
 
 Quirks kept here (see also /work/shared/notes/solver-facts.md):
 
@@ -21,9 +24,9 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
-
 from uavbench.formulations.model import Cut, LinearModel, Separator
 from uavbench.formulations.solvers.base import (
     Capability,
@@ -78,6 +81,10 @@ def validate_cut(cut: object, num_vars: int) -> Cut:
     return cut
 
 
+class _RepeatedRow(RuntimeError):
+    pass
+
+
 class LazyRowBook:
     """Solver-independent bookkeeping of the lazy path: which rows were given to the solver, which
     ones the solver still has to receive, how often each came back, and the first error."""
@@ -90,11 +97,13 @@ class LazyRowBook:
         self.repeats: dict[tuple[object, ...], int] = {}
         self.calls = 0
         self.rejected = 0
+        self.rows_given = 0  # rows handed to the solver (a row re-added after trouble counts again)
         self.error: str | None = None
 
     def judge(self, x: np.ndarray) -> bool:
-        """True if the candidate is accepted. Rows it violates become pending. Raises nothing: an
-        exception (in the separator or here) is stored in ``self.error`` and rejects the point."""
+        """True if the candidate is accepted. If it is rejected, the separator's rows become pending
+        (at least one of them is violated). Raises nothing: an exception (in the separator or here)
+        is stored in ``self.error`` and rejects the point."""
         if self.error is not None:
             return False
         try:
@@ -110,6 +119,7 @@ class LazyRowBook:
             self.calls += 1
             cuts: Sequence[Cut] = self.separator(xr)
             violated = False
+            fresh: dict[tuple[object, ...], Cut] = {}
             for raw in cuts or ():
                 cut = validate_cut(raw, model.num_vars)
                 key = cut_key(cut)
@@ -121,39 +131,47 @@ class LazyRowBook:
                         violated = True
                         self.repeats[key] = self.repeats.get(key, 0) + 1
                         if self.repeats[key] > _MAX_REPEATS:
-                            raise RuntimeError(
-                                f"a lazy row was violated again after being added {_MAX_REPEATS} times"
+                            raise _RepeatedRow(
+                                f"a lazy row was violated again after being added {_MAX_REPEATS} times "
+                                "(numerical trouble)"
                             )
-                        self.pending[key] = cut
+                        fresh[key] = cut
                     continue
-                self.pending.setdefault(key, cut)
+                fresh.setdefault(key, cut)
                 violated = violated or rounded_bad
             if violated:
+                # only a rejection hands rows on (a row the point satisfies may not be addable now)
+                self.pending.update(fresh)
                 self.rejected += 1
             return not violated
+        except _RepeatedRow as exc:
+            self.error = str(exc)
+            return False
         except Exception as exc:  # the separator is user code: any failure ends the solve as ERROR
             self.error = f"separator failed: {_one_line(exc)}"
             return False
 
     def take_pending(self) -> list[Cut]:
+        """The pending rows, now counted as given to the solver."""
         cuts = list(self.pending.values())
         self.added.update(self.pending)
         self.pending.clear()
+        self.rows_given += len(cuts)
         return cuts
 
 
-def _make_handler_class(pyscipopt: object) -> type:
+def _make_handler_class(pyscipopt: Any) -> type:
     """The constraint handler class (built lazily so that importing this module needs no SCIP)."""
-    scip_result = pyscipopt.SCIP_RESULT  # type: ignore[attr-defined]
+    scip_result = pyscipopt.SCIP_RESULT
 
-    class LazyHandler(pyscipopt.Conshdlr):  # type: ignore[attr-defined, misc, name-defined]
-        def setup(self, book: LazyRowBook, variables: list[object], adapter: ScipAdapter) -> None:
+    class LazyHandler(pyscipopt.Conshdlr):
+        def setup(self, book: LazyRowBook, variables: list[Any], adapter: ScipAdapter) -> None:
             self.book = book
             self.variables = variables
             self.adapter = adapter
             self.rows_added = 0
 
-        def _values(self, solution: object) -> np.ndarray:
+        def _values(self, solution: Any) -> np.ndarray:
             get = self.model.getSolVal
             return np.fromiter((get(solution, v) for v in self.variables), dtype=float, count=len(self.variables))
 
@@ -163,8 +181,40 @@ def _make_handler_class(pyscipopt: object) -> type:
             except Exception:  # noqa: BLE001 - interrupting is best effort; the error is already stored
                 pass
 
-        def _enforce(self, solution: object) -> dict[str, object]:
+        def _flush(self) -> bool:
+            """Give SCIP the pending rows as global linear constraints; True if any was added."""
+            cuts = self.book.take_pending()
+            for cut in cuts:
+                self.adapter.add_row(self.model, self.variables, cut, name=f"lazy_{self.rows_added}")
+                self.rows_added += 1
+            return bool(cuts)
+
+        def _separate(self) -> dict[str, object]:
+            # rows found at checks of heuristic solutions wait here until SCIP lets us add them
+            if self.book is None or self.book.error is not None or not self.book.pending:
+                return {"result": scip_result.DIDNOTRUN}
+            try:
+                return {"result": scip_result.CONSADDED if self._flush() else scip_result.DIDNOTFIND}
+            except Exception as exc:
+                self.book.error = f"could not add a lazy row: {_one_line(exc)}"
+                self._fail()
+                return {"result": scip_result.DIDNOTRUN}
+
+        def conssepalp(self, constraints, nusefulconss):
+            return self._separate()
+
+        def conssepasol(self, constraints, nusefulconss, solution):
+            return self._separate()
+
+        def _enforce(self, solution: Any, infeasible: bool) -> dict[str, object]:
             book = self.book
+            if infeasible and book.error is None:
+                # another handler already rejected this point (it may violate model rows, which the
+                # separator may assume); SCIP branches on it, and we judge the points that follow
+                try:
+                    return {"result": scip_result.CONSADDED if self._flush() else scip_result.FEASIBLE}
+                except Exception as exc:
+                    book.error = f"could not add a lazy row: {_one_line(exc)}"
             if book.error is None:
                 try:
                     accepted = book.judge(self._values(solution))
@@ -176,22 +226,18 @@ def _make_handler_class(pyscipopt: object) -> type:
             if book.error is not None:
                 self._fail()
                 return {"result": scip_result.CUTOFF}
-            cuts = book.take_pending()
-            if cuts:
-                try:
-                    for cut in cuts:
-                        self.adapter.add_row(self.model, self.variables, cut, name=f"lazy_{self.rows_added}")
-                        self.rows_added += 1
-                except Exception as exc:
-                    book.error = f"could not add a lazy row: {_one_line(exc)}"
-                    self._fail()
-                    return {"result": scip_result.CUTOFF}
-                return {"result": scip_result.CONSADDED}
+            try:
+                if self._flush():
+                    return {"result": scip_result.CONSADDED}
+            except Exception as exc:
+                book.error = f"could not add a lazy row: {_one_line(exc)}"
+                self._fail()
+                return {"result": scip_result.CUTOFF}
             if not accepted:  # cannot happen (rejection always leaves a pending row); be safe
                 return {"result": scip_result.CUTOFF if book.error else scip_result.INFEASIBLE}
             return {"result": scip_result.FEASIBLE}
 
-        def conscheck(self, constraints, solution, checkintegrality, checklprows, printreason, completely):  # type: ignore[no-untyped-def]
+        def conscheck(self, constraints, solution, checkintegrality, checklprows, printreason, completely):
             book = self.book
             if book.error is None:
                 try:
@@ -205,16 +251,16 @@ def _make_handler_class(pyscipopt: object) -> type:
                 self._fail()
             return {"result": scip_result.FEASIBLE if accepted else scip_result.INFEASIBLE}
 
-        def consenfolp(self, constraints, nusefulconss, solinfeasible):  # type: ignore[no-untyped-def]
-            return self._enforce(None)
+        def consenfolp(self, constraints, nusefulconss, solinfeasible):
+            return self._enforce(None, bool(solinfeasible))
 
-        def consenfops(self, constraints, nusefulconss, solinfeasible, objinfeasible):  # type: ignore[no-untyped-def]
-            return self._enforce(None)
+        def consenfops(self, constraints, nusefulconss, solinfeasible, objinfeasible):
+            return self._enforce(None, bool(solinfeasible))
 
-        def consenforelax(self, solution, constraints, nusefulconss, solinfeasible):  # type: ignore[no-untyped-def]
-            return self._enforce(solution)
+        def consenforelax(self, solution, constraints, nusefulconss, solinfeasible):
+            return self._enforce(solution, bool(solinfeasible))
 
-        def conslock(self, constraint, locktype, nlockspos, nlocksneg):  # type: ignore[no-untyped-def]
+        def conslock(self, constraint, locktype, nlockspos, nlocksneg):
             # any variable may appear in a future row, with either sign
             both = nlockspos + nlocksneg
             for var in self.variables:
@@ -241,7 +287,7 @@ class ScipAdapter(SolverAdapter):
 
     _handler_class: type | None = None
 
-    def _import(self) -> object:
+    def _import(self) -> Any:
         import pyscipopt
 
         return pyscipopt
@@ -249,24 +295,24 @@ class ScipAdapter(SolverAdapter):
     # -- model translation -------------------------------------------------------------------------
 
     @staticmethod
-    def add_row(scip: object, variables: list[object], cut: Cut, name: str = "") -> object:
+    def add_row(scip: Any, variables: list[Any], cut: Cut, name: str = "") -> Any:
         """Add one row ``lower <= sum coefs x[index] <= upper`` as a global linear constraint."""
-        import pyscipopt
+        from pyscipopt import scip as core  # Term lives in the compiled module only
 
-        terms: dict[object, float] = {}
-        for i, c in zip(cut.index, cut.coefs):
+        terms: dict[Any, float] = {}
+        for i, c in zip(cut.index, cut.coefs, strict=True):
             if c != 0.0:
-                key = pyscipopt.Term(variables[int(i)])
+                key = core.Term(variables[int(i)])
                 terms[key] = terms.get(key, 0.0) + float(c)
-        expr = pyscipopt.Expr(terms)
+        expr = core.Expr(terms)
         lhs = None if math.isinf(cut.lower) else float(cut.lower)
         rhs = None if math.isinf(cut.upper) else float(cut.upper)
-        return scip.addCons(pyscipopt.ExprCons(expr, lhs=lhs, rhs=rhs), name=name)  # type: ignore[attr-defined]
+        return scip.addCons(core.ExprCons(expr, lhs=lhs, rhs=rhs), name=name)
 
-    def _build(self, model: LinearModel, options: SolveOptions) -> tuple[object, list[object], str | None]:
+    def _build(self, model: LinearModel, options: SolveOptions) -> tuple[Any, list[Any], str | None]:
         """A SCIP model of the LinearModel; the third item names a trivially infeasible empty row."""
         ps = self._import()
-        scip = ps.Model(model.name or "uavbench")  # type: ignore[attr-defined]
+        scip = ps.Model(model.name or "uavbench")
         scip.hideOutput(not options.verbose)
         scip.setParam("display/verblevel", 4 if options.verbose else 0)
         scip.setParam("limits/gap", float(options.mip_rel_gap))
@@ -274,7 +320,6 @@ class ScipAdapter(SolverAdapter):
         if options.time_limit_s is not None:
             scip.setParam("limits/time", max(float(options.time_limit_s), 0.0))
         scip.setParam("parallel/maxnthreads", 1)
-        scip.setParam("misc/catchctrlc", False)
         variables = []
         for j in range(model.num_vars):
             lb, ub = float(model.lb[j]), float(model.ub[j])
@@ -304,16 +349,16 @@ class ScipAdapter(SolverAdapter):
             self.add_row(scip, variables, cut, name=model.row_names[r])
         return scip, variables, empty_infeasible
 
-    def _add_start(self, scip: object, variables: list[object], start: np.ndarray) -> bool:
+    def _add_start(self, scip: Any, variables: list[Any], start: np.ndarray) -> bool:
         start = np.asarray(start, dtype=float).ravel()
         if start.shape[0] != len(variables):
             raise ValueError(f"mip_start has {start.shape[0]} values for {len(variables)} variables")
         partial = bool(np.isnan(start).any())
-        sol = scip.createPartialSol() if partial else scip.createSol()  # type: ignore[attr-defined]
-        for var, val in zip(variables, start):
+        sol = scip.createPartialSol() if partial else scip.createSol()
+        for var, val in zip(variables, start, strict=True):
             if not math.isnan(val):
-                scip.setSolVal(sol, var, float(val))  # type: ignore[attr-defined]
-        return bool(scip.addSol(sol, free=True))  # type: ignore[attr-defined]
+                scip.setSolVal(sol, var, float(val))
+        return bool(scip.addSol(sol, free=True))
 
     # -- solve -------------------------------------------------------------------------------------
 
@@ -335,53 +380,69 @@ class ScipAdapter(SolverAdapter):
                 book = LazyRowBook(model, separator)
                 handler = ScipAdapter._handler_class()
                 handler.setup(book, variables, self)
-                scip.includeConshdlr(  # type: ignore[attr-defined]
+                scip.includeConshdlr(
                     handler,
                     "uavbench_lazy",
                     "rejects incumbents by the separator's rows",
                     sepapriority=0,
                     enfopriority=_HANDLER_PRIORITY,
                     chckpriority=_HANDLER_PRIORITY,
-                    sepafreq=-1,
+                    sepafreq=1,
                     propfreq=-1,
                     eagerfreq=-1,
                     maxprerounds=0,
                     needscons=True,
                 )
                 # added after all model rows (SCIP may otherwise check it before some of them)
-                cons = scip.createCons(  # type: ignore[attr-defined]
-                    handler, "uavbench_lazy", initial=False, separate=False, enforce=True, check=True,
-                    propagate=False, local=False, modifiable=False, dynamic=False, removable=False,
+                cons = scip.createCons(
+                    handler,
+                    "uavbench_lazy",
+                    initial=False,
+                    separate=True,
+                    enforce=True,
+                    check=True,
+                    propagate=False,
+                    local=False,
+                    modifiable=False,
+                    dynamic=False,
+                    removable=False,
                 )
-                scip.addPyCons(cons)  # type: ignore[attr-defined]
+                scip.addPyCons(cons)
             start_note = ""
             if options.mip_start is not None:
                 stored = self._add_start(scip, variables, options.mip_start)
                 start_note = "" if stored else "; mip start rejected"
         if empty_infeasible is not None:
             return SolverResult(
-                Status.INFEASIBLE, build_time_s=build[0], message=f"row {empty_infeasible!r} has no terms and excludes 0"
+                Status.INFEASIBLE,
+                build_time_s=build[0],
+                message=f"row {empty_infeasible!r} has no terms and excludes 0",
             )
         with stopwatch() as run:
             try:
-                scip.optimize()  # type: ignore[attr-defined]
+                scip.optimize()
                 crash = None
             except Exception as exc:
                 crash = _one_line(exc)
         try:
             return self._result(model, scip, variables, book, handler, crash, run[0], build[0], start_note)
         finally:
-            if handler is not None:
-                handler.book = None  # break the handler <-> model cycle
-                handler.variables = []
+            # free SCIP now, while the handler is alive (PySCIPOpt >= 6 breaks the model <-> plugin
+            # cycle there); otherwise the garbage collector decides when
+            free = getattr(scip, "free", None)
+            if free is not None:
+                try:
+                    free()
+                except Exception:  # noqa: BLE001 - cleanup must not turn a result into a failure
+                    pass
 
     def _result(
         self,
         model: LinearModel,
-        scip: object,
-        variables: list[object],
+        scip: Any,
+        variables: list[Any],
         book: LazyRowBook | None,
-        handler: object,
+        handler: Any,
         crash: str | None,
         solve_s: float,
         build_s: float,
@@ -393,24 +454,32 @@ class ScipAdapter(SolverAdapter):
             extra.update(separator_calls=book.calls, incumbents_rejected=book.rejected)
         if book is not None and book.error is not None:
             return SolverResult(
-                Status.ERROR, solve_time_s=solve_s, build_time_s=build_s, message=book.error,
-                lazy_rows_added=rows_added, extra=extra,
+                Status.ERROR,
+                solve_time_s=solve_s,
+                build_time_s=build_s,
+                message=book.error,
+                lazy_rows_added=rows_added,
+                extra=extra,
             )
         if crash is not None:
             return SolverResult(
-                Status.ERROR, solve_time_s=solve_s, build_time_s=build_s, message=f"scip: {crash}",
-                lazy_rows_added=rows_added, extra=extra,
+                Status.ERROR,
+                solve_time_s=solve_s,
+                build_time_s=build_s,
+                message=f"scip: {crash}",
+                lazy_rows_added=rows_added,
+                extra=extra,
             )
-        scip_status = str(scip.getStatus())  # type: ignore[attr-defined]
-        x = None
-        objective = None
-        if scip.getNSols() > 0:  # type: ignore[attr-defined]
-            sol = scip.getBestSol()  # type: ignore[attr-defined]
-            x = np.array([scip.getSolVal(sol, v) for v in variables], dtype=float)  # type: ignore[attr-defined]
-            objective = float(scip.getSolObjVal(sol))  # type: ignore[attr-defined]
-        bound = float(scip.getDualbound())  # type: ignore[attr-defined]
-        if not math.isfinite(bound):
-            bound = None
+        scip_status = str(scip.getStatus())
+        x: np.ndarray | None = None
+        objective: float | None = None
+        if scip.getNSols() > 0:
+            sol = scip.getBestSol()
+            x = np.array([scip.getSolVal(sol, v) for v in variables], dtype=float)
+            objective = float(scip.getSolObjVal(sol))
+        dual = float(scip.getDualbound())
+        # SCIP's infinity is 1e20, not inf
+        bound = dual if math.isfinite(dual) and not scip.isInfinity(abs(dual)) else None
         status_map = {
             "optimal": Status.OPTIMAL,
             "gaplimit": Status.OPTIMAL,
@@ -426,18 +495,23 @@ class ScipAdapter(SolverAdapter):
             message = "inforunbd (infeasible or unbounded)"
         if status == Status.OPTIMAL and x is None:
             status, message = Status.ERROR, f"{scip_status} without a solution"
-        if status in (Status.INFEASIBLE,):
-            x, objective = None, None
-        if status == Status.UNBOUNDED:
-            bound = None
+        if status in (Status.INFEASIBLE, Status.UNBOUNDED):
+            # an unbounded model's stored point is only a witness of feasibility far along a ray
+            x, objective, bound = None, None, None
         if status == Status.ERROR:
             message = f"scip stopped with status {scip_status}"
+        if book is not None and x is not None and status in (Status.OPTIMAL, Status.TIME_LIMIT):
+            # every stored solution passed the handler; re-check the one we return all the same
+            if not book.judge(x):
+                status = Status.ERROR
+                message = book.error or "the final solution violates a lazy row (solver accepted it unchecked)"
+            book.pending.clear()
         return SolverResult(
             status=status,
             x=x,
             objective=objective,
             bound=bound,
-            nodes=int(scip.getNTotalNodes()),  # type: ignore[attr-defined]
+            nodes=int(scip.getNTotalNodes()),
             solve_time_s=solve_s,
             build_time_s=build_s,
             message=message + note,

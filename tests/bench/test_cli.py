@@ -13,9 +13,7 @@ REFERENCE = Path(__file__).resolve().parents[3] / "shared" / "reference" / "BDfo
 
 
 def run(*args: str, check_code: int | None = 0) -> subprocess.CompletedProcess[str]:
-    proc = subprocess.run(
-        [sys.executable, "-m", "uavbench", *args], capture_output=True, text=True, timeout=300
-    )
+    proc = subprocess.run([sys.executable, "-m", "uavbench", *args], capture_output=True, text=True, timeout=300)
     if check_code is not None:
         assert proc.returncode == check_code, (proc.returncode, proc.stdout, proc.stderr)
     return proc
@@ -44,10 +42,24 @@ def test_generate_is_deterministic(tmp_path):
 
 
 def test_solve_json_contract(instance_file):
-    proc = run("solve", str(instance_file), "--formulation", "flow-strong", "--solver", "highs", "--lambda", "0.5", "--json")
+    proc = run(
+        "solve", str(instance_file), "--formulation", "flow-strong", "--solver", "highs", "--lambda", "0.5", "--json"
+    )
     data = json.loads(proc.stdout)  # stdout holds the JSON alone (no solver banner)
-    for key in ("status", "objective", "bound", "gap", "energy_j", "avg_aoi_s", "trips", "solve_time_s",
-                "build_time_s", "formulation", "solver", "normalisation"):
+    for key in (
+        "status",
+        "objective",
+        "bound",
+        "gap",
+        "energy_j",
+        "avg_aoi_s",
+        "trips",
+        "solve_time_s",
+        "build_time_s",
+        "formulation",
+        "solver",
+        "normalisation",
+    ):
         assert key in data
     assert data["status"] == "optimal"
     assert set(data["normalisation"]) >= {"e_min", "e_max", "a_min", "a_max"}
@@ -123,8 +135,9 @@ def test_dp_too_large_is_not_applicable(tmp_path):
 def test_time_limit_is_one_line_and_exit_3(tmp_path):
     big = tmp_path / "k25.json"
     run("generate", "-K", "25", "--seed", "1", "-o", str(big))
-    proc = run("solve", str(big), "-f", "flow", "-s", "highs", "--weights", "1,30", "--time-limit", "1", "--json",
-               check_code=3)
+    proc = run(
+        "solve", str(big), "-f", "flow", "-s", "highs", "--weights", "1,30", "--time-limit", "1", "--json", check_code=3
+    )
     assert_one_clear_line(proc, "time limit of 1 s reached")
     data = json.loads(proc.stdout)
     assert data["status"] == "time_limit"

@@ -15,9 +15,14 @@ CASES = [
     (generate(6, seed=2), Weights(0.001, 1.0)),
     (generate(6, seed=3, depot="corner"), Weights(1.0, 0.0)),
     (generate(6, seed=4, data_mbit=(50.0, 900.0)), Weights(0.0, 1.0)),
-    (make_instance([[0, 3, 9, 2], [1, 0, 4, 8], [7, 2, 0, 6], [3, 5, 1, 0]],
-                   [[0, 5, 1, 4], [2, 0, 3, 9], [8, 1, 0, 2], [6, 7, 2, 0]], warn_triangle=False),
-     Weights(1.0, 2.0)),
+    (
+        make_instance(
+            [[0, 3, 9, 2], [1, 0, 4, 8], [7, 2, 0, 6], [3, 5, 1, 0]],
+            [[0, 5, 1, 4], [2, 0, 3, 9], [8, 1, 0, 2], [6, 7, 2, 0]],
+            warn_triangle=False,
+        ),
+        Weights(1.0, 2.0),
+    ),
 ]
 
 

@@ -15,7 +15,7 @@ import pytest
 from tests.enumeration import enumerate_optimum
 from uavbench.formulations import get_formulation
 from uavbench.formulations.dp import solve_dp
-from uavbench.formulations.solvers import REQUIRED_SOLVERS, SolveOptions, get_solver, solver_names
+from uavbench.formulations.solvers import REQUIRED_SOLVERS, Capability, SolveOptions, get_solver, solver_names
 from uavbench.instances.evaluation import Weights, evaluate
 from uavbench.instances.fileformat import import_coefficients
 from uavbench.instances.generate import generate
@@ -31,8 +31,8 @@ CASES = {
     "K6-corner-weights": (generate(6, seed=14, depot="corner", data_mbit=(100.0, 800.0)), {"weights": (0.01, 1.0)}),
     "K7-clustered-lambda0.8": (generate(7, seed=15, layout="clustered"), {"lam": 0.8}),
 }
-MILP_FORMULATIONS = ["flow", "flow-strong", "hamiltonian", "tsp-mtz"]
-DP_FOR = {"flow": "multi", "flow-strong": "multi", "hamiltonian": "single"}
+MILP_FORMULATIONS = ["flow", "flow-strong", "position", "hamiltonian", "tsp-mtz"]
+DP_FOR = {"flow": "multi", "flow-strong": "multi", "position": "multi", "hamiltonian": "single"}
 
 
 def solver_or_skip(name: str):
@@ -58,13 +58,13 @@ def expected_cost(instance, formulation: str, weights: Weights) -> float:
 @pytest.mark.parametrize("formulation", MILP_FORMULATIONS)
 @pytest.mark.parametrize("solver", solver_names())
 def test_route_agrees_with_exact_optimum(case, formulation, solver):
-    solver_or_skip(solver)
+    adapter = solver_or_skip(solver)
     instance, objective = CASES[case]
     result = run_solve(instance, formulation, solver, time_limit_s=120, **objective)
-    if result.status == "not_applicable":
-        # only a capability the adapter states may rule a route out
-        assert result.message, "not_applicable needs a reason"
-        pytest.skip(f"{formulation}/{solver}: {result.message}")
+    if Capability.MIP not in adapter.capabilities:
+        # a route the adapter cannot take is refused from its capability set, with the reason
+        assert result.status == "not_applicable" and "integer" in result.message
+        return
     assert result.status == "optimal", result.message
     assert result.checker["agrees"]
     weights = Weights(result.optimised["weights"]["energy"], result.optimised["weights"]["aoi_sum"])
@@ -96,14 +96,15 @@ def test_direct_routes(case, formulation):
 
 
 @pytest.mark.parametrize("solver", solver_names())
-@pytest.mark.parametrize("formulation", ["flow", "flow-strong"])
+@pytest.mark.parametrize("formulation", ["flow", "flow-strong", "position"])
 def test_reference_instance_optimum(formulation, solver):
     """The authors' K = 8 coefficients with --weights 1,1: their objective, optimum 895.2498744759."""
-    solver_or_skip(solver)
+    adapter = solver_or_skip(solver)
     instance = import_coefficients(REFERENCE / "T_coef.dat", REFERENCE / "E_coef.dat")
     result = run_solve(instance, formulation, solver, weights=(1.0, 1.0), time_limit_s=300)
-    if result.status == "not_applicable":
-        pytest.skip(result.message)
+    if Capability.MIP not in adapter.capabilities:
+        assert result.status == "not_applicable" and "integer" in result.message
+        return
     assert result.status == "optimal", result.message
     assert result.objective == pytest.approx(REFERENCE_OPTIMUM, rel=1e-9)
 

@@ -27,7 +27,7 @@ def test_aoi_identity_seven_on_random_routes():
     for _ in range(20):
         order = rng.permutation(np.arange(1, 10)).tolist()
         cuts = sorted(rng.choice(np.arange(1, 9), size=3, replace=False).tolist())
-        trips = [order[a:b] for a, b in zip([0, *cuts], [*cuts, 9])]
+        trips = [order[a:b] for a, b in zip([0, *cuts], [*cuts, 9], strict=True)]
         weighted = 0.0
         for trip in trips:
             stops = [0, *trip, 0]

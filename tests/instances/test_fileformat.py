@@ -84,8 +84,10 @@ GOOD_T = [[0, 1, 2], [1, 0, 1], [2, 1, 0]]
         ({"layout": {"depot_xy": [0, 0], "sensors_xy": [], "data_bits": []}}, "K >= 1"),
         ({"layout": {"depot_xy": [0, 0], "sensors_xy": [[1, 1]], "data_bits": [1, 2]}}, "one entry per sensor"),
         ({"layout": {"depot_xy": [0, 0], "sensors_xy": [[1, 1]]}}, "missing the key 'data_bits'"),
-        ({"layout": {"depot_xy": [0, 0], "sensors_xy": [[1, 1]], "data_bits": [1], "params": {"speed_mps": -1}}},
-         "speed_mps"),
+        (
+            {"layout": {"depot_xy": [0, 0], "sensors_xy": [[1, 1]], "data_bits": [1], "params": {"speed_mps": -1}}},
+            "speed_mps",
+        ),
     ],
 )
 def test_invalid_instances_name_the_problem(tmp_path, data, message):
@@ -95,7 +97,7 @@ def test_invalid_instances_name_the_problem(tmp_path, data, message):
 
 @pytest.mark.parametrize("token", ["NaN", "Infinity", "-Infinity"])
 def test_non_finite_values_rejected(tmp_path, token):
-    text = '{"time_s": [[0, %s], [1, 0]], "energy_j": [[0, 1], [1, 0]]}' % token
+    text = f'{{"time_s": [[0, {token}], [1, 0]], "energy_j": [[0, 1], [1, 0]]}}'
     with pytest.raises(InstanceError, match="not a finite number"):
         load(write(tmp_path, text))
 

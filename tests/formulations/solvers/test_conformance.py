@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from uavbench.formulations.model import Cut, ModelBuilder
 from uavbench.formulations.solvers import REQUIRED_SOLVERS, Capability, SolveOptions, Status, get_solver, solver_names
 

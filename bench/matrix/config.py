@@ -1,0 +1,444 @@
+"""The benchmark matrix as a declarative TOML file, and its expansion into instances.
+
+A matrix names instance sets, formulations, solvers, objectives (lambdas and/or raw weights),
+limits and repeats; every combination is one *cell* (one solve). Example::
+
+    name = "example"
+    time_limit_s = 30         # the solver's own limit
+    grace_s = 10              # hard wall-clock kill this much later
+    memory_mb = 4096          # address-space cap of each cell's process
+    threads = 1
+    repeats = 1
+    lambdas = [0.0, 0.5, 1.0]               # or {start = 0, stop = 1, step = 0.01}
+    weights = [[1.0, 30.0]]                 # raw a * energy + b * sum of AoI (optional)
+    formulations = "*"                      # every registered formulation, or a list
+    solvers = "*"                           # every installed solver, or a list
+
+    [[instances]]
+    name = "uniform"
+    sensors = [6, 8]
+    seeds = "1..3"                          # or a list
+    layout = "uniform"                      # or a list; also depot, speed, side_m, data_mbit, ...
+
+    [[instances]]
+    name = "mine"
+    files = ["k10.json", "cases/*.json"]    # relative to this file
+
+    [[skip]]                                # leave combinations out of the matrix
+    formulation = "hamiltonian"
+    sensors_above = 7
+
+    [refine]                                # SCA trajectory refinement of a base route
+    route = "dp"
+    solvers = ["clarabel"]
+    lambdas = [0.5]
+
+    [extra_solvers]                         # more adapters by "module:Class" or "file.py:Class"
+    mine = "mypackage.adapters:MyAdapter"
+
+Formulations that need no solver (the dynamic programs, the star) run once per objective with the
+solver ``none``; the others are crossed with every listed solver.
+"""
+
+from __future__ import annotations
+
+import glob
+import math
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from uavbench.errors import UserError
+
+#: configurations shipped with the package (bench/NAME.toml)
+EMBEDDED = ("default", "smoke", "paper")
+
+TOP_KEYS = {
+    "name", "description", "time_limit_s", "grace_s", "memory_mb", "threads", "repeats", "lambdas",
+    "weights", "formulations", "solvers", "normalisation_solver", "normalisation_time_limit_s",
+    "check_rtol", "instances", "skip", "refine", "extra_solvers", "jobs",
+}
+GENERATOR_KEYS = {
+    "name", "sensors", "seeds", "layout", "depot", "speed", "side_m", "data_mbit", "hover_power", "clusters",
+}
+FILE_KEYS = {"name", "files"}
+SKIP_KEYS = {"formulation", "solver", "set", "sensors_above", "sensors_below", "lambda"}
+REFINE_KEYS = {"route", "solver", "solvers", "lambdas", "weights", "time_limit_s"}
+
+
+@dataclass(frozen=True)
+class GeneratorSpec:
+    """Arguments of :func:`uavbench.instances.generate.generate` for one instance."""
+
+    sensors: int
+    seed: int
+    layout: str = "uniform"
+    depot: str = "centre"
+    speed: str | float = "MR"
+    side_m: float = 1000.0
+    data_mbit: float | tuple[float, float] = 500.0
+    hover_power: str = "table"
+    clusters: int = 3
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "sensors": self.sensors, "seed": self.seed, "layout": self.layout, "depot": self.depot,
+            "speed": self.speed, "side_m": self.side_m,
+            "data_mbit": list(self.data_mbit) if isinstance(self.data_mbit, tuple) else self.data_mbit,
+            "hover_power": self.hover_power, "clusters": self.clusters,
+        }
+
+    def build(self) -> Any:
+        from uavbench.instances.generate import generate
+
+        return generate(
+            self.sensors, seed=self.seed, layout=self.layout, side_m=self.side_m, depot=self.depot,
+            speed=self.speed, data_mbit=self.data_mbit, hover_power_source=self.hover_power,
+            clusters=self.clusters,
+        )
+
+
+@dataclass(frozen=True)
+class InstanceSet:
+    name: str
+    generators: tuple[GeneratorSpec, ...] = ()
+    files: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class SkipRule:
+    formulations: tuple[str, ...] = ()
+    solvers: tuple[str, ...] = ()
+    sets: tuple[str, ...] = ()
+    sensors_above: int | None = None
+    sensors_below: int | None = None
+    lambdas: tuple[float, ...] = ()
+
+    def matches(self, formulation: str, solver: str, set_name: str, num_sensors: int, lam: float | None) -> bool:
+        if self.formulations and formulation not in self.formulations:
+            return False
+        if self.solvers and solver not in self.solvers:
+            return False
+        if self.sets and set_name not in self.sets:
+            return False
+        if self.sensors_above is not None and not num_sensors > self.sensors_above:
+            return False
+        if self.sensors_below is not None and not num_sensors < self.sensors_below:
+            return False
+        if self.lambdas and (lam is None or not any(abs(lam - v) < 1e-12 for v in self.lambdas)):
+            return False
+        return True
+
+
+@dataclass(frozen=True)
+class RefineSpec:
+    """SCA refinement (problem P9) of the trips of a base route, one cell per conic solver."""
+
+    route: str = "dp"
+    route_solver: str | None = None
+    solvers: tuple[str, ...] = ("clarabel",)
+    lambdas: tuple[float, ...] | None = None
+    weights: tuple[tuple[float, float], ...] | None = None
+    time_limit_s: float | None = None
+
+
+@dataclass(frozen=True)
+class MatrixConfig:
+    name: str
+    source: str  # path of the file, or "embedded:NAME"
+    text: str  # the TOML as read, stored with the run
+    instance_sets: tuple[InstanceSet, ...]
+    formulations: tuple[str, ...] | None  # None: every registered one
+    solvers: tuple[str, ...] | None  # None: every installed one
+    lambdas: tuple[float, ...] = ()
+    weights: tuple[tuple[float, float], ...] = ()
+    time_limit_s: float = 60.0
+    grace_s: float = 10.0
+    memory_mb: int = 4096
+    threads: int = 1
+    repeats: int = 1
+    normalisation_solver: str = "highs"
+    normalisation_time_limit_s: float = 300.0
+    check_rtol: float = 1e-6
+    description: str = ""
+    skip: tuple[SkipRule, ...] = ()
+    refine: RefineSpec | None = None
+    extra_solvers: dict[str, str] = field(default_factory=dict)
+    jobs: int | None = None
+
+    def skipped(self, formulation: str, solver: str, set_name: str, num_sensors: int, lam: float | None) -> bool:
+        return any(rule.matches(formulation, solver, set_name, num_sensors, lam) for rule in self.skip)
+
+
+# --------------------------------------------------------------------------- parsing helpers
+
+
+def _fail(where: str, message: str) -> UserError:
+    return UserError(f"{where}: {message}")
+
+
+def _check_keys(where: str, table: dict[str, Any], allowed: set[str]) -> None:
+    unknown = sorted(set(table) - allowed)
+    if unknown:
+        raise _fail(where, f"unknown key {unknown[0]!r} (known: {', '.join(sorted(allowed))})")
+
+
+def _number(where: str, key: str, value: Any, *, positive: bool = False, integer: bool = False) -> Any:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise _fail(where, f"'{key}' must be a number, got {value!r}")
+    if integer and not (isinstance(value, int) or float(value).is_integer()):
+        raise _fail(where, f"'{key}' must be a whole number, got {value!r}")
+    if not math.isfinite(value):
+        raise _fail(where, f"'{key}' must be finite, got {value!r}")
+    if positive and not value > 0:
+        raise _fail(where, f"'{key}' must be positive, got {value!r}")
+    return int(value) if integer else float(value)
+
+
+def _as_list(value: Any) -> list[Any]:
+    return list(value) if isinstance(value, list) else [value]
+
+
+def _int_range(where: str, key: str, value: Any) -> list[int]:
+    """A whole number, a list of them, "A..B" (inclusive), or {start = A, stop = B} (inclusive)."""
+    if isinstance(value, str):
+        parts = value.split("..")
+        if len(parts) != 2:
+            raise _fail(where, f"'{key}' as text must look like 'A..B', got {value!r}")
+        try:
+            low, high = int(parts[0]), int(parts[1])
+        except ValueError:
+            raise _fail(where, f"'{key}' as text must look like 'A..B', got {value!r}") from None
+        if high < low:
+            raise _fail(where, f"'{key}' range {value!r} is empty")
+        return list(range(low, high + 1))
+    if isinstance(value, dict):
+        _check_keys(f"{where} '{key}'", value, {"start", "stop"})
+        if "start" not in value or "stop" not in value:
+            raise _fail(where, f"'{key}' as a table needs 'start' and 'stop'")
+        low = _number(where, key, value["start"], integer=True)
+        high = _number(where, key, value["stop"], integer=True)
+        if high < low:
+            raise _fail(where, f"'{key}' range is empty")
+        return list(range(low, high + 1))
+    return [_number(where, key, v, integer=True) for v in _as_list(value)]
+
+
+def _lambdas(where: str, value: Any) -> tuple[float, ...]:
+    """A list of numbers in [0, 1], or {start, stop, step} (stop included)."""
+    if isinstance(value, dict):
+        _check_keys(f"{where} 'lambdas'", value, {"start", "stop", "step"})
+        try:
+            start, stop, step = (float(value[k]) for k in ("start", "stop", "step"))
+        except (KeyError, TypeError, ValueError):
+            raise _fail(where, "'lambdas' as a table needs numbers 'start', 'stop' and 'step'") from None
+        if not step > 0 or stop < start:
+            raise _fail(where, "'lambdas' needs step > 0 and stop >= start")
+        count = int(math.floor((stop - start) / step + 1e-9)) + 1
+        values = [round(start + i * step, 12) for i in range(count)]
+    else:
+        values = [_number(where, "lambdas", v) for v in _as_list(value)]
+    for v in values:
+        if not 0.0 <= v <= 1.0:
+            raise _fail(where, f"every lambda must lie in [0, 1], got {v}")
+    return tuple(dict.fromkeys(values))
+
+
+def _weights(where: str, value: Any) -> tuple[tuple[float, float], ...]:
+    out = []
+    for pair in _as_list(value):
+        if not isinstance(pair, list) or len(pair) != 2:
+            raise _fail(where, f"'weights' entries must be [a, b] pairs, got {pair!r}")
+        a, b = (_number(where, "weights", v) for v in pair)
+        if a < 0 or b < 0 or (a == 0 and b == 0):
+            raise _fail(where, f"weights must be >= 0 and not both 0, got {pair!r}")
+        out.append((a, b))
+    return tuple(dict.fromkeys(out))
+
+
+def _names(where: str, key: str, value: Any) -> tuple[str, ...] | None:
+    if value == "*":
+        return None
+    names = _as_list(value)
+    if not names or not all(isinstance(n, str) and n for n in names):
+        raise _fail(where, f"'{key}' must be \"*\" or a list of names, got {value!r}")
+    return tuple(dict.fromkeys(names))
+
+
+def _strings(where: str, key: str, value: Any) -> tuple[str, ...]:
+    names = _as_list(value)
+    if not all(isinstance(n, str) for n in names):
+        raise _fail(where, f"'{key}' must be a name or a list of names, got {value!r}")
+    return tuple(names)
+
+
+def _speed(where: str, value: Any) -> str | float:
+    if isinstance(value, str):
+        return value
+    return _number(where, "speed", value, positive=True)
+
+
+def _data(where: str, value: Any) -> float | tuple[float, float]:
+    if isinstance(value, list):
+        if len(value) != 2:
+            raise _fail(where, f"'data_mbit' as a range must be [low, high], got {value!r}")
+        low, high = (_number(where, "data_mbit", v) for v in value)
+        return (low, high)
+    return _number(where, "data_mbit", value)
+
+
+def _instance_set(index: int, raw: Any, base: Path) -> InstanceSet:
+    where = f"[[instances]] #{index + 1}"
+    if not isinstance(raw, dict):
+        raise _fail(where, "must be a table")
+    name = raw.get("name")
+    if not isinstance(name, str) or not name:
+        raise _fail(where, "needs a 'name'")
+    where = f"instance set {name!r}"
+    if "files" in raw:
+        _check_keys(where, raw, FILE_KEYS)
+        files: list[str] = []
+        for pattern in _strings(where, "files", raw["files"]):
+            full = pattern if Path(pattern).is_absolute() else str(base / pattern)
+            matched = sorted(glob.glob(full)) if glob.has_magic(full) else [full]
+            if not matched:
+                raise _fail(where, f"no file matches {pattern!r}")
+            for path in matched:
+                if not Path(path).is_file():
+                    raise _fail(where, f"instance file {pattern!r} not found")
+                files.append(str(Path(path).resolve()))
+        return InstanceSet(name, files=tuple(dict.fromkeys(files)))
+    _check_keys(where, raw, GENERATOR_KEYS)
+    if "sensors" not in raw:
+        raise _fail(where, "needs 'sensors' (or 'files')")
+    sensors = _int_range(where, "sensors", raw["sensors"])
+    if any(k < 1 for k in sensors):
+        raise _fail(where, "'sensors' must be >= 1")
+    seeds = _int_range(where, "seeds", raw.get("seeds", [0]))
+    layouts = _strings(where, "layout", raw.get("layout", "uniform"))
+    depots = _strings(where, "depot", raw.get("depot", "centre"))
+    speeds = [_speed(where, s) for s in _as_list(raw.get("speed", "MR"))]
+    side = _number(where, "side_m", raw.get("side_m", 1000.0), positive=True)
+    data = _data(where, raw.get("data_mbit", 500.0))
+    hover = raw.get("hover_power", "table")
+    if hover not in ("table", "model"):
+        raise _fail(where, f"'hover_power' must be 'table' or 'model', got {hover!r}")
+    clusters = _number(where, "clusters", raw.get("clusters", 3), positive=True, integer=True)
+    gens = [
+        GeneratorSpec(k, seed, layout, depot, speed, side, data, hover, clusters)
+        for k in sensors
+        for layout in layouts
+        for depot in depots
+        for speed in speeds
+        for seed in seeds
+    ]
+    return InstanceSet(name, generators=tuple(gens))
+
+
+def _skip(index: int, raw: Any) -> SkipRule:
+    where = f"[[skip]] #{index + 1}"
+    if not isinstance(raw, dict):
+        raise _fail(where, "must be a table")
+    _check_keys(where, raw, SKIP_KEYS)
+    above = raw.get("sensors_above")
+    below = raw.get("sensors_below")
+    return SkipRule(
+        formulations=_strings(where, "formulation", raw["formulation"]) if "formulation" in raw else (),
+        solvers=_strings(where, "solver", raw["solver"]) if "solver" in raw else (),
+        sets=_strings(where, "set", raw["set"]) if "set" in raw else (),
+        sensors_above=None if above is None else _number(where, "sensors_above", above, integer=True),
+        sensors_below=None if below is None else _number(where, "sensors_below", below, integer=True),
+        lambdas=_lambdas(where, raw["lambda"]) if "lambda" in raw else (),
+    )
+
+
+def _refine(raw: Any) -> RefineSpec:
+    where = "[refine]"
+    if not isinstance(raw, dict):
+        raise _fail(where, "must be a table")
+    _check_keys(where, raw, REFINE_KEYS)
+    route = raw.get("route", "dp")
+    if not isinstance(route, str) or not route:
+        raise _fail(where, "'route' must name a formulation, e.g. \"dp\" or \"flow-strong/highs\"")
+    form, _, solver = route.partition("/")
+    solvers = _strings(where, "solvers", raw.get("solvers", raw.get("solver", "clarabel")))
+    limit = raw.get("time_limit_s")
+    return RefineSpec(
+        route=form,
+        route_solver=solver or None,
+        solvers=tuple(s.lower() for s in solvers),
+        lambdas=_lambdas(where, raw["lambdas"]) if "lambdas" in raw else None,
+        weights=_weights(where, raw["weights"]) if "weights" in raw else None,
+        time_limit_s=None if limit is None else _number(where, "time_limit_s", limit, positive=True),
+    )
+
+
+def parse_config(text: str, source: str, base: Path) -> MatrixConfig:
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise UserError(f"{source} is not valid TOML: {exc}") from None
+    where = source
+    _check_keys(where, raw, TOP_KEYS)
+    name = raw.get("name", Path(source).stem)
+    sets_raw = raw.get("instances")
+    if not isinstance(sets_raw, list) or not sets_raw:
+        raise _fail(where, "needs at least one [[instances]] table")
+    sets = tuple(_instance_set(i, s, base) for i, s in enumerate(sets_raw))
+    names = [s.name for s in sets]
+    if len(set(names)) != len(names):
+        raise _fail(where, "instance set names must be unique")
+    lambdas = _lambdas(where, raw["lambdas"]) if "lambdas" in raw else ()
+    weights = _weights(where, raw["weights"]) if "weights" in raw else ()
+    if not lambdas and not weights:
+        lambdas = (0.5,)
+    extra = raw.get("extra_solvers", {})
+    if not isinstance(extra, dict) or not all(isinstance(v, str) and ":" in v for v in extra.values()):
+        raise _fail(where, "[extra_solvers] maps names to \"module:Class\" or \"file.py:Class\"")
+    extra = {k: (v if not v.split(":")[0].endswith(".py") or Path(v.split(":")[0]).is_absolute()
+                 else str((base / v.split(":")[0]).resolve()) + ":" + v.split(":", 1)[1])
+             for k, v in extra.items()}
+    jobs = raw.get("jobs")
+    return MatrixConfig(
+        name=str(name),
+        source=source,
+        text=text,
+        instance_sets=sets,
+        formulations=_names(where, "formulations", raw.get("formulations", "*")),
+        solvers=_names(where, "solvers", raw.get("solvers", "*")),
+        lambdas=lambdas,
+        weights=weights,
+        time_limit_s=_number(where, "time_limit_s", raw.get("time_limit_s", 60.0), positive=True),
+        grace_s=_number(where, "grace_s", raw.get("grace_s", 10.0), positive=True),
+        memory_mb=_number(where, "memory_mb", raw.get("memory_mb", 4096), positive=True, integer=True),
+        threads=_number(where, "threads", raw.get("threads", 1), positive=True, integer=True),
+        repeats=_number(where, "repeats", raw.get("repeats", 1), positive=True, integer=True),
+        normalisation_solver=str(raw.get("normalisation_solver", "highs")),
+        normalisation_time_limit_s=_number(
+            where, "normalisation_time_limit_s", raw.get("normalisation_time_limit_s", 300.0), positive=True
+        ),
+        check_rtol=_number(where, "check_rtol", raw.get("check_rtol", 1e-6), positive=True),
+        description=str(raw.get("description", "")),
+        skip=tuple(_skip(i, s) for i, s in enumerate(_as_list(raw.get("skip", [])))),
+        refine=_refine(raw["refine"]) if "refine" in raw else None,
+        extra_solvers=dict(extra),
+        jobs=None if jobs is None else _number(where, "jobs", jobs, positive=True, integer=True),
+    )
+
+
+def load_config(name_or_path: str) -> MatrixConfig:
+    """A config file, or the name of an embedded one (``default``, ``smoke``, ``paper``)."""
+    path = Path(name_or_path)
+    if path.is_file():
+        try:
+            text = path.read_text()
+        except (OSError, UnicodeDecodeError) as exc:
+            raise UserError(f"cannot read config {name_or_path!r}: {exc}") from None
+        return parse_config(text, str(path), path.resolve().parent)
+    stem = name_or_path[:-5] if name_or_path.endswith(".toml") else name_or_path
+    if stem in EMBEDDED and "/" not in name_or_path:
+        text = resources.files("uavbench").joinpath(f"{stem}.toml").read_text()
+        return parse_config(text, f"embedded:{stem}", Path.cwd())
+    raise UserError(f"config {name_or_path!r} not found (a TOML file, or one of: {', '.join(EMBEDDED)})")
