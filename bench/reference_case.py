@@ -37,7 +37,7 @@ def _scalar(data: dict[str, object], key: str, file: str) -> float:
         raise UserError(f"{file} has no variable {key!r}")
     value = data[key]
     if hasattr(value, "toarray"):  # AoI_para is stored as a 1x1 sparse matrix
-        value = value.toarray()  # type: ignore[union-attr]
+        value = value.toarray()
     arr = np.asarray(value, dtype=float).reshape(-1)
     if arr.size != 1 or not math.isfinite(float(arr[0])):
         raise UserError(f"{file}: {key!r} is not one finite number")

@@ -129,14 +129,15 @@ def _pass_lines(p: Any, indent: str = "") -> list[str]:
         f"{indent}  fly-hover objective {p.fly_hover['objective']:.10g} (energy {p.fly_hover['energy_j']:.6g} J, "
         f"time {p.fly_hover['time_s']:.6g} s at {p.fly_hover['speed_mps']:g} m/s)",
         f"{indent}  wall {p.wall_time_s:.3f} s = compile {p.compile_time_s:.3f} s + solve {p.solve_time_s:.3f} s "
-        f"+ other {max(p.wall_time_s - p.compile_time_s - p.solve_time_s, 0.0):.3f} s; 10% rule would stop at {loose_txt}",
+        f"+ other {max(p.wall_time_s - p.compile_time_s - p.solve_time_s, 0.0):.3f} s; "
+        f"10% rule would stop at {loose_txt}",
         f"{indent}  checker: data {p.check.data_bits:.9g} of {p.check.data_required_bits:.9g} bits, max speed "
         f"{p.check.max_speed_mps:.4g} m/s, max distance {p.check.max_distance_m:.6g} m",
     ]
 
 
 def _run_reference(args: argparse.Namespace) -> int:
-    from uavbench.formulations.sca import RefinementError, refine_pass
+    from uavbench.formulations.sca import DiscretisationTooShort, RefinementError, refine_pass
     from uavbench.reference_case import load_reference_case
 
     if args.instance or args.formulation or args.lam is not None or args.weights is not None:
@@ -149,6 +150,8 @@ def _run_reference(args: argparse.Namespace) -> int:
     opts = _options(args, case.initial_speed_mps)
     try:
         result = refine_pass(case.spec, solver or "clarabel", disc, opts)
+    except DiscretisationTooShort as exc:
+        raise UserError(str(exc)) from None
     except RefinementError as exc:
         print(f"uavbench: refinement failed: {exc}", file=sys.stderr)
         return EXIT_SOLVER
@@ -174,7 +177,7 @@ def _plot_pass(result: Any, spec: Any, path: str, title: str) -> None:
 
 
 def _run_route(args: argparse.Namespace) -> int:
-    from uavbench.formulations.sca import RefinementError, refine_route
+    from uavbench.formulations.sca import DiscretisationTooShort, RefinementError, refine_route
     from uavbench.instances.fileformat import load
     from uavbench.solve import run_solve
 
@@ -208,6 +211,8 @@ def _run_route(args: argparse.Namespace) -> int:
             disc=disc,
             options=opts,
         )
+    except DiscretisationTooShort as exc:
+        raise UserError(str(exc)) from None
     except RefinementError as exc:
         print(f"uavbench: refinement failed: {exc}", file=sys.stderr)
         return EXIT_SOLVER

@@ -205,7 +205,7 @@ def _finish_direct(
         result.status = direct.status if direct.status in ("time_limit", "error", "not_applicable") else "error"
         return result
     result.status = "feasible"
-    return _check(
+    checked = _check(
         result,
         instance,
         direct.trips,
@@ -216,6 +216,9 @@ def _finish_direct(
         proven=direct.status == "optimal",
         optimises_request=optimises_request,
     )
+    if direct.status == "time_limit" and checked.status == "feasible":
+        checked.status = "time_limit"  # a time-limited method's best answer, checked
+    return checked
 
 
 def _solve_milp(

@@ -26,6 +26,11 @@ FORMULATION_PATHS: dict[str, str] = {
     "dp": "uavbench.formulations.dp:DPFormulation",
     "dp-hamiltonian": "uavbench.formulations.dp:DPHamiltonianFormulation",
     "dp-tsp": "uavbench.formulations.dp:DPTspFormulation",
+    "benders": "uavbench.formulations.benders:BendersFormulation",
+    "benders-strong": "uavbench.formulations.benders:StrongBendersFormulation",
+    "benders-bc": "uavbench.formulations.benders:BendersBranchAndCutFormulation",
+    "benders-bc-strong": "uavbench.formulations.benders:StrongBendersBranchAndCutFormulation",
+    "benders-scip": "uavbench.formulations.benders:FrameworkBendersFormulation",
 }
 
 

@@ -12,40 +12,51 @@ Segment energy (exact power (2) times T_m at speed Delta_m / T_m)::
 
     E_m = P0 (T_m + 3 Delta_m^2 / (U_tip^2 T_m)) + Pi z_m + 0.5 d0 rho s A Delta_m^3 / T_m^2
 
-with the induced term written as Pi z_m, z_m = T_m (sqrt(1 + V^4/(4 v0^4)) - V^2/(2 v0^2))^{1/2},
-which satisfies T_m^4 / z_m^2 = z_m^2 + Delta_m^2 / v0^2. Convex pieces (all second-order cones):
+with z_m = T_m u(V), u(V) = (sqrt(1 + V^4/(4 v0^4)) - V^2/(2 v0^2))^{1/2}, so that
+T_m^4 / z_m^2 = z_m^2 + Delta_m^2 / v0^2. Convex pieces common to both schemes (all second-order
+cones): ``|q_{m+1} - q_m| <= Delta_m``; ``Delta_m^2 <= S_m T_m`` (S_m >= Delta_m^2 / T_m);
+``S_m^2 <= Y_m Delta_m`` (so Y_m >= Delta_m^3 / T_m^2: the pair the authors' MATLAB meant, where
+its two rotated_lorentz lines only forced Y_m >= Delta_m); every waypoint in the disc; the rate at
+each segment's midpoint, ``|mid_m - w|^2 <= x_m`` (midpoint rule, second-order accurate; the checker
+integrates exactly). R is convex and decreasing in x, so R(x^r) + R'(x^r)(x - x^r) is a lower bound.
 
-* ``|q_{m+1} - q_m| <= Delta_m``; ``Delta_m^2 <= S_m T_m`` (S_m >= Delta_m^2 / T_m);
-  ``S_m^2 <= Y_m Delta_m`` (so Y_m >= Delta_m^3 / T_m^2: the pair the authors' MATLAB meant);
-* induced power: ``T_m^2 <= sigma_m z_m`` and ``sigma_m^2 <= L_m`` where L_m is the first-order
-  lower bound of the convex z_m^2 + |dq_m|^2 / v0^2 around the last iterate (an inner product
-  ``2 dq^r . dq``, one constraint per segment), so T_m^4 / z_m^2 <= z_m^2 + |dq_m|^2/v0^2 holds;
-* rate: collected data sum_m T_m R(mid_m) >= D with the rate at each segment's midpoint (midpoint
-  rule, second-order accurate; the checker integrates exactly). R is convex and decreasing in
-  x = |mid - w|^2, so rho_m <= R(x^r) + R'(x^r) (x_m - x^r) with ``|mid_m - w|^2 <= x_m`` is a
-  concave lower bound; ``a_m^2 <= T_m rho_m`` and the linearised ``sum 2 a^r a_m - (a^r)^2 >= D``
-  complete an inner approximation of the bilinear data constraint.
+The non-convex induced term and data constraint (see :class:`PassModel`):
 
+* ``zeng`` (Zeng, Xu & Zhang; the authors' scheme): T^2 <= sigma z, sigma^2 <= L_m with L_m the
+  tangent of z^2 + |dq|^2/v0^2 at the last iterate (one inner product 2 dq^r . dq per segment, where
+  the MATLAB's outer product of two 1x2 rows made four constraints); data rho_m <= R^lin(x_m),
+  a_m^2 <= T_m rho_m and the tangent sum 2 a^r a_m - (a^r)^2 >= D.
+* ``tight`` (default, this suite's): the induced energy is exactly Pi T^2 / h(T, Delta) with h
+  convex and 1-homogeneous, so its tangent plane at the last iterate bounds it from below globally;
+  the data constraint uses T x <= (c T^2 + x^2/c)/2. Fewer variables, smaller curvature mismatch,
+  fewer iterations, the same limit.
+
+Both are inner approximations, tight to first order at the linearisation point, which is always
+re-tightened from (q, T) alone: every iterate is feasible and the true objective never increases.
 Every linearisation point is a cvxpy Parameter (DPP), so each iteration re-solves the compiled
-problem without recompiling. The linearisation point is always re-tightened from (q, T) alone, so
-the true objective never increases from one iterate to the next. Stopping: relative change of the
-subproblem optimum below ``tol`` (default 1e-6) or ``max_iterations``; where the authors' looser
-10 % rule would have stopped is recorded too.
+problem without recompiling. Stopping: relative change of the subproblem optimum below ``tol``
+(default 1e-6) or ``max_iterations``; where the authors' looser 10 % rule would have stopped is
+recorded too.
 
-Speed-ups over a straight port (all options of :class:`SCAOptions`): a feasible fly-hover start
-instead of the straight chord at 18 m/s; coarse-to-fine (solve a coarse discretisation with the same
-path-length cap, resample it onto the fine grid, finish there); one compiled problem shared by all
-passes of a route (sensor at the origin; entry, exit, data and weights are parameters).
+Starting trajectories (:class:`SCAOptions`): ``straight`` (the authors' chord at 18 m/s, infeasible:
+the first subproblem repairs it), ``fly-hover`` (the fly-hover protocol as a discretised trajectory)
+and ``fly-hover-tuned`` (default: the fly-hover path on N equal segments, optionally with hexagon
+laps at the sensor that fill the length cap, at the leg speed that minimises the pass objective).
+Coarse-to-fine (solve a coarse grid with the same length cap first) is available but does not pay
+here. One compiled problem serves every pass of a route (sensor at the origin; entry, exit, data and
+weights are parameters).
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
+import sys
 import time
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cache
 from typing import Any
 
 import cvxpy as cp
@@ -71,6 +82,10 @@ MBIT = 1e6  # internal unit of data (rates in Mbit/s keep the cones well scaled)
 
 class RefinementError(RuntimeError):
     """A refinement that failed: the solver gave up, or the result does not pass the checker."""
+
+
+class DiscretisationTooShort(RefinementError):
+    """The grid's length cap N * delta_max cannot even reach from the entry to the exit."""
 
 
 # --------------------------------------------------------------------------- conic solvers
@@ -122,19 +137,23 @@ def _takes_soc(cvxpy_name: str) -> tuple[bool, str]:
     return False, f"{cvxpy_name} is not a cvxpy solver"
 
 
-@lru_cache(maxsize=None)
+@cache
 def _licence_probe(cvxpy_name: str) -> str:
     """Solve an SOC problem of the size of an SCA subproblem (3000 variables, beyond size-limited
     licences); '' if it works, else why not."""
     x = cp.Variable(3000)
     prob = cp.Problem(cp.Minimize(cp.sum(x)), [cp.SOC(cp.Constant(1.0), x)])
     try:
-        with warnings.catch_warnings():
+        # licence banners go to stderr, never into a --json stdout
+        with warnings.catch_warnings(), contextlib.redirect_stdout(sys.stderr):
             warnings.simplefilter("ignore")
             prob.solve(solver=cvxpy_name)
     except Exception as exc:  # licence and import failures surface here
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        return f"{cvxpy_name} is installed but cannot solve a 3000-variable cone problem ({first}; a size-limited licence?)"
+        return (
+            f"{cvxpy_name} is installed but cannot solve a 3000-variable cone problem "
+            f"({first}; a size-limited licence?)"
+        )
     if prob.status not in ("optimal", "optimal_inaccurate"):
         return f"{cvxpy_name} probe ended {prob.status}"
     return ""
@@ -390,7 +409,7 @@ class PassModel:
             + 0.5 * r.fuselage_drag_ratio * r.air_density * r.rotor_solidity * r.rotor_disc_area_m2 * cp.sum(y_var)
         )
         self.problem = cp.Problem(cp.Minimize(self.w_time * cp.sum(self.T) + self.w_energy * energy), cons)
-        if not self.problem.is_dcp(dpp=True):
+        if not self.problem.is_dcp(dpp=True):  # type: ignore[call-arg]
             raise RefinementError("internal: the SCA subproblem is not DPP")
 
     def _zeng(self, n: int, dq: cp.Expression, x_var: cp.Variable) -> tuple[cp.Variable, list[cp.Constraint]]:
@@ -489,10 +508,10 @@ class PassModel:
         status = self.problem.status
         if status not in ("optimal", "optimal_inaccurate") or self.q.value is None:
             raise RefinementError(f"{self.solver} ended '{status}' on an SCA subproblem")
-        return self.q.value.copy(), self.T.value.copy(), float(self.problem.value), compile_s, solve_s, status
+        return np.array(self.q.value), np.array(self.T.value), float(self.problem.value), compile_s, solve_s, status
 
 
-def _rotated(u: cp.Expression, v: cp.Expression, w: cp.Expression) -> cp.Constraint:
+def _rotated(u: cp.Expression, v: cp.Expression, w: cp.Expression | np.ndarray) -> cp.Constraint:
     """u^2 <= v w (v, w >= 0), elementwise, as one vectorised second-order cone."""
     return cp.SOC(v + w, cp.vstack([2 * u, v - w]), axis=0)
 
@@ -762,7 +781,9 @@ def _run_sca(
         value *= scale
         change = None if previous is None else abs(value - previous) / max(abs(value), 1e-300)
         history.append(
-            SCAIteration(len(history) + 1, stage, value, _true_objective(spec, full, durations), change, c_s, s_s, status)
+            SCAIteration(
+                len(history) + 1, stage, value, _true_objective(spec, full, durations), change, c_s, s_s, status
+            )
         )
         if change is not None and loose is None and change < loose_tol:
             loose = {"iteration": k, "objective": history[-1].true_objective, "relative_change": change}
@@ -790,6 +811,12 @@ def refine_pass(
     info = conic_solver_info(solver)
     if not info.available:
         raise RefinementError(f"conic solver {solver!r}: {info.reason}")
+    chord = math.dist(spec.entry_xy, spec.exit_xy)
+    if chord > disc.max_length_m:
+        raise DiscretisationTooShort(
+            f"{disc.segments} segments of at most {disc.delta_max_m:g} m cannot reach from the entry to the exit "
+            f"({chord:.6g} m apart)"
+        )
     fh_speed = fly_hover_speed_mps or opts.initial_speed_mps
     fh_time, fh_energy = fly_hover_pass(spec, fh_speed, fly_hover_power_w)
     fh_obj = spec.objective(fh_time, fh_energy)
@@ -928,7 +955,7 @@ def pass_specs(
     out: list[tuple[int, PassSpec]] = []
     for trip in trips:
         ends = pass_endpoints(layout.depot_xy, layout.sensors_xy, trip, radius_m)
-        for s, k, (entry, exit_) in zip(trip, trip_position_weights(trip), ends):
+        for s, k, (entry, exit_) in zip(trip, trip_position_weights(trip), ends, strict=True):
             out.append(
                 (
                     int(s),

@@ -118,7 +118,7 @@ def propulsion_energy_j(rotor: RotorcraftPower, waypoints: object, durations: ob
     q, t = _as_trajectory(waypoints, durations)
     lengths = segment_lengths(q)
     out = np.zeros(len(t))
-    for m, (length, dur) in enumerate(zip(lengths, t)):
+    for m, (length, dur) in enumerate(zip(lengths, t, strict=True)):
         if dur > 0:
             out[m] = dur * rotor.power_w(length / dur)
         elif length > 0:
@@ -284,7 +284,7 @@ def pass_endpoints(
             ends.append(end_a)
         if leg < len(stops) - 2:
             starts.append(start_b)
-    return list(zip(starts, ends))
+    return list(zip(starts, ends, strict=True))
 
 
 def trip_position_weights(trip: Sequence[int]) -> list[int]:
@@ -350,7 +350,7 @@ def evaluate_refined_route(
         times: list[float] = []  # pass time of each sensor
         legs: list[float] = []  # leg before each pass, then the final leg
         previous = np.asarray(layout.depot_xy, dtype=float)
-        for s, (entry, exit_) in zip(trip, ends):
+        for s, (entry, exit_) in zip(trip, ends, strict=True):
             if s not in passes:
                 failures.append(f"no trajectory for the pass over sensor {s}")
                 continue

@@ -45,9 +45,10 @@ def plot_pass(
     v = _speeds(q, t)
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4.8), gridspec_kw={"width_ratios": [1.1, 1]})
     ax.add_patch(Circle(tuple(w), radius_m, fill=False, ls="--", color="0.5", label=f"coverage disc ({radius_m:g} m)"))
-    ax.plot([q[0, 0], w[0], q[-1, 0]], [q[0, 1], w[1], q[-1, 1]], color=FLY_HOVER_COLOUR, lw=1.2, label="fly-hover path")
+    ax.plot([q[0, 0], w[0], q[-1, 0]], [q[0, 1], w[1], q[-1, 1]], color=FLY_HOVER_COLOUR, lw=1.2,
+            label="fly-hover path")
     segs = np.stack([q[:-1], q[1:]], axis=1)
-    lc = LineCollection(segs, cmap="plasma", linewidths=2.2)
+    lc = LineCollection(list(segs), cmap="plasma", linewidths=2.2)
     lc.set_array(v)
     ax.add_collection(lc)
     fig.colorbar(lc, ax=ax, label="speed (m/s)", fraction=0.046, pad=0.04)

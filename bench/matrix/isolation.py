@@ -119,87 +119,174 @@ def _child_env(threads: int) -> dict[str, str]:
     return env
 
 
+def fork_available() -> bool:
+    """Cells can be forked from the fork server here (POSIX with fork)."""
+    return hasattr(os, "fork") and sys.platform != "darwin" and os.name == "posix"
+
+
+class _Spawned:
+    """A worker started as a fresh interpreter (``python -m uavbench.matrix.worker``), our child."""
+
+    def __init__(self, task_path: str, result_path: str, log_path: str, workdir: str, threads: int) -> None:
+        import subprocess
+
+        with open(log_path, "wb") as log:
+            self.proc = subprocess.Popen(
+                [sys.executable, "-m", "uavbench.matrix.worker", task_path, result_path],
+                stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT, cwd=workdir,
+                env=_child_env(threads), start_new_session=True,
+            )
+        self.pid = self.proc.pid
+        self.status: int | None = None
+        self.rusage: Any = None
+
+    def wait(self, timeout: float) -> bool:
+        """True once the worker has ended (and is reaped)."""
+        end = time.monotonic() + timeout
+        delay = 0.002
+        while True:
+            pid, status, rusage = os.wait4(self.pid, os.WNOHANG)
+            if pid:
+                self.status, self.rusage = status, rusage
+                self.proc.returncode = 0  # reaped here; keep Popen from waiting again
+                return True
+            if time.monotonic() >= end:
+                return False
+            time.sleep(min(delay, max(0.0, end - time.monotonic())))
+            delay = min(delay * 2, 0.02)
+
+    def reap(self) -> None:
+        if self.status is None:
+            _, self.status, self.rusage = os.wait4(self.pid, 0)
+            self.proc.returncode = 0
+
+    def ending(self) -> tuple[int | None, int | None, float]:
+        status = self.status or 0
+        exit_code = os.WEXITSTATUS(status) if os.WIFEXITED(status) else None
+        sig = os.WTERMSIG(status) if os.WIFSIGNALED(status) else None
+        peak = self.rusage.ru_maxrss / 1024.0 if self.rusage is not None else 0.0  # KiB on Linux
+        return exit_code, sig, peak
+
+
+class _Forked:
+    """A worker forked from the fork server (:mod:`uavbench.matrix.zygote`), which reports its end."""
+
+    def __init__(self, task_path: str, result_path: str, log_path: str) -> None:
+        from uavbench.matrix.zygote import Zygote
+
+        self.waiter = Zygote.get().start(task_path, result_path, log_path)
+        assert self.waiter.pid is not None
+        self.pid = self.waiter.pid
+
+    def wait(self, timeout: float) -> bool:
+        return self.waiter.ended.wait(timeout)
+
+    def reap(self) -> None:
+        self.waiter.ended.wait(30)
+
+    def ending(self) -> tuple[int | None, int | None, float]:
+        w = self.waiter
+        if w.lost or w.status is None:
+            return None, None, 0.0
+        exit_code = os.WEXITSTATUS(w.status) if os.WIFEXITED(w.status) else None
+        sig = os.WTERMSIG(w.status) if os.WIFSIGNALED(w.status) else None
+        return exit_code, sig, w.maxrss_kb / 1024.0
+
+
+def _kill_worker(pid: int) -> None:
+    """SIGKILL the worker's process group, or the worker alone if it has not made its group yet."""
+    try:
+        os.killpg(pid, signal.SIGKILL)
+        return
+    except (ProcessLookupError, PermissionError):
+        pass
+    try:
+        os.kill(pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass
+
+
 def run_isolated(
     task: dict[str, Any],
     limits: Limits,
     live: LiveProcesses | None = None,
     stop_check: Callable[[], bool] | None = None,
+    mode: str = "auto",
 ) -> dict[str, Any]:
-    """Run one task in a fresh worker process and report how it ended (never raises for the task's
-    own failures)."""
+    """Run one task in a worker process of its own and report how it ended (never raises for the
+    task's own failures). ``mode``: ``fork`` (from the fork server), ``spawn`` (a fresh interpreter)
+    or ``auto`` (fork where possible)."""
+    if mode == "auto":
+        mode = "fork" if fork_available() else "spawn"
     workdir = tempfile.mkdtemp(prefix="uavbench-task-")
     task_path = os.path.join(workdir, "task.json")
     result_path = os.path.join(workdir, "result.json")
     log_path = os.path.join(workdir, "log.txt")
     threads = int(task.get("threads", 1))
-    full = dict(task, parent_pid=os.getpid(), hard_limit_s=limits.hard_limit_s, memory_mb=limits.memory_mb)
+    full = dict(task, parent_pid=os.getpid() if mode == "spawn" else None, hard_limit_s=limits.hard_limit_s,
+                memory_mb=limits.memory_mb, isolation=mode)
     with open(task_path, "w") as fh:
         json.dump(full, fh)
     outcome = "ok"
     peak_sampled = 0
     start = time.monotonic()
-    import subprocess
+    worker: _Spawned | _Forked
+    if mode == "fork":
+        from uavbench.matrix.zygote import ZygoteLost
 
-    with open(log_path, "wb") as log:
-        proc = subprocess.Popen(
-            [sys.executable, "-m", "uavbench.matrix.worker", task_path, result_path],
-            stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT, cwd=workdir,
-            env=_child_env(threads), start_new_session=True,
-        )
+        try:
+            worker = _Forked(task_path, result_path, log_path)
+        except ZygoteLost:
+            mode = "spawn"
+            full.update(parent_pid=os.getpid(), isolation=mode)
+            with open(task_path, "w") as fh:
+                json.dump(full, fh)
+    if mode == "spawn":
+        worker = _Spawned(task_path, result_path, log_path, workdir, threads)
     if live is not None:
-        live.add(proc.pid)
+        live.add(worker.pid)
     ps = None
     if psutil is not None:
         try:
-            ps = psutil.Process(proc.pid)
+            ps = psutil.Process(worker.pid)
         except psutil.NoSuchProcess:
             ps = None
     cap = None if not limits.memory_mb else limits.memory_mb * 1024 * 1024
-    status = 0
-    rusage = None
-    delay = 0.002
-    next_sample = 0.0
     next_stop_check = 0.0
     try:
         while True:
-            pid, status, rusage = os.wait4(proc.pid, os.WNOHANG)
-            if pid:
+            now = time.monotonic()
+            left = limits.hard_limit_s - (now - start)
+            if worker.wait(max(0.0, min(0.1, left))):
                 break
             now = time.monotonic()
-            elapsed = now - start
-            if elapsed > limits.hard_limit_s:
+            if now - start > limits.hard_limit_s:
                 outcome = "killed"
-                _kill_group(proc.pid)
                 break
-            if (live is not None and live.stopping.is_set()) or (
-                stop_check is not None and now >= next_stop_check and stop_check()
-            ):
+            if live is not None and live.stopping.is_set():
                 outcome = "interrupted"
-                _kill_group(proc.pid)
                 break
             if stop_check is not None and now >= next_stop_check:
                 next_stop_check = now + 1.0
-            if ps is not None and now >= next_sample:
+                if stop_check():
+                    outcome = "interrupted"
+                    break
+            if ps is not None:
                 rss = _tree_rss_bytes(ps)
                 peak_sampled = max(peak_sampled, rss)
                 if cap is not None and rss > cap:
                     outcome = "memory"
-                    _kill_group(proc.pid)
                     break
-                next_sample = now + 0.1
-            time.sleep(delay)
-            delay = min(delay * 1.5, 0.05)
         if outcome != "ok":
-            _, status, rusage = os.wait4(proc.pid, 0)
+            _kill_worker(worker.pid)
+            worker.reap()
         else:
-            _kill_group(proc.pid)  # whatever the worker left behind in its group
+            _kill_group(worker.pid)  # whatever the worker left behind in its group
     finally:
-        proc.returncode = 0  # reaped above; keep Popen from waiting again
         if live is not None:
-            live.discard(proc.pid)
+            live.discard(worker.pid)
     wall = time.monotonic() - start
-    exit_code = os.WEXITSTATUS(status) if os.WIFEXITED(status) else None
-    sig = os.WTERMSIG(status) if os.WIFSIGNALED(status) else None
+    exit_code, sig, peak_child = worker.ending()
     payload = None
     if os.path.exists(result_path):
         try:
@@ -214,7 +301,8 @@ def run_isolated(
         outcome = "memory" if _MEMORY_WORDS.search(log_tail) else "crashed"
     if payload is not None and payload.get("status") == "memory":
         outcome = "memory"
-    peak_child = (rusage.ru_maxrss / 1024.0) if rusage is not None else 0.0  # KiB on Linux
+    if payload is not None:
+        peak_child = max(peak_child, float((payload.get("worker_timing") or {}).get("max_rss_mb") or 0.0))
     shutil.rmtree(workdir, ignore_errors=True)
     return {
         "outcome": outcome,
@@ -225,6 +313,7 @@ def run_isolated(
         "peak_rss_mb": max(peak_child, peak_sampled / (1024.0 * 1024.0)),
         "log_tail": log_tail,
         "host": socket.gethostname(),
-        "worker_pid": proc.pid,
+        "worker_pid": worker.pid,
+        "isolation": mode,
         "limits": limits.to_dict(),
     }

@@ -62,6 +62,8 @@ def _kill_group() -> None:
 
 
 def _watchdog(parent_pid: int | None, hard_limit_s: float | None) -> None:
+    if parent_pid is None:
+        parent_pid = os.getppid()
     deadline = None if not hard_limit_s else time.monotonic() + hard_limit_s + 2.0
     while True:
         time.sleep(0.2)
@@ -358,6 +360,35 @@ def _jsonable(value: Any) -> Any:
 KINDS = {"probe": probe, "prepare": prepare, "cell": cell}
 
 
+def _max_rss_mb() -> float:
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # KiB on Linux
+
+
+def forked_entry(task_path: str, result_path: str, log_path: str) -> None:
+    """Entry of a worker forked from the fork server: a session of its own (so its whole group can
+    be killed), output to the log, then the same as a spawned worker."""
+    global _T0
+    _T0 = time.perf_counter()
+    os.setsid()
+    fd = os.open(log_path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o600)
+    os.dup2(fd, 1)
+    os.dup2(fd, 2)
+    os.close(fd)
+    import faulthandler
+
+    faulthandler.enable(file=sys.stderr, all_threads=True)
+    try:
+        with open(task_path) as fh:
+            threads = str(int(json.load(fh).get("threads", 1)))
+    except (OSError, ValueError):
+        threads = "1"
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS"):
+        os.environ[var] = threads
+    main([task_path, result_path])
+
+
 def main(argv: list[str]) -> None:
     task_path, result_path = argv[0], argv[1]
     with open(task_path) as fh:
@@ -379,7 +410,8 @@ def main(argv: list[str]) -> None:
         tb = traceback.format_exc()
         payload = {"status": "error", "message": f"{type(exc).__name__}: {exc}".splitlines()[0],
                    "traceback": tb[-4000:]}
-    payload["worker_timing"] = {"startup_s": started - _T0, "task_s": time.perf_counter() - started}
+    payload["worker_timing"] = {"startup_s": started - _T0, "task_s": time.perf_counter() - started,
+                                "max_rss_mb": _max_rss_mb(), "isolation": task.get("isolation")}
     try:
         from uavbench.matrix import sysinfo
 

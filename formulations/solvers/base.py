@@ -125,6 +125,20 @@ class LPResult:
     extra: dict[str, object] = field(default_factory=dict)
 
 
+@dataclass
+class BendersProblem:
+    """A problem for a solver's own Benders framework (:meth:`SolverAdapter.solve_benders`).
+
+    ``master`` holds the linking columns and the master's share of the objective; each subproblem
+    is a continuous-plus-copies model that repeats those columns *under the same names* (the
+    framework fixes them to the master's values) and adds its own columns, rows and objective. The
+    answer's ``x`` is over the master's columns; its objective includes the subproblems' share.
+    """
+
+    master: LinearModel
+    subproblems: list[LinearModel]
+
+
 def _side_sum(lower: np.ndarray, upper: np.ndarray, mult: np.ndarray) -> float:
     """sum lower * mult+ + upper * mult- with 0 * inf = 0 and a price on an infinite side = -inf."""
     pos, neg = np.maximum(mult, 0.0), np.minimum(mult, 0.0)

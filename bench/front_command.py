@@ -1,0 +1,133 @@
+"""``uavbench front``: the energy-AoI Pareto front of an instance.
+
+::
+
+    uavbench front INSTANCE --method weighted-sum|epsilon|pareto-dp [--formulation F] [--solver S]
+                   [--time-limit SEC] [--lambda-step 0.01] [--every-lambda] [--threads N]
+                   [--plot FILE] [--json]
+
+``weighted-sum`` is the paper's lambda sweep (supported points only, never ``complete``);
+``epsilon`` is the exact epsilon-constraint method over any MILP formulation and solver, or over
+the dynamic program; ``pareto-dp`` is the exact bi-objective dynamic program (fastest for
+K <= 16). Without ``--formulation`` the dynamic program is used where it fits (and no ``--solver``
+was asked for), else ``flow-strong``; a MILP formulation without ``--solver`` uses HiGHS.
+
+With ``--json`` one object is printed: ``method``, ``complete`` (true only when the method proved
+the front exact), ``status``, ``time_s``, ``points`` (sorted by energy, each with ``energy_j``,
+``avg_aoi_s``, ``aoi_sum_s``, ``trips`` and, for the weighted sum, the ``lambdas`` that gave it),
+and details. Every point has been recomputed by the independent checker. Exit codes: 0 done,
+1 solver failure, 2 bad input, 3 time limit reached (the partial front is printed first).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any
+
+from uavbench.errors import UserError
+
+EXIT_OK, EXIT_SOLVER, EXIT_INPUT, EXIT_TIME_LIMIT = 0, 1, 2, 3
+DEFAULT_SOLVER = "highs"
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return value
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a number >= 1, got {value}")
+    return value
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from uavbench.formulations.pareto import METHODS
+
+    parser.add_argument("instance", help="instance file (JSON)")
+    parser.add_argument("--method", "-m", choices=METHODS, default="epsilon",
+                        help="weighted-sum (the paper's sweep), epsilon (exact), pareto-dp (exact, DP only)")
+    parser.add_argument("--formulation", "-f", default=None,
+                        help="formulation (default: dp where it fits, else flow-strong)")
+    parser.add_argument("--solver", "-s", default=None, help=f"MILP solver (default {DEFAULT_SOLVER} for MILPs)")
+    parser.add_argument("--time-limit", type=_positive_float, default=None, metavar="SEC",
+                        help="for the whole front; on reaching it the partial front is printed (exit 3)")
+    parser.add_argument("--lambda-step", type=_positive_float, default=0.01,
+                        help="weighted-sum grid step (default 0.01, the paper's)")
+    parser.add_argument("--every-lambda", action="store_true",
+                        help="weighted-sum: solve every grid lambda (same points as the default bisection)")
+    parser.add_argument("--threads", type=_positive_int, default=1)
+    parser.add_argument("--plot", metavar="FILE", help="also write a figure of the front")
+    parser.add_argument("--json", action="store_true")
+
+
+def _format(front: Any) -> str:
+    head = (
+        f"{front.method} front over {front.formulation}/{front.solver} on {front.instance} "
+        f"(K = {front.num_sensors}, {front.mode} mode): {len(front.points)} points, "
+        f"{'complete' if front.complete else 'not proven complete'} ({front.status}), "
+        f"{front.time_s:.2f} s, {front.solves} solves"
+    )
+    lines = [head, f"  {'energy J':>12} {'avg AoI s':>11}  trips"]
+    for p in front.points:
+        trips = "  ".join("0-" + "-".join(map(str, t)) + "-0" for t in p.trips)
+        lines.append(f"  {p.energy_j:12.2f} {p.avg_aoi_s:11.4f}  {trips}")
+    if front.message:
+        lines.append(f"  note: {front.message}")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    from uavbench.formulations import DecompositionFormulation, MilpFormulation
+    from uavbench.formulations.pareto import DP_FORMULATIONS, FrontSolveError, build_front, resolve_formulation_name
+    from uavbench.formulations.solvers.base import native_stdout_to_stderr
+    from uavbench.instances.fileformat import load
+    from uavbench.solve import resolve_formulation, resolve_solver
+
+    instance = load(args.instance)
+    name = resolve_formulation_name(instance, args.method, args.formulation, args.solver)
+    form = resolve_formulation(name)
+    adapter = None
+    if isinstance(form, (MilpFormulation, DecompositionFormulation)) and name not in DP_FORMULATIONS:
+        adapter = resolve_solver(args.solver or DEFAULT_SOLVER)
+    elif args.solver is not None:
+        raise UserError(f"formulation {name!r} needs no solver: drop --solver {args.solver}")
+    try:
+        with native_stdout_to_stderr():  # keep stdout for the result alone
+            front = build_front(
+                instance,
+                args.method,
+                form,
+                adapter,
+                time_limit_s=args.time_limit,
+                threads=args.threads,
+                lambda_step=args.lambda_step,
+                every_lambda=args.every_lambda,
+            )
+    except FrontSolveError as exc:
+        print(f"uavbench: solver failure: {exc}", file=sys.stderr)
+        return EXIT_SOLVER
+    if args.plot:
+        from uavbench.reports.pareto_plots import save_front_plot
+
+        save_front_plot(front, args.plot)
+    if args.json:
+        print(json.dumps(front.to_dict(), indent=1, default=float))
+    else:
+        print(_format(front))
+    if front.status == "time_limit":
+        print(f"uavbench: time limit of {args.time_limit:g} s reached: the front above is partial",
+              file=sys.stderr)
+        return EXIT_TIME_LIMIT
+    return EXIT_OK

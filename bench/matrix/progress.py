@@ -1,0 +1,119 @@
+"""The progress line (cells done of total, failures so far, time left) and the closing summary."""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections import Counter, defaultdict
+from typing import Any, TextIO
+
+#: outcomes counted as failures on the progress line
+FAILURES = ("error", "crashed", "killed", "memory", "mismatch")
+
+
+def _clock(seconds: float) -> str:
+    seconds = max(0, int(round(seconds)))
+    if seconds >= 3600:
+        return f"{seconds // 3600}h{seconds % 3600 // 60:02d}m"
+    if seconds >= 60:
+        return f"{seconds // 60}m{seconds % 60:02d}s"
+    return f"{seconds}s"
+
+
+class Progress:
+    """A bar redrawn in place on a terminal; on anything else a line every ``every_s`` seconds."""
+
+    def __init__(self, total: int, stream: TextIO | None = None, enabled: bool = True, every_s: float = 10.0,
+                 width: int = 24) -> None:
+        self.total = total
+        self.done = 0
+        self.failed = 0
+        self.stream = stream or sys.stderr
+        self.enabled = enabled
+        self.tty = enabled and hasattr(self.stream, "isatty") and self.stream.isatty()
+        self.every_s = every_s
+        self.width = width
+        self.start = time.monotonic()
+        self._last = 0.0
+        self._timed_done = 0  # cells that took real time (not_applicable ones are instant)
+        self._timed_start: float | None = None
+
+    def started_work(self) -> None:
+        if self._timed_start is None:
+            self._timed_start = time.monotonic()
+
+    def advance(self, status: str, instant: bool = False) -> None:
+        self.done += 1
+        if status in FAILURES:
+            self.failed += 1
+        if not instant:
+            self._timed_done += 1
+        self.draw()
+
+    def eta_s(self) -> float | None:
+        if self._timed_start is None or self._timed_done == 0:
+            return None
+        rate = (time.monotonic() - self._timed_start) / self._timed_done
+        return rate * (self.total - self.done)
+
+    def line(self) -> str:
+        frac = self.done / self.total if self.total else 1.0
+        filled = int(round(frac * self.width))
+        bar = "#" * filled + "-" * (self.width - filled)
+        eta = self.eta_s()
+        left = "?" if eta is None else _clock(eta)
+        elapsed = _clock(time.monotonic() - self.start)
+        return (f"[{bar}] {self.done}/{self.total} cells, {self.failed} failed, "
+                f"{elapsed} elapsed, ~{left} left")
+
+    def draw(self, force: bool = False) -> None:
+        if not self.enabled:
+            return
+        now = time.monotonic()
+        if self.tty:
+            if force or now - self._last >= 0.2 or self.done == self.total:
+                self.stream.write("\r" + self.line() + "\x1b[K")
+                self.stream.flush()
+                self._last = now
+        elif force or now - self._last >= self.every_s or self.done == self.total:
+            self.stream.write(self.line() + "\n")
+            self.stream.flush()
+            self._last = now
+
+    def finish(self) -> None:
+        if self.enabled and self.tty:
+            self.stream.write("\r" + self.line() + "\x1b[K\n")
+            self.stream.flush()
+
+
+def summary_table(rows: list[dict[str, Any]]) -> str:
+    """Per route (formulation / solver): cells, solved, other statuses, median solver time."""
+    by_route: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
+    for r in rows:
+        by_route[(r["formulation"], r["solver"])].append(r)
+    columns = ("optimal", "feasible", "time_limit", "not_applicable", "infeasible", "error", "crashed",
+               "killed", "memory", "mismatch")
+    short = {"optimal": "solved", "feasible": "feas", "time_limit": "limit", "not_applicable": "n/a",
+             "infeasible": "infeas", "error": "error", "crashed": "crash", "killed": "killed",
+             "memory": "memory", "mismatch": "mismatch"}
+    present = [c for c in columns if any(r["status"] == c for r in rows)]
+    head = f"{'formulation':<16} {'solver':<13} {'cells':>5} " + " ".join(f"{short[c]:>8}" for c in present)
+    head += f" {'median s':>9} {'max s':>8}"
+    lines = [head, "-" * len(head)]
+    totals: Counter[str] = Counter()
+    for (form, solver), cells in sorted(by_route.items()):
+        counts = Counter(r["status"] for r in cells)
+        totals.update(counts)
+        times = sorted(
+            (r.get("solve_time_s") or 0.0) + (r.get("build_time_s") or 0.0)
+            for r in cells if r["status"] != "not_applicable"
+        )
+        median = f"{times[len(times) // 2]:.3f}" if times else "-"
+        longest = f"{times[-1]:.2f}" if times else "-"
+        lines.append(
+            f"{form:<16} {solver:<13} {len(cells):>5} " + " ".join(f"{counts.get(c, 0):>8}" for c in present)
+            + f" {median:>9} {longest:>8}"
+        )
+    lines.append("-" * len(head))
+    lines.append(f"{'total':<16} {'':<13} {len(rows):>5} " + " ".join(f"{totals.get(c, 0):>8}" for c in present))
+    return "\n".join(lines)

@@ -1,0 +1,97 @@
+"""``uavbench run [CONFIG] --db FILE``: run a benchmark matrix into a results store.
+
+CONFIG is a TOML file or the name of a shipped matrix: ``default`` (every formulation and every
+installed solver on small instances, minutes on a laptop), ``smoke`` (under a minute) or ``paper``
+(the paper's experiments). Re-running the same command resumes: cells already stored for the same
+code revision and parameters are skipped (``--rerun failed`` or ``--rerun all`` to run them again).
+
+Exit codes: 0 the matrix ran (whatever each cell's status); 4 some cell is a mismatch; 2 bad input;
+130 interrupted (every finished cell is stored).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from uavbench.errors import UserError
+
+DEFAULT_DB = "uavbench-results.sqlite"
+EXIT_OK, EXIT_INPUT, EXIT_MISMATCH, EXIT_INTERRUPTED = 0, 2, 4, 130
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a number >= 1, got {value}")
+    return value
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("config", nargs="?", default="default",
+                   help="a matrix TOML file, or default | smoke | paper (default: default)")
+    p.add_argument("--db", default=DEFAULT_DB, metavar="FILE", help=f"results store (SQLite; default {DEFAULT_DB})")
+    p.add_argument("--jobs", "-j", type=_positive_int, default=None, metavar="N",
+                   help="cells at once (default: the config's 'jobs', else 1)")
+    p.add_argument("--rerun", choices=["none", "failed", "all"], default="none",
+                   help="run stored cells again: none (resume, the default), failed (error, crashed, killed, "
+                        "memory, mismatch) or all")
+    dask = p.add_argument_group("Dask")
+    dask.add_argument("--dask", action="store_true",
+                      help="run the cells on a local Dask cluster of --jobs workers (loopback only)")
+    dask.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                      help="run the cells on the Dask cluster at tcp://HOST:PORT or tls://HOST:PORT")
+    dask.add_argument("--tls-ca-file", default=None, metavar="PEM", help="CA certificate for a tls:// scheduler")
+    dask.add_argument("--tls-cert", default=None, metavar="PEM", help="client certificate (may hold the key)")
+    dask.add_argument("--tls-key", default=None, metavar="PEM", help="client private key")
+    p.add_argument("--revision", default=None, metavar="TEXT",
+                   help="treat the code as this revision for resuming (default: a hash of the source)")
+    p.add_argument("--dry-run", action="store_true", help="plan the matrix and say what would run; run nothing")
+    p.add_argument("--export", action="append", default=[], metavar="PATH",
+                   help="afterwards, write the store's cells to PATH (.csv or .parquet); may repeat")
+    p.add_argument("--export-only", action="store_true", help="only export the store (see --export)")
+    p.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
+
+
+def _export(args: argparse.Namespace) -> None:
+    from uavbench.matrix.export import export
+
+    for path in args.export:
+        n = export(args.db, path)
+        print(f"wrote {path}: {n} cells")
+
+
+def run(args: argparse.Namespace) -> int:
+    from uavbench.matrix.config import load_config
+    from uavbench.matrix.executors import security_from
+    from uavbench.matrix.runner import RunOptions, format_report, run_matrix
+
+    if args.export_only:
+        if not args.export:
+            raise UserError("--export-only needs --export PATH")
+        _export(args)
+        return EXIT_OK
+    config = load_config(args.config)
+    security = None
+    if args.scheduler:
+        security = security_from(args.scheduler, args.tls_ca_file, args.tls_cert, args.tls_key)
+    elif args.tls_ca_file or args.tls_cert or args.tls_key:
+        raise UserError("--tls-* options need --scheduler tls://HOST:PORT")
+    jobs = args.jobs or config.jobs or 1
+    opts = RunOptions(
+        jobs=jobs, rerun=args.rerun, revision=args.revision, dask=args.dask, scheduler=args.scheduler,
+        security=security, progress=not args.quiet, argv=sys.argv[1:], dry_run=args.dry_run,
+    )
+    report = run_matrix(config, args.db, opts)
+    if args.dry_run:
+        print(f"matrix {config.name!r}: {report.planned} cells, {report.skipped_stored} already stored in "
+              f"{args.db}, {report.to_run} would run")
+        return EXIT_OK
+    print(format_report(report))
+    if report.interrupted:
+        return EXIT_INTERRUPTED
+    _export(args)
+    return EXIT_MISMATCH if report.mismatches else EXIT_OK
