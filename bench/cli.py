@@ -68,18 +68,23 @@ def _print_json(data: object) -> None:
 
 def cmd_generate(args: argparse.Namespace) -> int:
     from uavbench.instances.fileformat import save
-    from uavbench.instances.generate import generate
+    from uavbench.instances.generate import generate, paper_instance
 
-    instance = generate(
-        args.sensors,
-        seed=args.seed,
-        layout=args.layout,
-        side_m=args.side,
-        depot=args.depot,
-        speed=args.speed,
-        data_mbit=args.data_mbit,
-        hover_power_source=args.hover_power,
-    )
+    if args.preset == "paper":
+        if args.layout != "uniform" or args.side != 1000.0 or args.data_mbit != 500.0:
+            raise UserError("--preset paper fixes the layout, side, depot and data size: give only --speed and --seed")
+        instance = paper_instance(args.sensors, seed=args.seed, speed=args.speed, hover_power_source=args.hover_power)
+    else:
+        instance = generate(
+            args.sensors,
+            seed=args.seed,
+            layout=args.layout,
+            side_m=args.side,
+            depot=args.depot,
+            speed=args.speed,
+            data_mbit=args.data_mbit,
+            hover_power_source=args.hover_power,
+        )
     save(instance, args.output)
     print(f"wrote {args.output}: {instance.name}, K = {instance.num_sensors}, hash {instance.content_hash()[:12]}")
     return EXIT_OK
@@ -154,6 +159,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
             time_limit_s=args.time_limit,
             threads=args.threads,
             verbose=args.verbose,
+            subproblem_solver=args.subproblem_solver,
         )
     if args.json:
         _print_json(result.to_dict())
@@ -291,6 +297,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--side", type=float, default=1000.0, help="side of the square area in metres")
     p.add_argument("--speed", default="MR", help="ME, MR, MAX or a speed in m/s (default MR)")
     p.add_argument("--data-mbit", type=_data_arg, default=500.0, help="MBIT for all, or LOW:HIGH uniform")
+    p.add_argument("--preset", choices=["paper"], default=None,
+                   help="paper: uniform, 1000 m square, depot at a corner (reproduces the paper's Fig. 4 ratios)")
     p.add_argument(
         "--hover-power",
         choices=["table", "model"],
@@ -316,6 +324,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--threads", type=_positive_int, default=1)
     p.add_argument("--json", action="store_true")
     p.add_argument("--verbose", action="store_true", help="show the solver's own log")
+    p.add_argument(
+        "--subproblem-solver",
+        default=None,
+        metavar="NAME",
+        help="Benders routes: LP adapter for the subproblem (highs, clarabel, osqp, ...); default closed-form",
+    )
     p.set_defaults(func=cmd_solve)
 
     p = sub.add_parser("check", help="recompute energy and AoI of given trips (the independent checker)")

@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import sys
 
-from uavbench.formulations.solvers import SolveOptions, get_solver, solver_names
+from uavbench.formulations.solvers import Capability, SolveOptions, get_solver, solver_names
 from uavbench.instances.evaluation import relative_difference
 from uavbench.instances.generate import generate
 from uavbench.normalisation import compute_normalisation
 from uavbench.result import RunResult
 from uavbench.solve import run_solve
 
-MULTI_ROUTES = [("dp", None), ("flow", "highs")]
+MULTI_ROUTES = [("dp", None), ("flow", "highs"), ("position", "highs")]
 BASELINES = [("dp-hamiltonian", None), ("hamiltonian", "highs"), ("tsp-mtz", "highs"), ("dp-tsp", None), ("star", None)]
 
 
@@ -24,7 +24,8 @@ def run_demo(num_sensors: int = 8, seed: int = 1, lam: float = 0.5) -> int:
     norm = compute_normalisation(instance, None, None, SolveOptions())
     routes = list(MULTI_ROUTES)
     for name in solver_names():
-        if get_solver(name).probe().available:
+        adapter = get_solver(name)
+        if Capability.MIP in adapter.capabilities and adapter.probe().available:
             routes.append(("flow-strong", name))
     routes += BASELINES
     results: list[RunResult] = []
@@ -46,7 +47,7 @@ def run_demo(num_sensors: int = 8, seed: int = 1, lam: float = 0.5) -> int:
             f"{r.solve_time_s + r.build_time_s:>8.3f}  {trips}"
         )
         sys.stdout.flush()
-    multi = [r for r in results if r.formulation in ("dp", "flow", "flow-strong") and r.status == "optimal"]
+    multi = [r for r in results if r.formulation in ("dp", "flow", "flow-strong", "position") and r.status == "optimal"]
     reference = next(r for r in results if r.formulation == "dp")
     bad = [r for r in multi if relative_difference(r.objective or 0.0, reference.objective or 0.0) > 1e-6]
     failed = [r for r in results if r.status not in ("optimal", "feasible")]

@@ -16,7 +16,7 @@ import sys
 
 from uavbench.errors import UserError
 
-DEFAULT_DB = "uavbench-results.sqlite"
+DEFAULT_DB = "uavbench-results.db"
 EXIT_OK, EXIT_INPUT, EXIT_MISMATCH, EXIT_INTERRUPTED = 0, 2, 4, 130
 
 

@@ -201,6 +201,8 @@ def _finish_direct(
     result.solve_time_s = direct.solve_time_s
     result.message = direct.message
     result.extra.update(direct.extra)
+    if isinstance(direct.extra.get("nodes"), int):
+        result.nodes = int(direct.extra["nodes"])  # type: ignore[call-overload]
     if direct.trips is None:
         result.status = direct.status if direct.status in ("time_limit", "error", "not_applicable") else "error"
         return result
@@ -294,8 +296,12 @@ def run_solve(
     threads: int = 1,
     normalisation: Normalisation | None = None,
     verbose: bool = False,
+    subproblem_solver: str | None = None,
 ) -> RunResult:
-    """The library entry point behind ``uavbench solve``: give raw weights (a, b) or lambda."""
+    """The library entry point behind ``uavbench solve``: give raw weights (a, b) or lambda.
+
+    ``subproblem_solver`` names the LP adapter of a decomposition's subproblems (Benders); None
+    lets the method choose (Benders: its closed form)."""
     from uavbench.normalisation import compute_normalisation
 
     if (weights is None) == (lam is None):
@@ -309,7 +315,14 @@ def run_solve(
     adapter = resolve_solver(solver) if (needs_solver and solver not in (None, NO_SOLVER)) else None
     if needs_solver and adapter is None:
         raise UserError(f"formulation {formulation!r} needs a solver: give --solver")
-    options = SolveOptions(time_limit_s=time_limit_s, threads=threads, verbose=verbose)
+    if subproblem_solver is not None:
+        if not isinstance(form, DecompositionFormulation):
+            raise UserError(f"--subproblem-solver applies to decomposition formulations only, not {formulation!r}")
+        if subproblem_solver != "closed-form":
+            resolve_solver(subproblem_solver)
+    options = SolveOptions(
+        time_limit_s=time_limit_s, threads=threads, verbose=verbose, subproblem_solver=subproblem_solver
+    )
     if lam is not None:
         if normalisation is None:
             normalisation = compute_normalisation(instance, form, adapter, options)

@@ -40,6 +40,7 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
+
 from uavbench.formulations import (
     DecompositionFormulation,
     DirectFormulation,
@@ -220,6 +221,12 @@ class _MilpOracle(_Oracle):
             raise FormulationError(f"{adapter.name} cannot take {self.name!r}: {reason}")
         self.coefs = {"energy": np.asarray(self.built.energy_coefs), "aoi": np.asarray(self.built.aoi_coefs)}
         self.solve_log: list[dict[str, Any]] = []
+        capped = self.built.model.with_rows([self._cap("energy", 1.0), self._cap("aoi", 1.0)])
+        reason = adapter.can_solve(capped, lazy=self.built.separator is not None)
+        if reason is not None:
+            raise FormulationError(
+                f"{adapter.name} cannot take the energy/AoI cap rows that front methods add to {self.name!r}: {reason}"
+            )
 
     def _cap(self, which: str, upper: float) -> Cut:
         c = self.coefs[which]
@@ -483,7 +490,9 @@ def _weighted_sum(
         return found, False
 
 
-def _epsilon(oracle: _Oracle, instance: Instance, deadline: float | None, log: dict[str, Any]) -> tuple[list[_Found], bool]:
+def _epsilon(
+    oracle: _Oracle, instance: Instance, deadline: float | None, log: dict[str, Any]
+) -> tuple[list[_Found], bool]:
     found: list[_Found] = []
     eps = math.inf
     retries = 0
@@ -509,7 +518,9 @@ def _epsilon(oracle: _Oracle, instance: Instance, deadline: float | None, log: d
         return found, False
 
 
-def _pareto_dp(oracle: _Oracle, instance: Instance, deadline: float | None, log: dict[str, Any]) -> tuple[list[_Found], bool]:
+def _pareto_dp(
+    oracle: _Oracle, instance: Instance, deadline: float | None, log: dict[str, Any]
+) -> tuple[list[_Found], bool]:
     if not isinstance(oracle, _DPOracle):
         raise FormulationError("method 'pareto-dp' runs over the dynamic program only: use --formulation dp "
                                "or dp-hamiltonian")

@@ -34,6 +34,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from uavbench.formulations.base import FormulationError
 from uavbench.formulations.dp import MAX_SENSORS, DPTimeLimit
 from uavbench.instances.evaluation import Trips
@@ -260,7 +261,9 @@ class BiobjectiveDP:
         d_a = max(a_at_e - a_min, 1e-12 * max(1.0, a_min))
         lam = np.array(BOUND_LAMBDAS)
         w = np.column_stack([(1.0 - lam) / d_e, lam / d_a])
-        tables = self._scalar_tables(w, deadline)
+        # a few weights at a time: the Held-Karp tables are (weights x 2^K x K)
+        parts = [self._scalar_tables(w[i : i + 4], deadline) for i in range(0, len(w), 4)]
+        tables = {key: np.concatenate([part[key] for part in parts]) for key in parts[0]}
         self.weights = w
         self.scale_e = max(e_at_a, 1.0)
         self.scale_a = max(a_at_e, 1.0)
@@ -295,10 +298,12 @@ class BiobjectiveDP:
             out[lo : lo + _CHUNK] = (chunk[:, None, :] <= lub_w[None, :, :]).all(axis=2).any(axis=1)
         return out
 
-    def run(self, lubs: np.ndarray | None = None, time_limit_s: float | None = None) -> list[tuple[float, float, Trips]]:
-        """Every non-dominated (energy, AoI sum) point strictly inside the region below the local
-        upper bounds ``lubs`` (default: those of the supported points, i.e. the whole front), each
-        with its trips, sorted by energy."""
+    def run(
+        self, lubs: np.ndarray | None = None, time_limit_s: float | None = None
+    ) -> list[tuple[float, float, Trips]]:
+        """Every non-dominated (energy, AoI sum) point z with z <= l for some local upper bound l
+        of ``lubs`` (default: those of the supported points, i.e. the whole front), each with its
+        trips, sorted by energy."""
         deadline = _Deadline(time_limit_s)
         if lubs is None:
             lubs = self.lubs_from_points(self.supported)
@@ -307,10 +312,7 @@ class BiobjectiveDP:
         self._labels(lub_w, deadline)
         t1 = time.perf_counter()
         self.stats.label_time_s = t1 - t0
-        if self.mode == "multi":
-            idx_e, idx_a, final = self._partition(lub_w, deadline)
-        else:
-            idx_e, idx_a, final = None, None, None
+        final = self._partition(lub_w, deadline) if self.mode == "multi" else None
         self.stats.partition_time_s = time.perf_counter() - t1
         return self._collect(final)
 
@@ -338,20 +340,20 @@ class BiobjectiveDP:
             rest = full ^ mask
             outside = np.nonzero(rest & bits)[0]
             if m == 1:
-                l = int(members[0])
-                ce, ca = np.array([self.e_out[l]]), np.zeros(1)
-                cl, cp = np.array([l], dtype=np.int64), np.zeros(1, dtype=np.int64)
+                last = int(members[0])
+                ce, ca = np.array([self.e_out[last]]), np.zeros(1)
+                cl, cp = np.array([last], dtype=np.int64), np.zeros(1, dtype=np.int64)
             else:
-                parts_e, parts_a, parts_l, parts_p, parts_j = [], [], [], [], []
-                for l in members:
-                    pred = mask ^ (1 << int(l))
+                parts_e, parts_a, parts_l, parts_p = [], [], [], []
+                for last in members:
+                    pred = mask ^ (1 << int(last))
                     pe = self.blk_e[pred]
                     if pe is None or len(pe) == 0:
                         continue
                     pj = self.blk_last[pred]
-                    parts_e.append(pe + self.e_ss[pj, l])
-                    parts_a.append(self.blk_a[pred] + (m - 1) * self.t_ss[pj, l])
-                    parts_l.append(np.full(len(pe), l, dtype=np.int64))
+                    parts_e.append(pe + self.e_ss[pj, last])
+                    parts_a.append(self.blk_a[pred] + (m - 1) * self.t_ss[pj, last])
+                    parts_l.append(np.full(len(pe), last, dtype=np.int64))
                     parts_p.append(np.arange(len(pe), dtype=np.int64))
                 if not parts_e:
                     self._store_block(mask, empty_f, empty_f, empty_i, empty_i)
@@ -411,7 +413,7 @@ class BiobjectiveDP:
         self.blk_last[mask] = last
         self.blk_parent[mask] = parent
 
-    def _partition(self, lub_w: np.ndarray, deadline: _Deadline) -> tuple[None, None, np.ndarray]:
+    def _partition(self, lub_w: np.ndarray, deadline: _Deadline) -> np.ndarray:
         k, full = self.k, self.full
         we, wa = self.weights[:, 0], self.weights[:, 1]
         n_masks = 1 << k
@@ -471,7 +473,7 @@ class BiobjectiveDP:
         self.f_trip, self.f_rest = f_trip.view(), f_rest.view()
         self.stats.partition_points = f_e.size - 1
         self.stats.candidates = candidates
-        return None, None, np.arange(f_off[full], f_off[full] + f_len[full])
+        return np.arange(f_off[full], f_off[full] + f_len[full])
 
     # ----------------------------------------------------------------------------------------
     # witnesses

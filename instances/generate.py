@@ -72,3 +72,31 @@ def generate(
     bits = data_sizes(num_sensors, data_mbit, rng)
     name = f"{layout}-K{num_sensors}-s{seed}"
     return instance_from_layout(PhysicalLayout(depot_xy, sensors, bits, params), name=name)
+
+
+# -- presets ---------------------------------------------------------------------------------------
+
+PRESETS = ("paper",)
+
+
+def paper_instance(
+    num_sensors: int, seed: int = 0, speed: str | float = "MR", hover_power_source: str = "table"
+) -> Instance:
+    """The ``paper`` preset: uniform sensors in a 1000 m square with the depot at a corner (0, 0).
+
+    The paper states neither its area nor its depot position. Measured exactly at K = 10 (MR speed,
+    medians over seeds; ``python -m uavbench.paper_figures``), a corner depot reproduces its
+    serving-mode figures (multi-return vs. single tour: about -52% average AoI at +29% energy),
+    while the centre depot does not (about -61% at +9%). Table I's other values are the defaults.
+    """
+    inst = generate(
+        num_sensors,
+        seed=seed,
+        layout="uniform",
+        side_m=1000.0,
+        depot="corner",
+        speed=speed,
+        data_mbit=DEFAULT_DATA_BITS / 1e6,
+        hover_power_source=hover_power_source,
+    )
+    return replace(inst, name=f"paper-K{num_sensors}-s{seed}")

@@ -12,6 +12,8 @@ from typing import Any
 import matplotlib
 
 matplotlib.use("Agg")
+import textwrap  # noqa: E402
+
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
@@ -66,10 +68,10 @@ def save_front_plot(front: Any, path: str | Path) -> None:
 def fig3(panels: Sequence[Mapping[str, Any]], path: str | Path, suptitle: str = "") -> None:
     """Side-by-side panels, each ``{"title", "exact", "weighted"}``; the paper's Fig. 3."""
     fig, axes = plt.subplots(1, len(panels), figsize=(4.6 * len(panels), 4.2), squeeze=False)
-    for ax, panel in zip(axes[0], panels):
+    for ax, panel in zip(axes[0], panels, strict=True):
         draw_fronts(ax, panel["exact"], panel.get("weighted"), panel.get("title", ""))
     if suptitle:
-        fig.suptitle(suptitle, fontsize=10)
+        fig.suptitle(textwrap.fill(suptitle, 150), fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=150)
     plt.close(fig)
@@ -98,10 +100,11 @@ def fig4(rows: Sequence[Mapping[str, Any]], path: str | Path, suptitle: str = ""
     axes[1].set_ylabel("energy E (kJ)")
     for ax in axes:
         ax.set_xlabel("number of sensors K")
+        ax.set_xticks(ks)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     if suptitle:
-        fig.suptitle(suptitle, fontsize=10)
+        fig.suptitle(textwrap.fill(suptitle, 110), fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=150)
     plt.close(fig)

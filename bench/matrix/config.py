@@ -13,12 +13,14 @@ limits and repeats; every combination is one *cell* (one solve). Example::
     weights = [[1.0, 30.0]]                 # raw a * energy + b * sum of AoI (optional)
     formulations = "*"                      # every registered formulation, or a list
     solvers = "*"                           # every installed solver, or a list
+    # routes = ["dp", "flow-strong/highs"]  # or exactly these routes instead of the cross product
 
     [[instances]]
     name = "uniform"
     sensors = [6, 8]
     seeds = "1..3"                          # or a list
     layout = "uniform"                      # or a list; also depot, speed, side_m, data_mbit, ...
+    # lambdas, weights, routes, formulations and solvers may be set per set too
 
     [[instances]]
     name = "mine"
@@ -31,7 +33,8 @@ limits and repeats; every combination is one *cell* (one solve). Example::
     [refine]                                # SCA trajectory refinement of a base route
     route = "dp"
     solvers = ["clarabel"]
-    lambdas = [0.5]
+    lambdas = [0.5]                         # default: each set's objectives
+    sets = ["uniform"]                      # default: every set
 
     [extra_solvers]                         # more adapters by "module:Class" or "file.py:Class"
     mine = "mypackage.adapters:MyAdapter"
@@ -44,7 +47,7 @@ from __future__ import annotations
 
 import glob
 import math
-import tomllib
+import sys
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -52,20 +55,27 @@ from typing import Any
 
 from uavbench.errors import UserError
 
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # Python 3.10
+    import tomli as tomllib
+
 #: configurations shipped with the package (bench/NAME.toml)
 EMBEDDED = ("default", "smoke", "paper")
 
 TOP_KEYS = {
     "name", "description", "time_limit_s", "grace_s", "memory_mb", "threads", "repeats", "lambdas",
     "weights", "formulations", "solvers", "normalisation_solver", "normalisation_time_limit_s",
-    "check_rtol", "instances", "skip", "refine", "extra_solvers", "jobs",
+    "check_rtol", "instances", "skip", "refine", "extra_solvers", "jobs", "routes",
 }
+#: what an instance set may override for its own cells
+SET_OVERRIDES = {"lambdas", "weights", "routes", "formulations", "solvers"}
 GENERATOR_KEYS = {
     "name", "sensors", "seeds", "layout", "depot", "speed", "side_m", "data_mbit", "hover_power", "clusters",
-}
-FILE_KEYS = {"name", "files"}
+} | SET_OVERRIDES
+FILE_KEYS = {"name", "files"} | SET_OVERRIDES
 SKIP_KEYS = {"formulation", "solver", "set", "sensors_above", "sensors_below", "lambda"}
-REFINE_KEYS = {"route", "solver", "solvers", "lambdas", "weights", "time_limit_s"}
+REFINE_KEYS = {"route", "solver", "solvers", "lambdas", "weights", "time_limit_s", "sets"}
 
 
 @dataclass(frozen=True)
@@ -101,10 +111,24 @@ class GeneratorSpec:
 
 
 @dataclass(frozen=True)
+class Routes:
+    """Which (formulation, solver) pairs run: an explicit list of routes, or formulations x solvers
+    (None meaning every registered formulation / every installed solver)."""
+
+    routes: tuple[tuple[str, str | None], ...] | None = None
+    formulations: tuple[str, ...] | None = None
+    solvers: tuple[str, ...] | None = None
+
+
+@dataclass(frozen=True)
 class InstanceSet:
     name: str
     generators: tuple[GeneratorSpec, ...] = ()
     files: tuple[str, ...] = ()
+    #: overrides of the matrix's objectives and routes for this set's cells (None: the matrix's)
+    lambdas: tuple[float, ...] | None = None
+    weights: tuple[tuple[float, float], ...] | None = None
+    routes: Routes | None = None
 
 
 @dataclass(frozen=True)
@@ -142,6 +166,7 @@ class RefineSpec:
     lambdas: tuple[float, ...] | None = None
     weights: tuple[tuple[float, float], ...] | None = None
     time_limit_s: float | None = None
+    sets: tuple[str, ...] | None = None  # only these instance sets (None: all)
 
 
 @dataclass(frozen=True)
@@ -152,6 +177,7 @@ class MatrixConfig:
     instance_sets: tuple[InstanceSet, ...]
     formulations: tuple[str, ...] | None  # None: every registered one
     solvers: tuple[str, ...] | None  # None: every installed one
+    routes: tuple[tuple[str, str | None], ...] | None = None  # explicit routes instead of the cross product
     lambdas: tuple[float, ...] = ()
     weights: tuple[tuple[float, float], ...] = ()
     time_limit_s: float = 60.0
@@ -167,6 +193,14 @@ class MatrixConfig:
     refine: RefineSpec | None = None
     extra_solvers: dict[str, str] = field(default_factory=dict)
     jobs: int | None = None
+
+    def routes_of(self, iset: InstanceSet) -> Routes:
+        return iset.routes or Routes(self.routes, self.formulations, self.solvers)
+
+    def objectives_of(self, iset: InstanceSet) -> tuple[tuple[float, ...], tuple[tuple[float, float], ...]]:
+        if iset.lambdas is None and iset.weights is None:
+            return self.lambdas, self.weights
+        return iset.lambdas or (), iset.weights or ()
 
     def skipped(self, formulation: str, solver: str, set_name: str, num_sensors: int, lam: float | None) -> bool:
         return any(rule.matches(formulation, solver, set_name, num_sensors, lam) for rule in self.skip)
@@ -274,6 +308,39 @@ def _strings(where: str, key: str, value: Any) -> tuple[str, ...]:
     return tuple(names)
 
 
+def _route_list(where: str, value: Any) -> tuple[tuple[str, str | None], ...]:
+    """["dp", "flow-strong/highs", ...]: a formulation alone (it needs no solver, or with every
+    solver of the matrix) or formulation/solver."""
+    out = []
+    for item in _as_list(value):
+        if not isinstance(item, str) or not item or item.count("/") > 1:
+            raise _fail(where, f"'routes' entries look like \"dp\" or \"flow-strong/highs\", got {item!r}")
+        form, _, solver = item.partition("/")
+        out.append((form, solver or None))
+    return tuple(dict.fromkeys(out))
+
+
+def _routes(where: str, raw: dict[str, Any]) -> Routes | None:
+    if "routes" in raw and ("formulations" in raw or "solvers" in raw):
+        raise _fail(where, "give either 'routes' or 'formulations'/'solvers', not both")
+    if "routes" in raw:
+        return Routes(routes=_route_list(where, raw["routes"]))
+    if "formulations" in raw or "solvers" in raw:
+        return Routes(
+            formulations=_names(where, "formulations", raw.get("formulations", "*")),
+            solvers=_names(where, "solvers", raw.get("solvers", "*")),
+        )
+    return None
+
+
+def _overrides(where: str, raw: dict[str, Any]) -> dict[str, Any]:
+    return {
+        "lambdas": _lambdas(where, raw["lambdas"]) if "lambdas" in raw else None,
+        "weights": _weights(where, raw["weights"]) if "weights" in raw else None,
+        "routes": _routes(where, raw),
+    }
+
+
 def _speed(where: str, value: Any) -> str | float:
     if isinstance(value, str):
         return value
@@ -309,7 +376,7 @@ def _instance_set(index: int, raw: Any, base: Path) -> InstanceSet:
                 if not Path(path).is_file():
                     raise _fail(where, f"instance file {pattern!r} not found")
                 files.append(str(Path(path).resolve()))
-        return InstanceSet(name, files=tuple(dict.fromkeys(files)))
+        return InstanceSet(name, files=tuple(dict.fromkeys(files)), **_overrides(where, raw))
     _check_keys(where, raw, GENERATOR_KEYS)
     if "sensors" not in raw:
         raise _fail(where, "needs 'sensors' (or 'files')")
@@ -334,7 +401,7 @@ def _instance_set(index: int, raw: Any, base: Path) -> InstanceSet:
         for speed in speeds
         for seed in seeds
     ]
-    return InstanceSet(name, generators=tuple(gens))
+    return InstanceSet(name, generators=tuple(gens), **_overrides(where, raw))
 
 
 def _skip(index: int, raw: Any) -> SkipRule:
@@ -372,6 +439,7 @@ def _refine(raw: Any) -> RefineSpec:
         lambdas=_lambdas(where, raw["lambdas"]) if "lambdas" in raw else None,
         weights=_weights(where, raw["weights"]) if "weights" in raw else None,
         time_limit_s=None if limit is None else _number(where, "time_limit_s", limit, positive=True),
+        sets=_strings(where, "sets", raw["sets"]) if "sets" in raw else None,
     )
 
 
@@ -394,6 +462,7 @@ def parse_config(text: str, source: str, base: Path) -> MatrixConfig:
     weights = _weights(where, raw["weights"]) if "weights" in raw else ()
     if not lambdas and not weights:
         lambdas = (0.5,)
+    top_routes = _routes(where, raw)
     extra = raw.get("extra_solvers", {})
     if not isinstance(extra, dict) or not all(isinstance(v, str) and ":" in v for v in extra.values()):
         raise _fail(where, "[extra_solvers] maps names to \"module:Class\" or \"file.py:Class\"")
@@ -406,8 +475,9 @@ def parse_config(text: str, source: str, base: Path) -> MatrixConfig:
         source=source,
         text=text,
         instance_sets=sets,
-        formulations=_names(where, "formulations", raw.get("formulations", "*")),
-        solvers=_names(where, "solvers", raw.get("solvers", "*")),
+        formulations=top_routes.formulations if top_routes else None,
+        solvers=top_routes.solvers if top_routes else None,
+        routes=top_routes.routes if top_routes else None,
         lambdas=lambdas,
         weights=weights,
         time_limit_s=_number(where, "time_limit_s", raw.get("time_limit_s", 60.0), positive=True),

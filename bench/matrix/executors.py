@@ -37,7 +37,7 @@ class Executor:
 
     def done(self, timeout: float) -> list[tuple[Any, dict[str, Any]]]:
         """Finished tasks as (tag, outcome); waits up to ``timeout`` for the first."""
-        out = []
+        out: list[tuple[Any, dict[str, Any]]] = []
         try:
             item = self._done.get(timeout=timeout)
         except queue.Empty:
@@ -78,7 +78,11 @@ class LocalExecutor(Executor):
     def submit(self, tag: Any, task: dict[str, Any], limits: Limits, priority: int = 0) -> None:
         future = self.pool.submit(self._run, task, limits)
         self._pending[tag] = future
-        future.add_done_callback(lambda f, t=tag: self._done.put((t, f)))
+
+        def finished(f: Future[dict[str, Any]], t: Any = tag) -> None:
+            self._done.put((t, f))
+
+        future.add_done_callback(finished)
 
     def _run(self, task: dict[str, Any], limits: Limits) -> dict[str, Any]:
         if self.live.stopping.is_set():
@@ -86,6 +90,8 @@ class LocalExecutor(Executor):
         return run_isolated(task, limits, self.live)
 
     def _collect(self, tag: Any, future: Future[dict[str, Any]]) -> tuple[Any, dict[str, Any]]:
+        if future.cancelled():
+            return tag, {"outcome": "interrupted", "payload": None}
         try:
             return tag, future.result()
         except BaseException as exc:  # a failure of the harness itself, not of the task
@@ -176,9 +182,11 @@ class DaskExecutor(Executor):
         future.add_done_callback(lambda f, t=tag: self._done.put((t, f)))
 
     def _collect(self, tag: Any, future: Any) -> tuple[Any, dict[str, Any]]:
+        if future.cancelled():
+            return tag, {"outcome": "interrupted", "payload": None}
         try:
             return tag, future.result()
-        except BaseException as exc:  # a worker lost for good (KilledWorker), a cancelled task, ...
+        except BaseException as exc:  # a worker lost for good (KilledWorker), ...
             return _failed(tag, exc, host="dask")
 
     def stop(self) -> None:

@@ -215,8 +215,10 @@ def run_isolated(
 ) -> dict[str, Any]:
     """Run one task in a worker process of its own and report how it ended (never raises for the
     task's own failures). ``mode``: ``fork`` (from the fork server), ``spawn`` (a fresh interpreter)
-    or ``auto`` (fork where possible)."""
+    or ``auto`` (the environment variable UAVBENCH_ISOLATION if set, else fork where possible)."""
     if mode == "auto":
+        mode = os.environ.get("UAVBENCH_ISOLATION", "auto")
+    if mode not in ("fork", "spawn"):
         mode = "fork" if fork_available() else "spawn"
     workdir = tempfile.mkdtemp(prefix="uavbench-task-")
     task_path = os.path.join(workdir, "task.json")

@@ -37,6 +37,7 @@ class Progress:
         self._last = 0.0
         self._timed_done = 0  # cells that took real time (not_applicable ones are instant)
         self._timed_start: float | None = None
+        self._printed_done = -1
 
     def started_work(self) -> None:
         if self._timed_start is None:
@@ -75,10 +76,11 @@ class Progress:
                 self.stream.write("\r" + self.line() + "\x1b[K")
                 self.stream.flush()
                 self._last = now
-        elif force or now - self._last >= self.every_s or self.done == self.total:
+        elif force or now - self._last >= self.every_s or (self.done == self.total != self._printed_done):
             self.stream.write(self.line() + "\n")
             self.stream.flush()
             self._last = now
+            self._printed_done = self.done
 
     def finish(self) -> None:
         if self.enabled and self.tty:
@@ -87,23 +89,30 @@ class Progress:
 
 
 def summary_table(rows: list[dict[str, Any]]) -> str:
-    """Per route (formulation / solver): cells, solved, other statuses, median solver time."""
+    """Per route (formulation / solver): cells, solved, other statuses, median and longest solver
+    time. Routes whose every cell was not applicable are gathered in one line per formulation."""
     by_route: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
     for r in rows:
         by_route[(r["formulation"], r["solver"])].append(r)
+    never: dict[str, list[str]] = defaultdict(list)
+    shown = {}
+    for route, cells in by_route.items():
+        if all(r["status"] == "not_applicable" for r in cells):
+            never[route[0]].append(route[1])
+        else:
+            shown[route] = cells
     columns = ("optimal", "feasible", "time_limit", "not_applicable", "infeasible", "error", "crashed",
                "killed", "memory", "mismatch")
     short = {"optimal": "solved", "feasible": "feas", "time_limit": "limit", "not_applicable": "n/a",
              "infeasible": "infeas", "error": "error", "crashed": "crash", "killed": "killed",
              "memory": "memory", "mismatch": "mismatch"}
-    present = [c for c in columns if any(r["status"] == c for r in rows)]
-    head = f"{'formulation':<16} {'solver':<13} {'cells':>5} " + " ".join(f"{short[c]:>8}" for c in present)
+    present = [c for c in columns if any(r["status"] == c for cells in shown.values() for r in cells)]
+    head = f"{'formulation':<18} {'solver':<13} {'cells':>5} " + " ".join(f"{short[c]:>8}" for c in present)
     head += f" {'median s':>9} {'max s':>8}"
     lines = [head, "-" * len(head)]
-    totals: Counter[str] = Counter()
-    for (form, solver), cells in sorted(by_route.items()):
+    totals: Counter[str] = Counter(r["status"] for r in rows)
+    for (form, solver), cells in sorted(shown.items()):
         counts = Counter(r["status"] for r in cells)
-        totals.update(counts)
         times = sorted(
             (r.get("solve_time_s") or 0.0) + (r.get("build_time_s") or 0.0)
             for r in cells if r["status"] != "not_applicable"
@@ -111,9 +120,17 @@ def summary_table(rows: list[dict[str, Any]]) -> str:
         median = f"{times[len(times) // 2]:.3f}" if times else "-"
         longest = f"{times[-1]:.2f}" if times else "-"
         lines.append(
-            f"{form:<16} {solver:<13} {len(cells):>5} " + " ".join(f"{counts.get(c, 0):>8}" for c in present)
+            f"{form:<18} {solver:<13} {len(cells):>5} " + " ".join(f"{counts.get(c, 0):>8}" for c in present)
             + f" {median:>9} {longest:>8}"
         )
     lines.append("-" * len(head))
-    lines.append(f"{'total':<16} {'':<13} {len(rows):>5} " + " ".join(f"{totals.get(c, 0):>8}" for c in present))
+    total_line = f"{'total':<18} {'':<13} {len(rows):>5} " + " ".join(f"{totals.get(c, 0):>8}" for c in present)
+    lines.append(total_line)
+    others = sorted(set(totals) - set(present))
+    if others:
+        lines.append("  also: " + ", ".join(f"{totals[c]} {c}" for c in others))
+    if never:
+        lines.append("not applicable (the reason is stored with each cell):")
+        for form in sorted(never):
+            lines.append(f"  {form}: with {', '.join(sorted(never[form]))}")
     return "\n".join(lines)

@@ -24,7 +24,7 @@ from typing import Any, TextIO
 
 from uavbench.errors import UserError
 from uavbench.matrix import sysinfo
-from uavbench.matrix.config import MatrixConfig
+from uavbench.matrix.config import MatrixConfig, Routes
 from uavbench.matrix.crosscheck import group_key
 from uavbench.matrix.executors import DaskExecutor, Executor, LocalExecutor
 from uavbench.matrix.isolation import Limits
@@ -80,6 +80,8 @@ class RunOptions:
     stream: TextIO | None = None
     argv: list[str] = field(default_factory=list)
     dry_run: bool = False
+    #: an executor to use instead of making one (left open afterwards)
+    executor: Executor | None = None
 
 
 @dataclass
@@ -143,6 +145,64 @@ def expand_instances(config: MatrixConfig) -> list[tuple[str, InstanceRef]]:
     return out
 
 
+def _resolve_routes(routes: Routes, forms: dict[str, Any], solvers_info: dict[str, Any],
+                    notes: list[str]) -> list[tuple[str, str]]:
+    """(formulation, solver) pairs; solver "none" for formulations that need none."""
+    installed = [n for n, s in solvers_info.items() if s["available"]]
+
+    def check_form(name: str) -> None:
+        if name not in forms:
+            raise UserError(f"unknown formulation {name!r}: choose from {', '.join(forms)}")
+        if "error" in forms[name]:
+            raise UserError(f"formulation {name!r} does not load: {forms[name]['error']}")
+
+    def check_solver(name: str) -> None:
+        if name not in solvers_info:
+            raise UserError(f"unknown solver {name!r}: choose from {', '.join(solvers_info)}")
+
+    pairs: list[tuple[str, str]] = []
+    if routes.routes is not None:
+        for form, solver in routes.routes:
+            check_form(form)
+            if not forms[form]["needs_solver"]:
+                if solver not in (None, "none"):
+                    raise UserError(f"route {form}/{solver}: formulation {form!r} takes no solver")
+                pairs.append((form, "none"))
+            elif solver is None:
+                pairs += [(form, s) for s in installed]
+            else:
+                check_solver(solver)
+                pairs.append((form, solver))
+        return list(dict.fromkeys(pairs))
+    if routes.formulations is None:
+        names = [n for n, f in forms.items() if "error" not in f]
+        for n, f in forms.items():
+            if "error" in f:
+                note = f"formulation {n} left out: it does not load ({f['error']})"
+                if note not in notes:
+                    notes.append(note)
+    else:
+        for n in routes.formulations:
+            check_form(n)
+        names = list(routes.formulations)
+    if routes.solvers is None:
+        solvers = installed
+        missing = [f"{n} ({s['reason']})" for n, s in solvers_info.items() if not s["available"]]
+        note = "solvers not installed, left out: " + "; ".join(missing)
+        if missing and note not in notes:
+            notes.append(note)
+    else:
+        for n in routes.solvers:
+            check_solver(n)
+        solvers = list(routes.solvers)
+    for form in names:
+        if forms[form]["needs_solver"]:
+            pairs += [(form, s) for s in solvers]
+        else:
+            pairs.append((form, "none"))
+    return pairs
+
+
 def plan_cells(
     config: MatrixConfig, probe: dict[str, Any], instances: list[tuple[str, InstanceRef]], revision: str
 ) -> tuple[list[Cell], list[str]]:
@@ -150,31 +210,8 @@ def plan_cells(
     notes: list[str] = []
     forms = probe["formulations"]
     solvers_info = probe["solvers"]
-    if config.formulations is None:
-        names = [n for n, f in forms.items() if "error" not in f]
-        for n, f in forms.items():
-            if "error" in f:
-                notes.append(f"formulation {n} left out: it does not load ({f['error']})")
-    else:
-        unknown = [n for n in config.formulations if n not in forms]
-        if unknown:
-            raise UserError(f"unknown formulation {unknown[0]!r}: choose from {', '.join(forms)}")
-        names = list(config.formulations)
-        for n in names:
-            if "error" in forms[n]:
-                raise UserError(f"formulation {n!r} does not load: {forms[n]['error']}")
-    if config.solvers is None:
-        solvers = [n for n, s in solvers_info.items() if s["available"]]
-        missing = [f"{n} ({s['reason']})" for n, s in solvers_info.items() if not s["available"]]
-        if missing:
-            notes.append("solvers not installed, left out: " + "; ".join(missing))
-    else:
-        unknown = [n for n in config.solvers if n not in solvers_info]
-        if unknown:
-            raise UserError(f"unknown solver {unknown[0]!r}: choose from {', '.join(solvers_info)}")
-        solvers = list(config.solvers)
-    objectives: list[tuple[float | None, tuple[float, float] | None]] = [(lam, None) for lam in config.lambdas]
-    objectives += [(None, w) for w in config.weights]
+    sets = {s.name: s for s in config.instance_sets}
+    routes_by_set = {name: _resolve_routes(config.routes_of(s), forms, solvers_info, notes) for name, s in sets.items()}
     cells: dict[str, Cell] = {}
 
     def add(cell_kwargs: dict[str, Any], key_extra: dict[str, Any]) -> None:
@@ -189,39 +226,49 @@ def plan_cells(
         if key not in cells:
             cells[key] = Cell(key=key, **cell_kwargs)
 
+    if config.refine is not None:
+        ref = config.refine
+        if ref.route not in forms or "error" in forms[ref.route]:
+            raise UserError(f"[refine] route {ref.route!r} is not a loadable formulation")
+        if forms[ref.route]["needs_solver"] and not ref.route_solver:
+            raise UserError(f"[refine] route {ref.route!r} needs a solver: write it as {ref.route}/SOLVER")
+        unknown = [s for s in (ref.sets or ()) if s not in sets]
+        if unknown:
+            raise UserError(f"[refine] names no instance set {unknown[0]!r}")
     for set_name, inst in instances:
-        for fname in names:
+        iset = sets[set_name]
+        lambdas, weights = config.objectives_of(iset)
+        objectives: list[tuple[float | None, tuple[float, float] | None]] = [(lam, None) for lam in lambdas]
+        objectives += [(None, w) for w in weights]
+        for fname, solver in routes_by_set[set_name]:
             info = forms[fname]
-            route_solvers = solvers if info["needs_solver"] else ["none"]
-            for solver in route_solvers:
-                for lam, w in objectives:
-                    if config.skipped(fname, solver, set_name, inst.num_sensors, lam):
-                        continue
-                    for rep in range(config.repeats):
-                        add(dict(kind="solve", set_name=set_name, instance=inst, formulation=fname, solver=solver,
-                                 lam=lam, weights_ab=w, repeat=rep, time_limit_s=config.time_limit_s,
-                                 threads=config.threads, info=info), {})
-        if config.refine is not None:
-            ref = config.refine
-            if ref.route not in forms or "error" in forms[ref.route]:
-                raise UserError(f"[refine] route {ref.route!r} is not a loadable formulation")
-            r_objectives: list[tuple[float | None, tuple[float, float] | None]]
-            if ref.lambdas is None and ref.weights is None:
-                r_objectives = objectives
-            else:
-                r_objectives = [(lam, None) for lam in (ref.lambdas or ())] + [(None, w) for w in (ref.weights or ())]
-            limit = ref.time_limit_s or config.time_limit_s
-            for conic in ref.solvers:
-                for lam, w in r_objectives:
-                    if config.skipped("sca", conic, set_name, inst.num_sensors, lam):
-                        continue
-                    for rep in range(config.repeats):
-                        refine = {"route": ref.route, "route_solver": ref.route_solver, "solver": conic}
-                        add(dict(kind="refine", set_name=set_name, instance=inst, formulation="sca", solver=conic,
-                                 lam=lam, weights_ab=w, repeat=rep, time_limit_s=limit, threads=config.threads,
-                                 refine=refine, info={"kind": "refine", "mode": forms[ref.route]["mode"],
-                                                      "energy_only": False, "needs_solver": True}),
-                            {"refine": refine})
+            for lam, w in objectives:
+                if config.skipped(fname, solver, set_name, inst.num_sensors, lam):
+                    continue
+                for rep in range(config.repeats):
+                    add(dict(kind="solve", set_name=set_name, instance=inst, formulation=fname, solver=solver,
+                             lam=lam, weights_ab=w, repeat=rep, time_limit_s=config.time_limit_s,
+                             threads=config.threads, info=info), {})
+        ref = config.refine
+        if ref is None or (ref.sets is not None and set_name not in ref.sets):
+            continue
+        r_objectives: list[tuple[float | None, tuple[float, float] | None]]
+        if ref.lambdas is None and ref.weights is None:
+            r_objectives = objectives
+        else:
+            r_objectives = [(lam, None) for lam in (ref.lambdas or ())] + [(None, w) for w in (ref.weights or ())]
+        limit = ref.time_limit_s or config.time_limit_s
+        for conic in ref.solvers:
+            for lam, w in r_objectives:
+                if config.skipped("sca", conic, set_name, inst.num_sensors, lam):
+                    continue
+                for rep in range(config.repeats):
+                    refine = {"route": ref.route, "route_solver": ref.route_solver, "solver": conic}
+                    add(dict(kind="refine", set_name=set_name, instance=inst, formulation="sca", solver=conic,
+                             lam=lam, weights_ab=w, repeat=rep, time_limit_s=limit, threads=config.threads,
+                             refine=refine, info={"kind": "refine", "mode": forms[ref.route]["mode"],
+                                                  "energy_only": False, "needs_solver": True}),
+                        {"refine": refine})
     return list(cells.values()), notes
 
 
@@ -331,7 +378,12 @@ def _signal_name(sig: int | None) -> str:
 
 
 def _last_line(text: str) -> str:
+    """The most telling line of a worker's log: a fatal error if there is one, else the last line."""
     lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
+    for ln in lines:
+        if ln.startswith("Fatal Python error"):
+            return ln[:300]
+    lines = [ln for ln in lines if not ln.startswith(("Extension modules", "File ", "Current thread", "Thread 0x"))]
     return lines[-1][:300] if lines else ""
 
 
@@ -431,6 +483,28 @@ def _probe(executor: Executor, config: MatrixConfig) -> dict[str, Any]:
             return payload
 
 
+class _DeferInterrupt:
+    """Hold Ctrl-C (and SIGTERM) back while a cell is being written, then deliver it: a stop never
+    costs the cell that was just finishing."""
+
+    def __enter__(self) -> _DeferInterrupt:
+        self.pending = False
+        self.saved: dict[int, Any] = {}
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self.saved[sig] = signal.signal(sig, self._hold)
+        return self
+
+    def _hold(self, signum: int, frame: Any) -> None:
+        self.pending = True
+
+    def __exit__(self, *exc: object) -> None:
+        for sig, handler in self.saved.items():
+            signal.signal(sig, handler)
+        if self.pending and exc[0] is None:
+            raise KeyboardInterrupt
+
+
 class _SigTerm:
     """Turn SIGTERM into KeyboardInterrupt in the main thread while the runner runs."""
 
@@ -459,8 +533,8 @@ def run_matrix(config: MatrixConfig, db_path: str | Path, opts: RunOptions | Non
     store = Store(db_path, rtol=config.check_rtol)
     revision = opts.revision or sysinfo.code_revision()
     run_id = time.strftime("%Y%m%dT%H%M%S", time.gmtime()) + "-" + uuid.uuid4().hex[:8]
-    executor = _make_executor(opts)
-    interrupted = False
+    executor = opts.executor or _make_executor(opts)
+    interrupted = failed = False
     stored = duplicates = 0
     notes: list[str] = []
     plan: list[Cell] = []
@@ -491,24 +565,33 @@ def run_matrix(config: MatrixConfig, db_path: str | Path, opts: RunOptions | Non
                 store.put_instance_sets([(config.name, s, i.hash, i.name, i.spec) for s, i in instances])
                 print(f"uavbench: {len(plan)} cells in matrix {config.name!r}, {skipped_stored} already stored, "
                       f"{len(to_run)} to run ({executor.description})", file=stream)
-                stored, duplicates = _execute(config, store, executor, ctx, to_run, existing, opts, stream)
+                stored, duplicates, interrupted = _execute(config, store, executor, ctx, to_run, existing, opts,
+                                                           stream)
+                if interrupted:
+                    print("\nuavbench: interrupted: stopped; every finished cell is stored", file=stream)
             except KeyboardInterrupt:
                 interrupted = True
                 executor.stop()
                 print("\nuavbench: interrupted: stopping; every finished cell is stored", file=stream)
+    except BaseException:
+        failed = True
+        raise
     finally:
-        executor.close()
+        if opts.executor is None:
+            executor.close()
         if ctx is not None and not opts.dry_run:
-            store.end_run(run_id, finished_at=now_iso(), state="interrupted" if interrupted else "complete",
-                          cells_run=stored, wall_time_s=time.monotonic() - started)
-    assert ctx is not None
+            state = "failed" if failed else "interrupted" if interrupted else "complete"
+            store.end_run(run_id, finished_at=now_iso(), state=state, cells_run=stored,
+                          wall_time_s=time.monotonic() - started)
+    if ctx is None:  # stopped before the matrix was even planned
+        raise KeyboardInterrupt
     if ctx.foreign_code:
         notes.append("some cells ran on workers whose uavbench source differs from this one (see worker_code_revision)")
     return _report(store, ctx, plan, to_run, stored, skipped_stored, duplicates, interrupted, started, notes, executor)
 
 
 def _execute(config: MatrixConfig, store: Store, executor: Executor, ctx: _Context, to_run: list[Cell],
-             existing: dict[str, str], opts: RunOptions, stream: TextIO) -> tuple[int, int]:
+             existing: dict[str, str], opts: RunOptions, stream: TextIO) -> tuple[int, int, bool]:
     progress = Progress(len(to_run), stream=stream, enabled=opts.progress)
     by_instance: dict[str, list[Cell]] = defaultdict(list)
     for c in to_run:
@@ -519,10 +602,11 @@ def _execute(config: MatrixConfig, store: Store, executor: Executor, ctx: _Conte
 
     def put(row: dict[str, Any], instant: bool = False) -> None:
         nonlocal stored, duplicates
-        if store.put_cell(row, replace=row["cell_key"] in existing):
-            stored += 1
-        else:
-            duplicates += 1
+        with _DeferInterrupt():
+            if store.put_cell(row, replace=row["cell_key"] in existing):
+                stored += 1
+            else:
+                duplicates += 1
         progress.advance(row["status"], instant=instant)
 
     for ihash, cells in by_instance.items():
@@ -551,41 +635,56 @@ def _execute(config: MatrixConfig, store: Store, executor: Executor, ctx: _Conte
                         Limits(config.normalisation_time_limit_s, config.grace_s, config.memory_mb), priority=10)
     applicability: dict[str, dict[str, str | None]] = {}
     progress.draw(force=True)
-    while executor.pending:
-        for tag, outcome in executor.done(timeout=0.5):
-            if tag[0] == "prepare":
-                ihash = tag[1]
-                payload = outcome.get("payload") or {}
-                if outcome.get("outcome") == "ok" and payload.get("status") == "ok":
-                    applicability[ihash] = payload.get("applicability", {})
-                    if payload.get("normalisation"):
-                        ctx.normalisations[ihash] = payload["normalisation"]
-                        store.put_normalisation(ihash, ctx.revision, payload["normalisation"])
-                    if payload.get("normalisation_error"):
-                        ctx.norm_errors[ihash] = payload["normalisation_error"]
-                else:
-                    why = payload.get("message") or outcome.get("outcome")
-                    applicability[ihash] = {}
-                    if ihash not in ctx.normalisations:
-                        ctx.norm_errors[ihash] = f"the prepare task ended {why}"
-                for c in by_instance[ihash]:
-                    reason = _not_applicable(c, ctx, applicability[ihash])
-                    if reason is not None:
-                        put(instant_row(c, ctx, "not_applicable", reason), instant=True)
-                    elif c.lam is not None and ihash not in ctx.normalisations:
-                        put(instant_row(c, ctx, "error", "normalisation failed: "
-                                        + ctx.norm_errors.get(ihash, "unknown")), instant=True)
-                    else:
-                        progress.started_work()
-                        executor.submit(("cell", c.key), _cell_task(c, ctx, config), limits)
+
+    def handle(tag: tuple[str, ...], outcome: dict[str, Any], stopping: bool = False) -> None:
+        if tag[0] == "prepare":
+            if not stopping:
+                _prepared(tag[1], outcome)
+            return
+        if outcome.get("outcome") == "interrupted":
+            return
+        put(outcome_row(cells_by_key[tag[1]], ctx, outcome))
+
+    def _prepared(ihash: str, outcome: dict[str, Any]) -> None:
+        payload = outcome.get("payload") or {}
+        if outcome.get("outcome") == "ok" and payload.get("status") == "ok":
+            applicability[ihash] = payload.get("applicability", {})
+            if payload.get("normalisation"):
+                ctx.normalisations[ihash] = payload["normalisation"]
+                store.put_normalisation(ihash, ctx.revision, payload["normalisation"])
+            if payload.get("normalisation_error"):
+                ctx.norm_errors[ihash] = payload["normalisation_error"]
+        else:
+            why = payload.get("message") or outcome.get("outcome")
+            applicability[ihash] = {}
+            if ihash not in ctx.normalisations:
+                ctx.norm_errors[ihash] = f"the prepare task ended {why}"
+        for c in by_instance[ihash]:
+            reason = _not_applicable(c, ctx, applicability[ihash])
+            if reason is not None:
+                put(instant_row(c, ctx, "not_applicable", reason), instant=True)
+            elif c.lam is not None and ihash not in ctx.normalisations:
+                put(instant_row(c, ctx, "error", "normalisation failed: " + ctx.norm_errors.get(ihash, "unknown")),
+                    instant=True)
             else:
-                cell = cells_by_key[tag[1]]
-                if outcome.get("outcome") == "interrupted":
-                    continue
-                put(outcome_row(cell, ctx, outcome))
-        progress.draw()
+                progress.started_work()
+                executor.submit(("cell", c.key), _cell_task(c, ctx, config), limits)
+
+    interrupted = False
+    try:
+        while executor.pending:
+            for tag, outcome in executor.done(timeout=0.5):
+                handle(tag, outcome)
+            progress.draw()
+    except KeyboardInterrupt:
+        interrupted = True
+        executor.stop()
+        end = time.monotonic() + 10.0
+        while executor.pending and time.monotonic() < end:  # store what finished before the stop
+            for tag, outcome in executor.done(timeout=0.2):
+                handle(tag, outcome, stopping=True)
     progress.finish()
-    return stored, duplicates
+    return stored, duplicates, interrupted
 
 
 def _not_applicable(cell: Cell, ctx: _Context, applicability: dict[str, str | None]) -> str | None:

@@ -38,7 +38,7 @@ def package_versions() -> dict[str, str | None]:
 
 
 def _package_dirs() -> list[Path]:
-    dirs = []
+    dirs: list[Path] = []
     for name in SOURCE_PACKAGES:
         try:
             spec = importlib.util.find_spec(name)

@@ -172,11 +172,13 @@ def _formulation_reason(form: Any, adapter: Any, built: Any) -> str | None:
     from uavbench.formulations.solvers import Capability
 
     if isinstance(form, MilpFormulation):
-        return adapter.can_solve(built.model, lazy=built.separator is not None)  # type: ignore[no-any-return]
+        reason: str | None = adapter.can_solve(built.model, lazy=built.separator is not None)
+        return reason
     if isinstance(form, DecompositionFormulation):
         own = getattr(form, "can_use", None)
         if callable(own):
-            return own(adapter)  # type: ignore[no-any-return]
+            verdict: str | None = own(adapter)
+            return verdict
         needed = set(getattr(form, "required_capabilities", ()) or ())
         if getattr(form.info, "uses_lazy_constraints", False):
             needed.add(Capability.LAZY_CONSTRAINTS)
@@ -307,7 +309,7 @@ def cell(task: dict[str, Any]) -> dict[str, Any]:
     instance = _instance(task)
     norm = Normalisation(**task["normalisation"]) if task.get("normalisation") else None
     lam = task.get("lam")
-    weights = task.get("weights_ab")
+    weights = task.get("weights_ab") or ()
     kwargs: dict[str, Any] = (
         {"lam": lam, "normalisation": norm} if lam is not None else {"weights": tuple(weights)}
     )

@@ -13,6 +13,8 @@ Quirks kept here:
 * ``solved inaccurate`` / ``primal infeasible inaccurate`` are reported as optimal / infeasible with
   the word in the message and ``extra['inexact'] = True``.
 * Infeasibility is detected from the ADMM iterates; its certificate is approximate.
+* The extension is imported with ``RTLD_DEEPBIND`` (see :func:`_import_osqp`): otherwise it crashes
+  once PuLP has preloaded highspy's library globally (a clash on the symbol ``csc_copy``).
 """
 
 from __future__ import annotations
@@ -32,6 +34,30 @@ INFEASIBILITY_TOLERANCE = 1e-9
 MAX_ITER = 200_000
 
 
+def _import_osqp() -> Any:
+    """Import osqp with its extension bound to its own symbols first (``RTLD_DEEPBIND``).
+
+    PuLP preloads highspy's extension with ``RTLD_GLOBAL``, and HiGHS exports ``csc_copy``, a name
+    OSQP's extension also defines; an OSQP extension loaded after that binds to HiGHS' function and
+    crashes in ``setup`` (a segmentation fault, measured with highspy 1.16 / osqp 1.1.3). Deep binding
+    makes the extension resolve its own names before the global ones.
+    """
+    import os
+    import sys
+
+    if "osqp" in sys.modules or not hasattr(os, "RTLD_DEEPBIND"):
+        import osqp
+
+        return osqp
+    old = sys.getdlopenflags()
+    sys.setdlopenflags(os.RTLD_NOW | os.RTLD_LOCAL | os.RTLD_DEEPBIND)
+    try:
+        import osqp
+    finally:
+        sys.setdlopenflags(old)
+    return osqp
+
+
 class OsqpAdapter(LpOnlyAdapter):
     name = "osqp"
     package = "osqp"
@@ -47,9 +73,7 @@ class OsqpAdapter(LpOnlyAdapter):
     )
 
     def _import(self) -> Any:
-        import osqp
-
-        return osqp
+        return _import_osqp()
 
     def _solve_lp(self, model: LinearModel, options: SolveOptions) -> LPResult:
         osqp = self._import()
@@ -72,7 +96,7 @@ class OsqpAdapter(LpOnlyAdapter):
             solver = osqp.OSQP()
             solver.setup(sp.csc_matrix((n, n)), np.asarray(model.objective, dtype=float), a, lower, upper, **settings)
         with stopwatch() as run:
-            res = solver.solve()
+            res = solver.solve(raise_error=False)  # statuses are translated below
         info = res.info
         status_name = str(info.status)
         polished = int(getattr(info, "status_polish", 0)) == 1

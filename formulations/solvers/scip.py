@@ -282,10 +282,19 @@ class ScipAdapter(SolverAdapter):
             Capability.MIP_START,
             Capability.TIME_LIMIT,
             Capability.GAP_TOLERANCE,
+            Capability.BENDERS_FRAMEWORK,
         }
     )
 
     _handler_class: type | None = None
+
+    # -- SCIP's own Benders framework (the code lives in scip_benders.py) --------------------------
+
+    def solve_benders(self, problem: Any, options: SolveOptions) -> SolverResult:
+        """Solve a BendersProblem with SCIP's default Benders plugin (``initBendersDefault``)."""
+        from uavbench.formulations.solvers.scip_benders import solve_benders_default
+
+        return solve_benders_default(self, problem, options)
 
     def _import(self) -> Any:
         import pyscipopt

@@ -1,0 +1,103 @@
+"""``uavbench front`` as a user meets it: the JSON contract, exit codes, one clear line on bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from uavbench.instances.evaluation import evaluate
+from uavbench.instances.fileformat import load
+
+
+def run(*args: str, code: int | None = 0) -> subprocess.CompletedProcess[str]:
+    proc = subprocess.run([sys.executable, "-m", "uavbench", *args], capture_output=True, text=True, timeout=300)
+    if code is not None:
+        assert proc.returncode == code, (proc.returncode, proc.stdout, proc.stderr)
+    return proc
+
+
+def error_line(proc: subprocess.CompletedProcess[str]) -> str:
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip() and "HiGHS" not in ln and "THIRD_PARTY" not in ln]
+    assert len(lines) == 1, proc.stderr
+    assert "Traceback" not in proc.stderr
+    return lines[0]
+
+
+@pytest.fixture(scope="module")
+def k6(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("front") / "k6.json"
+    run("generate", "-K", "6", "--seed", "2", "-o", str(path))
+    return path
+
+
+def check_contract(data: dict, instance_path: Path) -> None:
+    for key in ("method", "complete", "time_s", "points", "status", "formulation", "solver"):
+        assert key in data
+    inst = load(instance_path)
+    energies = [p["energy_j"] for p in data["points"]]
+    assert energies == sorted(energies)
+    aois = [p["avg_aoi_s"] for p in data["points"]]
+    assert aois == sorted(aois, reverse=True)  # a front: AoI falls as energy rises
+    for p in data["points"]:
+        ev = evaluate(inst, p["trips"])
+        assert ev.energy_j == pytest.approx(p["energy_j"], rel=1e-9)
+        assert ev.avg_aoi_s == pytest.approx(p["avg_aoi_s"], rel=1e-9)
+
+
+def test_epsilon_and_weighted_sum_json(k6):
+    exact = json.loads(run("front", str(k6), "--method", "epsilon", "--json").stdout)
+    check_contract(exact, k6)
+    assert exact["method"] == "epsilon" and exact["complete"] is True and exact["formulation"] == "dp"
+    ws = json.loads(run("front", str(k6), "--method", "weighted-sum", "--json").stdout)
+    check_contract(ws, k6)
+    assert ws["complete"] is False
+    assert 1 < len(ws["points"]) < len(exact["points"])
+    exact_pts = {(round(p["energy_j"], 6), round(p["avg_aoi_s"], 6)) for p in exact["points"]}
+    assert {(round(p["energy_j"], 6), round(p["avg_aoi_s"], 6)) for p in ws["points"]} <= exact_pts
+
+
+def test_epsilon_over_milp_matches_dp(k6):
+    milp = json.loads(run("front", str(k6), "-m", "epsilon", "-f", "flow-strong", "-s", "highs", "--json").stdout)
+    dp = json.loads(run("front", str(k6), "-m", "pareto-dp", "--json").stdout)
+    assert milp["complete"] and dp["complete"] and milp["solver"] == "highs"
+    assert [p["energy_j"] for p in milp["points"]] == pytest.approx([p["energy_j"] for p in dp["points"]], rel=1e-7)
+    assert [p["avg_aoi_s"] for p in milp["points"]] == pytest.approx([p["avg_aoi_s"] for p in dp["points"]], rel=1e-7)
+
+
+def test_time_limit_prints_partial_front_and_exits_3(tmp_path):
+    path = tmp_path / "k8.json"
+    run("generate", "-K", "8", "--seed", "1", "-o", str(path))
+    proc = run("front", str(path), "-m", "epsilon", "-f", "flow", "--time-limit", "1", "--json", code=3)
+    data = json.loads(proc.stdout)
+    assert data["complete"] is False and data["status"] == "time_limit"
+    check_contract(data, path)
+    assert "time limit" in error_line(proc)
+
+
+def test_text_output_and_plot(k6, tmp_path):
+    png = tmp_path / "front.png"
+    proc = run("front", str(k6), "-m", "weighted-sum", "--lambda-step", "0.1", "--plot", str(png))
+    assert "weighted-sum front over dp" in proc.stdout
+    assert png.stat().st_size > 1000
+
+
+@pytest.mark.parametrize(("args", "fragment"), [
+    (["-f", "nosuch"], "unknown formulation"),
+    (["-f", "tsp-mtz"], "energy alone"),
+    (["-m", "pareto-dp", "-f", "flow"], "dynamic program only"),
+    (["-f", "dp", "-s", "highs"], "needs no solver"),
+    (["-m", "weighted-sum", "--lambda-step", "0.3"], "divide 1"),
+    (["-f", "flow", "-s", "nosuch"], "unknown solver"),
+])
+def test_bad_input_is_one_line(k6, args, fragment):
+    proc = run("front", str(k6), *args, code=2)
+    assert fragment in error_line(proc)
+
+
+def test_missing_file(tmp_path):
+    proc = run("front", str(tmp_path / "none.json"), code=2)
+    error_line(proc)
