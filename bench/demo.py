@@ -27,10 +27,12 @@ def run_demo(num_sensors: int = 8, seed: int = 1, lam: float = 0.5) -> int:
         adapter = get_solver(name)
         if Capability.MIP in adapter.capabilities and adapter.probe().available:
             routes.append(("flow-strong", name))
+            if Capability.LAZY_CONSTRAINTS in adapter.capabilities:
+                routes.append(("benders-bc-strong", name))
     routes += BASELINES
     results: list[RunResult] = []
     header = (
-        f"{'formulation':<15} {'solver':<13} {'status':<15} {'objective':>10} {'energy J':>10} "
+        f"{'formulation':<18} {'solver':<13} {'status':<15} {'objective':>10} {'energy J':>10} "
         f"{'avg AoI s':>10} {'time s':>8}  trips"
     )
     print(header)
@@ -43,11 +45,12 @@ def run_demo(num_sensors: int = 8, seed: int = 1, lam: float = 0.5) -> int:
         aoi = "-" if r.avg_aoi_s is None else f"{r.avg_aoi_s:.2f}"
         trips = "" if r.trips is None else " ".join("-".join(map(str, t)) for t in r.trips)
         print(
-            f"{formulation:<15} {r.solver:<13} {r.status:<15} {obj:>10} {energy:>10} {aoi:>10} "
+            f"{formulation:<18} {r.solver:<13} {r.status:<15} {obj:>10} {energy:>10} {aoi:>10} "
             f"{r.solve_time_s + r.build_time_s:>8.3f}  {trips}"
         )
         sys.stdout.flush()
-    multi = [r for r in results if r.formulation in ("dp", "flow", "flow-strong", "position") and r.status == "optimal"]
+    exact_multi = ("dp", "flow", "flow-strong", "position", "benders-bc-strong")
+    multi = [r for r in results if r.formulation in exact_multi and r.status == "optimal"]
     reference = next(r for r in results if r.formulation == "dp")
     bad = [r for r in multi if relative_difference(r.objective or 0.0, reference.objective or 0.0) > 1e-6]
     failed = [r for r in results if r.status not in ("optimal", "feasible")]

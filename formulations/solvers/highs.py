@@ -87,13 +87,23 @@ class HighsAdapter(SolverAdapter):
                 h.setSolution(sol)
         return h, build[0]
 
+    def _run(self, h: Any) -> None:
+        """Run, once more after resetting HiGHS' process-wide thread scheduler when another Highs
+        object in this process (the user's own, say) created it with a different thread count: HiGHS
+        then refuses to run and leaves the model status 'Not Set'."""
+        hp = self._import()
+        h.run()
+        if h.getModelStatus() == hp.HighsModelStatus.kNotset:
+            hp.Highs.resetGlobalScheduler(True)
+            h.run()
+
     def solve(self, model: LinearModel, options: SolveOptions, separator: Separator | None = None) -> SolverResult:
         if separator is not None:
             return SolverResult(Status.NOT_APPLICABLE, message="highs has no working lazy-constraint callback")
         hp = self._import()
         h, build_s = self._configured(model, options)
         with stopwatch() as run:
-            h.run()
+            self._run(h)
         ms = hp.HighsModelStatus
         model_status = h.getModelStatus()
         info = h.getInfo()
@@ -149,7 +159,7 @@ class HighsAdapter(SolverAdapter):
             h.setOptionValue("presolve", presolve)
             total_build += build_s
             with stopwatch() as run:
-                h.run()
+                self._run(h)
             total_run += run[0]
             ms = hp.HighsModelStatus
             model_status = h.getModelStatus()

@@ -186,6 +186,11 @@ class PyomoHighsAdapter(SolverAdapter):
                     message=f"row {model.row_names[r]} has no terms and excludes 0",
                 )
 
+        import highspy
+
+        # HiGHS keeps one thread scheduler per process and refuses a run whose thread count differs
+        # from the one that created it; Pyomo's interface cannot reset it, so do it here (microseconds).
+        highspy.Highs.resetGlobalScheduler(True)
         timer = HierarchicalTimer()
         with stopwatch() as call:
             results = opt.solve(pm, timer=timer)
