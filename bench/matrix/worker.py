@@ -326,9 +326,9 @@ def cell(task: dict[str, Any]) -> dict[str, Any]:
     if refine:
         return {"result": _refine_cell(task, instance, result)}
     data = result.to_dict()
-    iterations = data.get("extra", {}).pop("iterations", None)
-    if iterations is not None:
-        data["trace"] = iterations
+    extra = data.get("extra", {})
+    if isinstance(extra.get("iterations"), list):  # a method's per-iteration trace (classic Benders)
+        data["trace"] = extra.pop("iterations")
     return {"result": data}
 
 
