@@ -12,7 +12,10 @@
 
 The subproblem and its cuts live in :mod:`uavbench.formulations.benders_cuts`. Separation runs in
 closed form (Lemma 2) unless ``SolveOptions.subproblem_solver`` names an LP adapter (``highs``,
-``clarabel``, ``osqp``, ...), whose duals and Farkas rays are then used as they come. The ``-strong``
+``clarabel``, ``osqp``, ...), whose duals and Farkas rays are then used as they come; each such cut's
+worst possible error (from the duals' infeasibility, :meth:`Subproblem.cut_error_bound`) is tracked,
+and an "optimal" answer whose cuts may be wrong by more than the suite's 1e-6 is reported "feasible",
+with the reason, and its bound shifted by that error. The ``-strong``
 variants add the three strengthenings: the tightened subproblem P5+, Pareto-optimal
 (Magnanti-Wong) optimality cuts and subtour-elimination feasibility cuts.
 """
@@ -32,8 +35,8 @@ from uavbench.formulations.base import DecompositionFormulation, DirectResult, F
 from uavbench.formulations.benders_cuts import (
     DUAL_FEAS_TOL,
     BendersData,
-    SeparationResult,
     Separation,
+    SeparationResult,
     build_master,
 )
 from uavbench.formulations.model import Cut, LinearModel, Separator
@@ -45,6 +48,12 @@ from uavbench.instances.instance import Instance
 CLOSED_FORM_NAMES = (None, "", "closed-form", "closed", "none")
 #: a cut is added when the incumbent's theta falls short of g by more than this (relative to max(1, g))
 OPTIMALITY_TOL = 1e-9
+#: an "optimal" claim stands only while every optimality cut's worst error (from inexact LP duals,
+#: :meth:`Subproblem.cut_error_bound`) is within this relative to max(1, |objective|), and every
+#: feasibility cut's (scaled to a largest coefficient of 1) within FEASIBILITY_CUT_ERROR_TOL;
+#: past that the answer is reported "feasible" with the reason: optimality was not proven
+CUT_ERROR_RTOL = 1e-6
+FEASIBILITY_CUT_ERROR_TOL = 1e-6
 
 
 # -- options shared by the routes ------------------------------------------------------------------
@@ -83,6 +92,8 @@ class CutStats:
     max_dual_infeasibility: float = 0.0
     suspect_cuts: int = 0
     inexact_lp: int = 0
+    max_optimality_cut_error: float = 0.0
+    max_feasibility_cut_error: float = 0.0
 
     def record(self, res: SeparationResult, added: Sequence[Cut]) -> None:
         self.separations += 1
@@ -91,6 +102,10 @@ class CutStats:
         self.max_dual_infeasibility = max(self.max_dual_infeasibility, res.dual_infeasibility)
         if res.dual_infeasibility > DUAL_FEAS_TOL:
             self.suspect_cuts += len(added)
+        if added and res.kind == "optimality":
+            self.max_optimality_cut_error = max(self.max_optimality_cut_error, res.cut_error)
+        elif added and res.kind == "feasibility":
+            self.max_feasibility_cut_error = max(self.max_feasibility_cut_error, res.cut_error)
         if res.extra.get("inexact"):
             self.inexact_lp += 1
         for cut in added:
@@ -112,7 +127,28 @@ class CutStats:
             "max_dual_infeasibility": self.max_dual_infeasibility,
             "suspect_cuts": self.suspect_cuts,
             "inexact_lp_answers": self.inexact_lp,
+            "max_optimality_cut_error": self.max_optimality_cut_error,
+            "max_feasibility_cut_error": self.max_feasibility_cut_error,
         }
+
+    def unproven(self, objective: float) -> str | None:
+        """Why an "optimal" answer is not proven by these cuts (inexact duals), or None."""
+        reasons = []
+        if self.max_optimality_cut_error > CUT_ERROR_RTOL * max(1.0, abs(objective)):
+            reasons.append(f"optimality cuts may overstate g by up to {self.max_optimality_cut_error:.2e}")
+        if self.max_feasibility_cut_error > FEASIBILITY_CUT_ERROR_TOL:
+            reasons.append(f"feasibility cuts may remove feasible x by up to {self.max_feasibility_cut_error:.2e}")
+        if not reasons:
+            return None
+        return (f"optimality not proven: {self.suspect_cuts} cut(s) from inexact LP duals "
+                f"(dual infeasibility up to {self.max_dual_infeasibility:.2e}): " + "; ".join(reasons))
+
+    def safe_bound(self, bound: float | None) -> float | None:
+        """A lower bound that still holds with the cuts' errors: shifted by the optimality cuts' worst
+        error, none at all when a feasibility cut may have removed a feasible x."""
+        if bound is None or self.max_feasibility_cut_error > FEASIBILITY_CUT_ERROR_TOL:
+            return None
+        return bound - self.max_optimality_cut_error
 
 
 def _remaining(deadline: float | None) -> float | None:
@@ -274,10 +310,14 @@ class BendersFormulation(_BendersOptions, DecompositionFormulation):
             "master_solver": getattr(adapter, "name", "?"),
             **stats.to_dict(),
         }
+        safe_lb = stats.safe_bound(lb if math.isfinite(lb) else None)
         if best_x is None:
             return DirectResult("time_limit" if status == "time_limit" else "error", None, None,
-                                lb if math.isfinite(lb) else None, elapsed, message, extra)
-        bound = min(lb, best_ub) if math.isfinite(lb) else None
+                                safe_lb, elapsed, message, extra)
+        why = stats.unproven(best_ub)
+        if status == "optimal" and why is not None:
+            status, message = "feasible", f"{message}; {why}"
+        bound = None if safe_lb is None else min(safe_lb, best_ub)
         return DirectResult(status, data.trips(best_x), best_ub, bound, elapsed, message, extra)
 
 
@@ -333,9 +373,10 @@ class BendersBranchAndCutFormulation(_BendersOptions, DecompositionFormulation):
     separation, whose violated rows the adapter adds as lazy constraints.
 
     The claimed objective is the solver's own ``C^E x + theta``; it is replaced by ``C^E x + g(x)``
-    only when theta agrees with g to the lazy-row tolerance (1e-6 relative), so a solver that
-    accepted an incumbent without its cut shows up as a checker mismatch, never as a silent wrong
-    optimum.
+    only when theta does not fall short of g (1e-6 relative), so a solver that accepted an incumbent
+    without its cut shows up as a checker mismatch, never as a silent wrong optimum. A theta above g
+    (a heuristic incumbent at a time limit) is the incumbent's true cost C^E x + g; the solver's bound
+    is then passed on uncapped, so that an "optimal" one above that cost is a mismatch too.
     """
 
     info = FormulationInfo(
@@ -377,19 +418,32 @@ class BendersBranchAndCutFormulation(_BendersOptions, DecompositionFormulation):
             return DirectResult("not_applicable", None, None, None, elapsed, res.message, extra)
         if res.x is None or res.status in (Status.ERROR, Status.INFEASIBLE, Status.UNBOUNDED):
             st = "time_limit" if res.status == Status.TIME_LIMIT else "error"
-            return DirectResult(st, None, None, res.bound, elapsed, f"{res.status.value}: {res.message}", extra)
+            return DirectResult(st, None, None, stats.safe_bound(res.bound), elapsed,
+                                f"{res.status.value}: {res.message}", extra)
         xv = np.asarray(res.x, dtype=float)
         xbar = np.round(xv[: data.num_arcs])
         theta = float(xv[data.theta])
         claimed = float(res.objective) if res.objective is not None else float(data.cost_x @ xbar) + theta
+        agrees = False
         if not data.cycles_missing_depot(xbar):
             g = data.value(data.trips(xbar))  # the answer's exact g, used for the claim only
             extra["theta_minus_g"] = theta - g
-            if abs(theta - g) <= 1e-6 * max(1.0, abs(g)):
+            tol = 1e-6 * max(1.0, abs(g))
+            agrees = abs(theta - g) <= tol
+            if theta - g >= -tol:
+                # theta does not understate g, so x really costs C^E x + g (a heuristic incumbent at a time
+                # limit can carry a theta above g); a theta below g keeps the solver's claim: a mismatch
                 claimed = float(data.cost_x @ xbar) + g
         status = "optimal" if res.status == Status.OPTIMAL else "time_limit"
-        bound = None if res.bound is None else min(float(res.bound), claimed)
-        return DirectResult(status, data.trips(xbar), claimed, bound, elapsed, res.message, extra)
+        message = res.message
+        why = stats.unproven(claimed)
+        if status == "optimal" and why is not None:
+            status, message = "feasible", f"{message}; {why}"
+        safe = stats.safe_bound(None if res.bound is None else float(res.bound))
+        # the solver's bound is capped at the answer only where theta = g (tolerance noise); otherwise it is
+        # passed on as it is, so that a bound above a checked cost shows as a mismatch
+        bound = None if safe is None else (min(safe, claimed) if agrees else safe)
+        return DirectResult(status, data.trips(xbar), claimed, bound, elapsed, message, extra)
 
 
 class StrongBendersBranchAndCutFormulation(BendersBranchAndCutFormulation):

@@ -294,6 +294,36 @@ class Subproblem:
         sign = np.concatenate([pi[self.sense == _LE].clip(min=0.0), (-pi[self.sense == _GE]).clip(min=0.0)])
         return float(max((-z).max(initial=0.0), sign.max(initial=0.0)))
 
+    def slack_bound(self) -> np.ndarray:
+        """Per row, the most its slack can be at any x in [0, 1]^n with y feasible: y_a <= cap_a, so
+        a cap row's ``u_a x_a - y_a`` is at most cap_a, a floor's ``y_a - rhs`` at most cap_a + 1
+        (floor2's right side is at least -1); equality rows have none."""
+        bound = np.zeros(self.num_rows)
+        bound[self.cap_row] = self.cap
+        for rows in (self.floor1_row, self.floor2_row):
+            has = rows >= 0
+            bound[rows[has]] = self.cap[has] + 1.0
+        return bound
+
+    def cut_error_bound(self, pi: np.ndarray, homogeneous: bool) -> float:
+        """How far the cut of an inexact pi can be wrong, at worst, anywhere in [0, 1]^n.
+
+        For y feasible at x, ``C y = z y + pi A y`` with z the reduced costs; ``z y >= -sum_a z_a^- cap_a``
+        and each wrong-signed multiplier loses at most ``|pi_r|`` times its row's largest slack. So
+        ``g(x) >= pi rhs(x) - E`` (an optimality cut) and ``pi rhs(x) <= E`` at every feasible x (a ray),
+        with E this bound: 0 for an exactly dual feasible pi. In the units of ``pi`` (a ray's cut is
+        scaled afterwards by :meth:`feasibility_cut`; see :meth:`ray_scale`)."""
+        pi = np.asarray(pi, dtype=float)
+        z = self.reduced_costs(pi, homogeneous)
+        wrong = np.where(self.sense == _LE, pi.clip(min=0.0), np.where(self.sense == _GE, (-pi).clip(min=0.0), 0.0))
+        return float((-z).clip(min=0.0) @ self.cap + wrong @ self.slack_bound())
+
+    def ray_scale(self, pi: np.ndarray) -> float:
+        """The factor :meth:`feasibility_cut` divides a ray's cut by (its largest coefficient)."""
+        _, coef = self.cut_terms(pi)
+        nz = coef[coef != 0.0]
+        return float(np.abs(nz).max()) if nz.size else 1.0
+
     def repair(self, pi: np.ndarray, homogeneous: bool) -> np.ndarray:
         """Dual feasible again: wrong signs clipped, then each negative reduced cost absorbed by its
         arc's cap multiplier (gamma grows by exactly the deficit; beta absorbs the depot arcs)."""
@@ -322,7 +352,8 @@ class Subproblem:
 
 
 def cut_value(cut: Cut, x: np.ndarray) -> float:
-    """For an optimality cut the theta it demands at x; for a feasibility cut its slack (>= 0 if kept)."""
+    """For an optimality cut the theta it demands at x; for a feasibility cut how far x falls short
+    of it (> 0: the cut removes x, <= 0: x satisfies it)."""
     full = np.concatenate([np.asarray(x, dtype=float), [0.0]])
     return cut.lower - cut.activity(full)
 
@@ -373,7 +404,7 @@ class ClosedForm:
         knobs: list[tuple[int, str, np.ndarray, float]] = []  # (row, kind, shift of alpha, weight)
         for trip in trips:
             prev = 0
-            for m, s in enumerate(trip):
+            for s in trip:
                 on_trip[data.position[prev, s]] = True
                 prev = s
             on_trip[data.position[prev, 0]] = True
@@ -401,7 +432,9 @@ class ClosedForm:
         pi = self._assemble(alpha, off, knobs, values)
         return pi, {"knobs": len(knobs), "knob_total": float(values.sum())}
 
-    def _potentials(self, trips: Trips, values: np.ndarray, knobs: list[tuple[int, str, np.ndarray, float]]) -> np.ndarray:
+    def _potentials(
+        self, trips: Trips, values: np.ndarray, knobs: list[tuple[int, str, np.ndarray, float]]
+    ) -> np.ndarray:
         alpha = np.zeros(self.data.num_sensors + 1)
         c = self.data.cost_y
         pos = self.data.position
@@ -412,7 +445,7 @@ class ClosedForm:
                 rest += c[pos[s, nxt]]
                 alpha[s] = rest
                 nxt = s
-        for v, (_, _, shift, _) in zip(values, knobs):
+        for v, (_, _, shift, _) in zip(values, knobs, strict=True):
             alpha += v * shift
         return alpha
 
@@ -452,7 +485,7 @@ class ClosedForm:
         sub, data = self.sub, self.data
         pi = np.zeros(sub.num_rows)
         pi[sub.flow_rows] = alpha[1:]
-        for v, (row, kind, _, _) in zip(values, knobs):
+        for v, (row, kind, _, _) in zip(values, knobs, strict=True):
             pi[row] += v if kind == "lower" else -v
         # beta prices y_0i to a zero reduced cost; remaining deficits go to gamma, surpluses to mu
         depot_arcs = np.array([data.position[0, i] for i in range(1, data.num_sensors + 1)], dtype=int)
@@ -480,6 +513,8 @@ class SeparationResult:
     lp_time_s: float = 0.0
     lp_status: str = ""
     dual_infeasibility: float = 0.0
+    #: the cut's worst error anywhere (Subproblem.cut_error_bound, in the cut's own units): 0 in closed form
+    cut_error: float = 0.0
     error: str | None = None
     extra: dict[str, object] = field(default_factory=dict)
 
@@ -569,16 +604,16 @@ class Separation:
                 mw: LPResult = self.lp.solve_lp(self.sub.pareto_model(x, self.closed.core, value), self.lp_options)  # type: ignore[union-attr]
                 lp_time += mw.solve_time_s + mw.build_time_s
                 if mw.status != Status.OPTIMAL or mw.row_duals is None:
+                    why = f"{self.route} Magnanti-Wong LP ended '{mw.status.value}': {mw.message}"
                     return SeparationResult(False, None, [], "error", cycles, 0.0, lp_time, mw.status.value,
-                                            error=f"{self.route} Magnanti-Wong LP ended '{mw.status.value}': {mw.message}",
-                                            extra=extra)
+                                            error=why, extra=extra)
                 pi = np.asarray(mw.row_duals, dtype=float)
             infeas = self.sub.infeasibility(pi, homogeneous=False) / self.scale
             if self.repair:
                 pi = self.sub.repair(pi, homogeneous=False)
             cut = self.sub.optimality_cut(pi)
             return SeparationResult(True, value, [cut], "optimality", cycles, 0.0, lp_time, lp.status.value, infeas,
-                                    extra=extra)
+                                    cut_error=self.sub.cut_error_bound(pi, homogeneous=False), extra=extra)
         if lp.status == Status.INFEASIBLE and lp.farkas_rows is not None:
             pi = np.asarray(lp.farkas_rows, dtype=float)
             pi = pi / max(float(np.abs(pi).max(initial=0.0)), 1e-300)
@@ -588,8 +623,9 @@ class Separation:
             cut = self.sub.feasibility_cut(pi)
             if cut_value(cut, x) <= 1e-9 * max(1.0, abs(cut.lower)):
                 extra["ray_keeps_x"] = True  # the certificate does not cut off the point it was asked about
+            error = self.sub.cut_error_bound(pi, homogeneous=True) / self.sub.ray_scale(pi)
             return SeparationResult(False, None, [cut], "feasibility", cycles, 0.0, lp_time, lp.status.value, infeas,
-                                    extra=extra)
+                                    cut_error=error, extra=extra)
         return SeparationResult(
             False, None, [], "error", cycles, 0.0, lp_time, lp.status.value,
             error=f"{self.route} subproblem ended '{lp.status.value}': {lp.message}", extra=extra,

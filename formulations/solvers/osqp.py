@@ -13,6 +13,9 @@ Quirks kept here:
 * ``solved inaccurate`` / ``primal infeasible inaccurate`` are reported as optimal / infeasible with
   the word in the message and ``extra['inexact'] = True``.
 * Infeasibility is detected from the ADMM iterates; its certificate is approximate.
+* ADMM's multipliers can price an infinite side by rounding noise (a 1e-15 on ``y_i <= inf``), which
+  no dual allows and which makes the dual objective -inf; such multipliers are set to 0 (see
+  :func:`_sign_clean`), in the duals and in the certificate alike. Nothing else is polished here.
 * The extension is imported with ``RTLD_DEEPBIND`` (see :func:`_import_osqp`): otherwise it crashes
   once PuLP has preloaded highspy's library globally (a clash on the symbol ``csc_copy``).
 """
@@ -56,6 +59,16 @@ def _import_osqp() -> Any:
     finally:
         sys.setdlopenflags(old)
     return osqp
+
+
+def _sign_clean(mult: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """Multipliers with no price on an infinite side: ``m > 0`` prices the lower side, ``m < 0`` the
+    upper (the conventions of :class:`LPResult`), so a positive one on ``-inf`` and a negative one on
+    ``+inf`` become 0."""
+    out = np.array(mult, dtype=float)
+    out[(out > 0) & np.isneginf(lower)] = 0.0
+    out[(out < 0) & np.isposinf(upper)] = 0.0
+    return out
 
 
 class OsqpAdapter(LpOnlyAdapter):
@@ -117,7 +130,7 @@ class OsqpAdapter(LpOnlyAdapter):
         code = info.status_val
         if code in (st.OSQP_SOLVED, st.OSQP_SOLVED_INACCURATE):
             x = np.array(res.x, dtype=float)
-            dual = -np.array(res.y, dtype=float)
+            dual = _sign_clean(-np.array(res.y, dtype=float), lower, upper)
             return LPResult(
                 Status.OPTIMAL,
                 x=x,
@@ -127,7 +140,7 @@ class OsqpAdapter(LpOnlyAdapter):
                 **common,
             )
         if code in (st.OSQP_PRIMAL_INFEASIBLE, st.OSQP_PRIMAL_INFEASIBLE_INACCURATE):
-            cert = -np.array(res.prim_inf_cert, dtype=float)
+            cert = _sign_clean(-np.array(res.prim_inf_cert, dtype=float), lower, upper)
             return LPResult(Status.INFEASIBLE, farkas_rows=cert[:m], farkas_cols=cert[m:], **common)
         if code in (st.OSQP_DUAL_INFEASIBLE, st.OSQP_DUAL_INFEASIBLE_INACCURATE):
             return LPResult(Status.UNBOUNDED, **common)

@@ -23,6 +23,7 @@ import math
 import os
 import re
 import tempfile
+import warnings
 from typing import Any
 
 import numpy as np
@@ -44,10 +45,11 @@ def _scip_model(ps: Any, model: LinearModel, options: SolveOptions, add_row: Any
     variables = []
     for j in range(model.num_vars):
         lb, ub = float(model.lb[j]), float(model.ub[j])
+        binary = bool(model.is_integer[j]) and lb == 0.0 and ub == 1.0
         variables.append(
             scip.addVar(
                 name=model.var_names[j],
-                vtype="B" if (model.is_integer[j] and lb == 0.0 and ub == 1.0) else ("I" if model.is_integer[j] else "C"),
+                vtype="B" if binary else ("I" if model.is_integer[j] else "C"),
                 lb=None if math.isinf(lb) else lb,
                 ub=None if math.isinf(ub) else ub,
                 obj=float(model.objective[j]),
@@ -59,7 +61,8 @@ def _scip_model(ps: Any, model: LinearModel, options: SolveOptions, add_row: Any
         nz = [(int(csr.indices[k]), float(csr.data[k])) for k in range(start, end) if csr.data[k] != 0.0]
         if not nz:
             continue
-        cut = Cut(tuple(i for i, _ in nz), tuple(c for _, c in nz), float(model.row_lower[r]), float(model.row_upper[r]))
+        lo, up = float(model.row_lower[r]), float(model.row_upper[r])
+        cut = Cut(tuple(i for i, _ in nz), tuple(c for _, c in nz), lo, up)
         add_row(scip, variables, cut, name=model.row_names[r])
     return scip, variables
 
@@ -138,9 +141,8 @@ def _solve(adapter: Any, problem: BendersProblem, options: SolveOptions) -> Solv
         sol = master.getBestSol()
         x = np.array([master.getSolVal(sol, v) for v in variables], dtype=float)
         objective = float(master.getSolObjVal(sol))
-    bound = float(master.getDualbound())
-    if not math.isfinite(bound) or master.isInfinity(abs(bound)):
-        bound = None
+    dual_bound = float(master.getDualbound())
+    bound = None if (not math.isfinite(dual_bound) or master.isInfinity(abs(dual_bound))) else dual_bound
     status_map = {"optimal": Status.OPTIMAL, "gaplimit": Status.OPTIMAL, "infeasible": Status.INFEASIBLE,
                   "timelimit": Status.TIME_LIMIT}
     status = status_map.get(scip_status, Status.ERROR)
@@ -148,7 +150,9 @@ def _solve(adapter: Any, problem: BendersProblem, options: SolveOptions) -> Solv
         status = Status.ERROR
     nodes = int(master.getNTotalNodes())
     try:
-        master.freeBendersSubproblems()
+        with warnings.catch_warnings():  # deprecated (freed with the master) in PySCIPOpt 6, needed before
+            warnings.simplefilter("ignore", DeprecationWarning)
+            master.freeBendersSubproblems()
     except Exception:  # noqa: BLE001 - freeing is best effort
         pass
     return SolverResult(
