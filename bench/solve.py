@@ -202,7 +202,7 @@ def _finish_direct(
     result.message = direct.message
     result.extra.update(direct.extra)
     if isinstance(direct.extra.get("nodes"), int):
-        result.nodes = int(direct.extra["nodes"])  # type: ignore[call-overload]
+        result.nodes = int(direct.extra["nodes"])
     if direct.trips is None:
         result.status = direct.status if direct.status in ("time_limit", "error", "not_applicable") else "error"
         return result

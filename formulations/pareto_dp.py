@@ -59,7 +59,7 @@ class _Buffer:
     """A growable 1-D numpy array (amortised doubling)."""
 
     def __init__(self, dtype: type, capacity: int = 1024) -> None:
-        self.data = np.empty(capacity, dtype=dtype)
+        self.data: np.ndarray = np.empty(capacity, dtype=dtype)
         self.size = 0
 
     def extend(self, values: np.ndarray) -> None:
@@ -271,12 +271,16 @@ class BiobjectiveDP:
         self.tol_a = TOL * self.scale_a
         self.tol_w = TOL * (w[:, 0] * self.scale_e + w[:, 1] * self.scale_a)
         # lower bound of what a partition of R adds, per weight: opt_w[R] (multi) or 0 (single)
-        self.rest_bound = tables["opt_c"] if self.mode == "multi" else None
+        self.rest_bound: np.ndarray | None = tables["opt_c"] if self.mode == "multi" else None
         pts_e = tables[f"{key}_e"][:, full]
         pts_a = tables[f"{key}_a"][:, full]
         idx = nondominated_indices(pts_e, pts_a, self.tol_e, self.tol_a)
         self.supported = np.column_stack([pts_e[idx], pts_a[idx]])
         self.stats.supported = len(idx)
+
+    def _rest_bound(self) -> np.ndarray:
+        assert self.rest_bound is not None, "rest bounds exist in the multi-return mode only"
+        return self.rest_bound
 
     def lubs_from_points(self, points: np.ndarray) -> np.ndarray:
         """Local upper bounds of a non-dominated point set sorted by energy (with the two
@@ -345,8 +349,9 @@ class BiobjectiveDP:
                 cl, cp = np.array([last], dtype=np.int64), np.zeros(1, dtype=np.int64)
             else:
                 parts_e, parts_a, parts_l, parts_p = [], [], [], []
-                for last in members:
-                    pred = mask ^ (1 << int(last))
+                for member in members:
+                    last = int(member)
+                    pred = mask ^ (1 << last)
                     pe = self.blk_e[pred]
                     if pe is None or len(pe) == 0:
                         continue
@@ -373,7 +378,7 @@ class BiobjectiveDP:
                 else:
                     d_e, tau = self.e_back[cl], self.t_back[cl]
                 add = we[None, :] * d_e[:, None] + wa[None, :] * (m * tau)[:, None]
-                add += self.rest_bound[:, rest][None, :]
+                add += self._rest_bound()[:, rest][None, :]
             else:
                 cols_e = np.column_stack([e_ss_inf[:, outside], self.e_back]) if len(outside) else self.e_back[:, None]
                 cols_t = np.column_stack([t_ss_inf[:, outside], self.t_back]) if len(outside) else self.t_back[:, None]
@@ -394,7 +399,7 @@ class BiobjectiveDP:
                 keep = nondominated_indices(te, ta, self.tol_e, self.tol_a)
                 te, ta, lab = te[keep], ta[keep], keep
                 if self.mode == "multi":
-                    bt = te[:, None] * we[None, :] + ta[:, None] * wa[None, :] + self.rest_bound[:, rest][None, :]
+                    bt = te[:, None] * we[None, :] + ta[:, None] * wa[None, :] + self._rest_bound()[:, rest][None, :]
                     ok = self._survive(bt, lub_w)
                     te, ta, lab = te[ok], ta[ok], lab[ok]
                 trip_e.extend(te)
@@ -460,7 +465,7 @@ class BiobjectiveDP:
             ce, ca, ia, ib = ce[keep], ca[keep], ia[keep], ib[keep]
             if mask != full:
                 rest_all = full ^ mask
-                b = ce[:, None] * we[None, :] + ca[:, None] * wa[None, :] + self.rest_bound[:, rest_all][None, :]
+                b = ce[:, None] * we[None, :] + ca[:, None] * wa[None, :] + self._rest_bound()[:, rest_all][None, :]
                 ok = self._survive(b, lub_w)
                 ce, ca, ia, ib = ce[ok], ca[ok], ia[ok], ib[ok]
             f_off[mask] = f_e.size

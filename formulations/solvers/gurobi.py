@@ -13,6 +13,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+
 from uavbench.formulations.model import Cut, LinearModel, Separator
 from uavbench.formulations.solvers.base import (
     Availability,

@@ -26,6 +26,7 @@ import time
 from typing import Any
 
 import numpy as np
+
 from uavbench.formulations.model import LinearModel, Separator
 from uavbench.formulations.solvers.base import (
     Capability,

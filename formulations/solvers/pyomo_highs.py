@@ -25,6 +25,7 @@ import math
 from typing import Any
 
 import numpy as np
+
 from uavbench.formulations.model import LinearModel, Separator
 from uavbench.formulations.solvers.base import (
     Availability,

@@ -27,6 +27,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+
 from uavbench.formulations.model import Cut, LinearModel, Separator
 from uavbench.formulations.solvers.base import (
     Capability,

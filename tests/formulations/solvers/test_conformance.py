@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from uavbench.formulations.model import Cut, ModelBuilder
 from uavbench.formulations.solvers import REQUIRED_SOLVERS, Capability, SolveOptions, Status, get_solver, solver_names
 from uavbench.formulations.solvers.base import dual_objective, farkas_value

@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 import pytest
+
 from uavbench.formulations.model import INF, Cut, LinearModel, ModelBuilder
 from uavbench.formulations.solvers import SolveOptions, Status, get_solver
 
@@ -292,6 +293,7 @@ def test_pyomo_translation_keeps_the_direct_lp():
     import pyomo.environ as pyo
     import scipy.sparse as sp
     from pyomo.contrib.solver.solvers.highs import Highs
+
     from uavbench.formulations.solvers.pyomo_highs import _pyomo_model, _translate
 
     model = routing_case()[2].model

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import highspy
 import pytest
-from uavbench.formulations.solvers import SolveOptions, Status, get_solver
 
 from tests.formulations.solvers.test_conformance import knapsack
+from uavbench.formulations.solvers import SolveOptions, Status, get_solver
 
 
 @pytest.mark.parametrize("adapter_name", ["highs", "pyomo-highs"])

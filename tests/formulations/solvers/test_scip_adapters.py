@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 import pytest
+
 from uavbench.formulations.model import Cut, ModelBuilder
 from uavbench.formulations.solvers import SolveOptions, Status, get_solver
 
