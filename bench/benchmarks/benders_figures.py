@@ -39,7 +39,7 @@ from uavbench.instances.generate import generate
 from uavbench.instances.instance import Instance
 from uavbench.solve import Normalisation
 
-REFERENCE = Path(__file__).resolve().parents[3] / "shared" / "reference" / "BDforUavPath"
+REFERENCE = Path(__file__).resolve().parents[2] / "tests" / "data" / "reference" / "BDforUavPath"
 MASTERS = ["highs", "scip", "mathopt-scip", "gurobi"]
 BENDERS = ["benders", "benders-strong", "benders-bc", "benders-bc-strong"]
 DIRECT = ["flow", "flow-strong", "position"]

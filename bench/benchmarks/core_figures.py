@@ -18,7 +18,7 @@ from uavbench.instances.generate import generate
 from uavbench.normalisation import compute_normalisation
 from uavbench.solve import run_solve
 
-REFERENCE = Path(__file__).resolve().parents[3] / "shared" / "reference" / "BDforUavPath"
+REFERENCE = Path(__file__).resolve().parents[2] / "tests" / "data" / "reference" / "BDforUavPath"
 MILP = ["flow", "flow-strong", "position", "hamiltonian", "tsp-mtz"]
 DIRECT = ["dp", "dp-hamiltonian", "dp-tsp"]
 

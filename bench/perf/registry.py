@@ -41,7 +41,7 @@ WEIGHTS = (1.0, 30.0)
 REPO_ROOT = Path(__file__).resolve().parents[2]
 #: where the authors' SCA case lives (a sibling of the repository, as for the core tests)
 REFERENCE_ENV = "UAVBENCH_REFERENCE_DIR"
-DEFAULT_REFERENCE = REPO_ROOT.parent / "shared" / "reference" / "AoIEnergyUAVTraOpt"
+DEFAULT_REFERENCE = REPO_ROOT / "tests" / "data" / "reference" / "AoIEnergyUAVTraOpt"
 
 
 class SpecUnavailable(RuntimeError):

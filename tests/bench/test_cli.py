@@ -9,7 +9,9 @@ from pathlib import Path
 
 import pytest
 
-REFERENCE = Path(__file__).resolve().parents[3] / "shared" / "reference" / "BDforUavPath"
+from tests.reference_data import BENDERS_CASE
+
+REFERENCE = BENDERS_CASE
 
 
 def run(*args: str, check_code: int | None = 0) -> subprocess.CompletedProcess[str]:

@@ -11,12 +11,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.reference_data import SCA_CASE
 from uavbench.instances.fileformat import save
 from uavbench.instances.generate import generate
 from uavbench.instances.physics import UAVParams
 from uavbench.instances.trajectory import PassSpec, verify_pass
 
-REFERENCE = Path("/work/shared/reference/AoIEnergyUAVTraOpt")
+REFERENCE = SCA_CASE
 needs_reference = pytest.mark.skipif(not REFERENCE.is_dir(), reason="the authors' reference .mat files are absent")
 
 

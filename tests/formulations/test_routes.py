@@ -7,12 +7,11 @@ the checker and agree to 1e-6 relative; optimality is claimed with a 1e-9 gap to
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from tests.enumeration import enumerate_optimum
+from tests.reference_data import BENDERS_CASE
 from uavbench.formulations import get_formulation
 from uavbench.formulations.dp import solve_dp
 from uavbench.formulations.solvers import REQUIRED_SOLVERS, Capability, SolveOptions, get_solver, solver_names
@@ -21,7 +20,7 @@ from uavbench.instances.fileformat import import_coefficients
 from uavbench.instances.generate import generate
 from uavbench.solve import run_solve, solve_with_weights
 
-REFERENCE = Path(__file__).resolve().parents[3] / "shared" / "reference" / "BDforUavPath"
+REFERENCE = BENDERS_CASE
 REFERENCE_OPTIMUM = 895.2498744759
 
 CASES = {

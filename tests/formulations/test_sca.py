@@ -7,11 +7,10 @@ compared with each other; nothing is mocked.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
+from tests.reference_data import SCA_CASE
 from uavbench.formulations.sca import (
     Discretisation,
     RefinementError,
@@ -28,7 +27,7 @@ from uavbench.instances.physics import UAVParams
 from uavbench.instances.trajectory import evaluate_refined_route, fly_hover_pass, verify_pass
 from uavbench.reference_case import load_reference_case
 
-REFERENCE = Path("/work/shared/reference/AoIEnergyUAVTraOpt")
+REFERENCE = SCA_CASE
 pytestmark = pytest.mark.skipif(not REFERENCE.is_dir(), reason="the authors' reference .mat files are not present")
 
 SOLVERS = ["clarabel", "ecos", "scs", "mosek"]

@@ -1,15 +1,15 @@
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from tests.reference_data import BENDERS_CASE
 from uavbench.instances.fileformat import dumps, import_coefficients, instance_from_dict, load, save
 from uavbench.instances.generate import generate
 from uavbench.instances.instance import InstanceError, TriangleInequalityWarning, make_instance
 
-REFERENCE = Path(__file__).resolve().parents[3] / "shared" / "reference" / "BDforUavPath"
+REFERENCE = BENDERS_CASE
 
 
 def write(tmp_path, data, name="inst.json"):

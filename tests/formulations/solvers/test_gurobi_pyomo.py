@@ -14,11 +14,12 @@ import math
 import numpy as np
 import pytest
 
+from tests.reference_data import BENDERS_CASE
 from uavbench.formulations.model import INF, Cut, LinearModel, ModelBuilder
 from uavbench.formulations.solvers import SolveOptions, Status, get_solver
 
 OPTS = SolveOptions(time_limit_s=30, threads=1)
-REFERENCE = "/work/shared/reference/BDforUavPath"
+REFERENCE = str(BENDERS_CASE)
 REFERENCE_OPTIMUM = 895.2498744759
 
 
