@@ -26,15 +26,20 @@ SOURCE_PACKAGES = (
 )
 
 
-@functools.lru_cache(maxsize=1)
-def package_versions() -> dict[str, str | None]:
+def versions_of(names: tuple[str, ...]) -> dict[str, str | None]:
+    """Installed version of each distribution, None where it is not installed."""
     out: dict[str, str | None] = {}
-    for name in PACKAGES:
+    for name in names:
         try:
             out[name] = importlib.metadata.version(name)
         except importlib.metadata.PackageNotFoundError:
             out[name] = None
     return out
+
+
+@functools.lru_cache(maxsize=1)
+def package_versions() -> dict[str, str | None]:
+    return versions_of(PACKAGES)
 
 
 def _package_dirs() -> list[Path]:

@@ -18,7 +18,6 @@ formulation, a separation without its subtour cuts): they exist to show that the
 from __future__ import annotations
 
 import dataclasses
-import importlib.metadata
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -28,6 +27,7 @@ from typing import TYPE_CHECKING, Any
 
 from uavbench.instances.evaluation import Weights
 from uavbench.instances.instance import Instance
+from uavbench.matrix.sysinfo import versions_of
 
 if TYPE_CHECKING:
     from uavbench.instances.trajectory import PassSpec
@@ -251,13 +251,7 @@ def spec_names() -> list[str]:
 
 
 def package_versions(names: tuple[str, ...]) -> dict[str, str | None]:
-    out: dict[str, str | None] = {}
-    for name in names:
-        try:
-            out[name] = importlib.metadata.version(name)
-        except importlib.metadata.PackageNotFoundError:
-            out[name] = None
-    return out
+    return versions_of(names)
 
 
 ALL_PACKAGES = ("numpy", "scipy", "highspy", "pyscipopt", "pyomo", "cvxpy", "clarabel", "pytest-benchmark")
