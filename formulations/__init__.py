@@ -31,6 +31,9 @@ FORMULATION_PATHS: dict[str, str] = {
     "benders-bc": "uavbench.formulations.benders:BendersBranchAndCutFormulation",
     "benders-bc-strong": "uavbench.formulations.benders:StrongBendersBranchAndCutFormulation",
     "benders-scip": "uavbench.formulations.benders:FrameworkBendersFormulation",
+    "heuristic": "uavbench.formulations.heuristic:HeuristicFormulation",
+    "position-rcf": "uavbench.formulations.position_rcf:PositionRcfFormulation",
+    "auto": "uavbench.formulations.auto:AutoFormulation",
 }
 
 
