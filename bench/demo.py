@@ -11,7 +11,7 @@ from uavbench.normalisation import compute_normalisation
 from uavbench.result import RunResult
 from uavbench.solve import run_solve
 
-MULTI_ROUTES = [("dp", None), ("flow", "highs"), ("position", "highs")]
+MULTI_ROUTES = [("dp", None), ("flow", "highs"), ("position", "highs"), ("position-rcf", "highs"), ("heuristic", None)]
 BASELINES = [("dp-hamiltonian", None), ("hamiltonian", "highs"), ("tsp-mtz", "highs"), ("dp-tsp", None), ("star", None)]
 
 
@@ -49,7 +49,7 @@ def run_demo(num_sensors: int = 8, seed: int = 1, lam: float = 0.5) -> int:
             f"{r.solve_time_s + r.build_time_s:>8.3f}  {trips}"
         )
         sys.stdout.flush()
-    exact_multi = ("dp", "flow", "flow-strong", "position", "benders-bc-strong")
+    exact_multi = ("dp", "flow", "flow-strong", "position", "position-rcf", "benders-bc-strong")
     multi = [r for r in results if r.formulation in exact_multi and r.status == "optimal"]
     reference = next(r for r in results if r.formulation == "dp")
     bad = [r for r in multi if relative_difference(r.objective or 0.0, reference.objective or 0.0) > 1e-6]
