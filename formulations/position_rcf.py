@@ -15,11 +15,12 @@ Three steps, each valid on its own:
    (forward and backward labels of the same dynamic program). Arcs with LB + rc > UB cannot be in
    any solution better than the incumbent and are left out, as are trips of more sensors than any
    walk of reduced cost <= UB - LB can have. The remaining position-indexed model (the same
-   variables and rows as ``position``) is solved by the chosen MILP adapter from the incumbent as
-   its MIP start; its optimum is the problem's optimum, and its dual bound, raised to LB, is a
-   valid bound for the whole problem. This is the classic fixing of Irnich et al. (2010, "Path-
-   reduced costs for eliminating arcs in routing and scheduling") applied to the time-dependent
-   arc model of Picard & Queyranne (1978).
+   variables and rows as ``position``, plus the valid rows ``z_ijp + z_ji(p+1) <= sum_l z_ljp``
+   that keep 2-cycles out of its LP as the bound keeps them out of its walks) is solved by the
+   chosen MILP adapter from the incumbent as its MIP start; its optimum is the problem's optimum,
+   and its dual bound, raised to LB, is a valid bound for the whole problem. This is the classic
+   fixing of Irnich et al. (2010, "Path-reduced costs for eliminating arcs in routing and
+   scheduling") applied to the time-dependent arc model of Picard & Queyranne (1978).
 
 When UB - LB is already within the MIP gap tolerance, no MILP is solved.
 """
@@ -41,6 +42,8 @@ HEURISTIC_SHARE = 0.15
 HEURISTIC_MAX_S = 20.0
 #: share of the time limit for the column generation (the rest goes to the MILP)
 BOUND_SHARE = 0.35
+#: add the 2-cycle rows to the reduced MILP
+TWO_CYCLE_ROWS = True
 
 
 def _arc_data(instance: Instance, weights: Weights) -> tuple[np.ndarray, np.ndarray]:
@@ -82,9 +85,15 @@ def surviving_arcs(
 
 
 def reduced_position_model(
-    instance: Instance, weights: Weights, tails: np.ndarray, heads: np.ndarray, pos: np.ndarray
+    instance: Instance,
+    weights: Weights,
+    tails: np.ndarray,
+    heads: np.ndarray,
+    pos: np.ndarray,
+    two_cycle_rows: bool = True,
 ) -> LinearModel:
-    """The position-indexed model over the given arcs only (rows as in ``position``)."""
+    """The position-indexed model over the given arcs only (rows as in ``position``), plus, if
+    asked, the valid rows ``z_ijp + z_ji(p+1) <= sum_l z_ljp`` that forbid 2-cycles in the LP too."""
     k = instance.num_sensors
     ae, bt = _arc_data(instance, weights)
     n = len(tails)
@@ -106,13 +115,45 @@ def reduced_position_model(
         [np.ones(into.sum()), np.ones(into.sum()), -np.ones(out.sum()), np.ones(depart.sum()), -np.ones(ret.sum())]
     )
     num_rows = balance + 1
-    matrix = sp.csr_matrix((vals, (rows, cidx)), shape=(num_rows, n))
-    lower = np.zeros(num_rows)
-    lower[:k] = 1.0
-    upper = lower.copy()
     names = [f"enter_{j}" for j in range(1, k + 1)]
     names += [f"pass_{j}_{p}" for j in range(1, k + 1) for p in range(1, top + 1)]
     names.append("depot_balance")
+    lower = np.zeros(num_rows)
+    lower[:k] = 1.0
+    upper = lower.copy()
+    if two_cycle_rows:
+        # no trip flies i -> j -> i: z_ijp + z_ji(p+1) <= (flow into j as its (p+1)-th visit)
+        index = {(int(i), int(j), int(p)): c for c, (i, j, p) in enumerate(zip(tails, heads, pos, strict=True))}
+        entering: dict[tuple[int, int], list[int]] = {}
+        for c, (j, p) in enumerate(zip(heads.tolist(), pos.tolist(), strict=True)):
+            if j > 0:
+                entering.setdefault((j, p), []).append(c)
+        extra_rows: list[np.ndarray] = []
+        extra_cols: list[np.ndarray] = []
+        extra_vals: list[np.ndarray] = []
+        r = num_rows
+        for (i, j, p), c in index.items():
+            if i == 0 or j == 0:
+                continue
+            back = index.get((j, i, p + 1))
+            if back is None:
+                continue
+            into_j = np.asarray(entering[j, p], dtype=np.int64)
+            terms = np.concatenate([[c, back], into_j])
+            coefs = np.concatenate([[1.0, 1.0], -np.ones(len(into_j))])
+            extra_rows.append(np.full(len(terms), r))
+            extra_cols.append(terms)
+            extra_vals.append(coefs)
+            names.append(f"no2cycle_{i}_{j}_{p}")
+            r += 1
+        if extra_rows:
+            rows = np.concatenate([rows, *extra_rows])
+            cidx = np.concatenate([cidx, *extra_cols])
+            vals = np.concatenate([vals, *extra_vals])
+            lower = np.concatenate([lower, np.full(r - num_rows, -np.inf)])
+            upper = np.concatenate([upper, np.zeros(r - num_rows)])
+            num_rows = r
+    matrix = sp.csr_matrix((vals, (rows, cidx)), shape=(num_rows, n))
     return LinearModel(
         name="position-rcf",
         var_names=[f"z_{i}_{j}_{p}" for i, j, p in zip(tails.tolist(), heads.tolist(), pos.tolist(), strict=True)],
@@ -216,7 +257,7 @@ def solve_exact(
     tails, heads, pos, longest = surviving_arcs(instance, weights, lb.duals, gap)
     extra["fixed_arcs_left"] = int(len(tails))
     extra["longest_trip_left"] = longest
-    model = reduced_position_model(instance, weights, tails, heads, pos)
+    model = reduced_position_model(instance, weights, tails, heads, pos, two_cycle_rows=TWO_CYCLE_ROWS)
     x0 = start_vector(tails, heads, pos, trips)
     caps: frozenset[Capability] = getattr(adapter, "capabilities", frozenset())
     remaining = left()
