@@ -27,7 +27,7 @@ normalisation.
 
 Not a test: ``nice python bench/benchmarks/scale_figures.py [--sizes 10,15] [--out table.md]``.
 Results per run go to ``--jsonl`` (one line per route and instance) so that an interrupted run can
-be resumed (``--resume``).
+be resumed (``--resume``); ``--table-only`` prints the table of a finished file.
 """
 
 from __future__ import annotations
@@ -214,6 +214,7 @@ def main() -> None:
     ap.add_argument("--routes", default="heuristic,position,position-rcf,lp,heuristic-long")
     ap.add_argument("--jsonl", default="scale_figures.jsonl")
     ap.add_argument("--resume", action="store_true")
+    ap.add_argument("--table-only", action="store_true", help="print the table of --jsonl, run nothing")
     ap.add_argument("--out", default=None)
     args = ap.parse_args()
     sizes = [int(s) for s in args.sizes.split(",")]
@@ -221,14 +222,14 @@ def main() -> None:
     store = Path(args.jsonl)
     rows: list[dict[str, Any]] = []
     done: set[tuple[int, int, str]] = set()
-    if args.resume and store.exists():
+    if (args.resume or args.table_only) and store.exists():
         for line in store.read_text().splitlines():
             row = json.loads(line)
             rows.append(row)
             done.add((row["k"], row["seed"], row["route"]))
     elif store.exists():
         store.unlink()
-    for k in sizes:
+    for k in [] if args.table_only else sizes:
         for seed in range(args.seeds):
             instance = generate(k, seed=seed)
             norm: Normalisation | None = None
