@@ -144,6 +144,8 @@ def test_gurobi_probe_reports_missing_package(monkeypatch):
 
 
 def test_gurobi_probe_reports_licence_failure(monkeypatch):
+    """With gurobipy present but no licence, the probe's reason is the licence message (one line)."""
+    pytest.importorskip("gurobipy", reason="optional package gurobipy is not installed (the probe stops at the import)")
     from uavbench.formulations.solvers.gurobi import GurobiAdapter
 
     adapter = GurobiAdapter()
@@ -153,7 +155,7 @@ def test_gurobi_probe_reports_licence_failure(monkeypatch):
 
     monkeypatch.setattr(adapter, "_environment", no_licence)
     probe = adapter.probe()
-    assert not probe.available and "license" in probe.reason
+    assert not probe.available and "license" in probe.reason and "\n" not in probe.reason
 
 
 def test_gurobi_licence_refuses_k40_flow_model_with_one_message():
