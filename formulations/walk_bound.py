@@ -271,10 +271,10 @@ class _HighsMaster:
     def __init__(self, k: int) -> None:
         import highspy
 
-        from uavbench.formulations.solvers.base import native_stdout_to_stderr
+        from uavbench.formulations.solvers.native_output import solver_output
 
         self.k = k
-        with native_stdout_to_stderr():  # HiGHS prints a banner on its first construction
+        with solver_output():  # HiGHS prints a banner on its first construction
             self.h = highspy.Highs()
         self.h.setOptionValue("output_flag", False)
         self.h.setOptionValue("threads", 1)
@@ -307,7 +307,10 @@ class _HighsMaster:
         # HiGHS' time limit counts the instance's whole run time, not this run's
         limit = np.inf if time_limit_s is None else self.h.getRunTime() + float(time_limit_s)
         self.h.setOptionValue("time_limit", float(limit))
-        self.h.run()
+        from uavbench.formulations.solvers.native_output import solver_output
+
+        with solver_output():
+            self.h.run()
         import highspy
 
         if self.h.getModelStatus() != highspy.HighsModelStatus.kOptimal:

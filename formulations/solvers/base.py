@@ -3,6 +3,9 @@
 An adapter turns a :class:`~uavbench.formulations.model.LinearModel` into one solver's own model,
 runs it with that solver's own time limit, thread count and gap tolerance, and translates the answer
 into a :class:`SolverResult` with one unified :class:`Status`. It knows nothing of formulations.
+Every adapter method that runs native solver code (:data:`NATIVE_METHODS`) runs inside
+:func:`~uavbench.formulations.solvers.native_output.solver_output`, so that what the solver prints
+from C reaches the terminal only with ``--verbose`` (and a matrix cell's stored log always).
 """
 
 from __future__ import annotations
@@ -15,10 +18,13 @@ from abc import ABC, abstractmethod
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from functools import wraps
+from typing import Any
 
 import numpy as np
 
 from uavbench.formulations.model import LinearModel, Separator
+from uavbench.formulations.solvers.native_output import solver_output
 
 
 class Capability(str, enum.Enum):
@@ -168,13 +174,35 @@ def farkas_value(model: LinearModel, rows: np.ndarray, cols: np.ndarray | None =
     return _side_sum(model.row_lower, model.row_upper, rows) + _side_sum(model.lb, model.ub, z)
 
 
+#: adapter methods that may run native solver code: each runs inside ``solver_output()``
+NATIVE_METHODS = ("probe", "solve", "solve_lp", "solve_benders", "write_mps", "licence_size_limited")
+
+
+def _with_solver_output(method: Any) -> Any:
+    @wraps(method)
+    def run(*args: Any, **kwargs: Any) -> Any:
+        with solver_output():
+            return method(*args, **kwargs)
+
+    run.__uavbench_solver_output__ = True  # type: ignore[attr-defined]
+    return run
+
+
 class SolverAdapter(ABC):
-    """One solver. Subclasses set ``name``, ``package`` and ``capabilities``."""
+    """One solver. Subclasses set ``name``, ``package`` and ``capabilities``; their
+    :data:`NATIVE_METHODS` are wrapped in ``solver_output()`` when the class is defined."""
 
     name: str = ""
     package: str = ""  # distribution whose version is reported
     description: str = ""
     capabilities: frozenset[Capability] = frozenset()
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        for name in NATIVE_METHODS:
+            method = cls.__dict__.get(name)
+            if callable(method) and not getattr(method, "__uavbench_solver_output__", False):
+                setattr(cls, name, _with_solver_output(method))
 
     def probe(self) -> Availability:
         """Is the solver importable (and licensed)? Never raises."""

@@ -16,7 +16,6 @@ from uavbench.formulations.solvers.base import (
     SolverResult,
     Status,
     farkas_value,
-    native_stdout_to_stderr,
     stopwatch,
 )
 
@@ -72,8 +71,7 @@ class HighsAdapter(SolverAdapter):
     def _configured(self, model: LinearModel, options: SolveOptions) -> tuple[Any, float]:
         hp = self._import()
         with stopwatch() as build:
-            with native_stdout_to_stderr():  # HiGHS prints its banner on the first construction
-                h = hp.Highs()
+            h = hp.Highs()  # prints its banner on the first construction: solve* run in solver_output()
             h.setOptionValue("output_flag", bool(options.verbose))
             h.setOptionValue("threads", int(options.threads))
             h.setOptionValue("mip_rel_gap", float(options.mip_rel_gap))
