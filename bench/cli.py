@@ -281,6 +281,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser = argparse.ArgumentParser(prog="uavbench", description="UAV energy/AoI routing benchmark suite")
     parser.add_argument("--version", action="version", version=f"uavbench {__version__}")
+    parser.add_argument("--verbose", dest="verbose_all", action="store_true",
+                        help="show what the solvers print (banners, warnings; their logs under solve), on stderr")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("demo", help="generate a small instance, solve it every way, and compare (the default job)")
@@ -323,7 +325,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--time-limit", type=float, default=None, metavar="SEC")
     p.add_argument("--threads", type=_positive_int, default=1)
     p.add_argument("--json", action="store_true")
-    p.add_argument("--verbose", action="store_true", help="show the solver's own log")
+    p.add_argument("--verbose", action="store_true", help="show the solver's own log and output (on stderr)")
     p.add_argument(
         "--subproblem-solver",
         default=None,
@@ -374,6 +376,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     _one_line_warnings()
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.verbose_all or getattr(args, "verbose", False):
+        from uavbench.formulations.solvers.native_output import set_mode
+
+        set_mode("stderr")  # otherwise the adapters capture what solvers print from C (native_output)
+        if hasattr(args, "verbose"):
+            args.verbose = True
     try:
         code: int = args.func(args)
         return code

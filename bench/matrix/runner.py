@@ -456,7 +456,7 @@ def outcome_row(cell: Cell, ctx: _Context, outcome: dict[str, Any]) -> dict[str,
         last = _last_line(log_tail)
         row["message"] = f"the worker died ({how}) without an answer" + (f": {last}" if last else "")
     row["status"] = row["run_status"]
-    if row["run_status"] in _KEEP_LOG:
+    if row["run_status"] in _KEEP_LOG or log_tail.strip():  # a solved cell keeps what its solver printed too
         row["log_tail"] = log_tail
     return row
 

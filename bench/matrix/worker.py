@@ -392,6 +392,9 @@ def forked_entry(task_path: str, result_path: str, log_path: str) -> None:
 
 
 def main(argv: list[str]) -> None:
+    from uavbench.formulations.solvers.native_output import set_mode
+
+    set_mode("inherit")  # fd 1 and 2 are the cell's log: solver output is stored there, not captured
     task_path, result_path = argv[0], argv[1]
     with open(task_path) as fh:
         task = json.load(fh)

@@ -6,8 +6,13 @@ Options of this suite:
   ``python -m uavbench.perf.refresh`` uses to rewrite the baselines);
 * ``--perf-slower``: run the deliberately slower variants of :data:`uavbench.perf.registry.SLOWER`
   under the names of the specs they replace: both gates must then fail (a demonstration);
-* ``--perf-strict-versions``: a package version other than the baseline's fails the work-count gate
-  instead of skipping it.
+* ``--perf-strict-versions`` (or the environment variable ``UAVBENCH_PERF_STRICT=1``, which CI's
+  ``.ci/run`` sets): a gate that would be skipped (a package version other than the baseline's, the
+  OpenBLAS kernel not the baseline's, a spec that cannot run here) fails instead.
+
+Whatever the mode, every skipped gate is listed in a warning at the end of the session: a skipped
+gate protects nothing. Before anything imports numpy, the OpenBLAS kernel is fixed to the
+baseline's (:mod:`uavbench.perf.blas`: the kernel's rounding moves the work counts).
 
 pytest-benchmark is kept reproducible across machines here: its ``machine_info`` is reduced to
 fixed fields (the real one is stored under ``uavbench_perf`` in the JSON it writes), so comparing
@@ -18,15 +23,22 @@ info is not read from the version-control system.
 from __future__ import annotations
 
 import json
+import os
 import platform
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-import pytest
-from pytest_benchmark.session import PerformanceRegression
+from uavbench.perf import blas
 
-from uavbench.perf.session import PerfSession
+BLAS_UNPINNED = blas.pin()  # before numpy is imported (by the session below)
+
+import pytest  # noqa: E402
+from pytest_benchmark.session import PerformanceRegression  # noqa: E402
+
+from uavbench.perf.session import PerfSession  # noqa: E402
+
+STRICT_ENV = "UAVBENCH_PERF_STRICT"
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:
@@ -47,7 +59,8 @@ def pytest_addoption(parser: pytest.Parser) -> None:
         "--perf-strict-versions",
         action="store_true",
         default=False,
-        help="fail, rather than skip, work counts recorded with other package versions",
+        help=f"fail, rather than skip, a gate that cannot be compared here (other package versions, another "
+        f"OpenBLAS kernel, spec unavailable); also set by {STRICT_ENV}=1",
     )
 
 
@@ -65,8 +78,13 @@ def pytest_configure(config: pytest.Config) -> None:
     config.stash[_STATE_KEY] = PerfSession(
         slower=bool(config.getoption("--perf-slower")),
         record=Path(record) if record else None,
-        strict_versions=bool(config.getoption("--perf-strict-versions")),
+        strict_versions=bool(config.getoption("--perf-strict-versions")) or _env_true(STRICT_ENV),
+        blas_unpinned=BLAS_UNPINNED,
     )
+
+
+def _env_true(name: str) -> bool:
+    return os.environ.get(name, "").strip().lower() in ("1", "true", "yes", "on")
 
 
 @pytest.fixture(scope="session")
@@ -152,6 +170,21 @@ def _units_line(terminalreporter: Any, config: pytest.Config) -> None:
     )
 
 
+def _skipped_lines(terminalreporter: Any, config: pytest.Config) -> None:
+    """A loud list of the gates that were not compared (a skipped gate protects nothing)."""
+    state = config.stash.get(_STATE_KEY, None)
+    if state is None or not state.skipped:
+        return
+    terminalreporter.write_line(
+        f"uavbench perf: WARNING: {len(state.skipped)} gate(s) SKIPPED, so they protected nothing; the "
+        f"pinned versions come with pip install -c constraints.txt; CI fails on a skip ({STRICT_ENV}=1):",
+        yellow=True,
+        bold=True,
+    )
+    for name, why in sorted(state.skipped.items()):
+        terminalreporter.write_line(f"uavbench perf:   {name}: {why}", yellow=True)
+
+
 @pytest.hookimpl(wrapper=True)
 def pytest_terminal_summary(terminalreporter: Any, exitstatus: int, config: pytest.Config) -> Iterator[None]:
     """First the reference unit of the session, then pytest-benchmark's tables and comparison.
@@ -159,6 +192,7 @@ def pytest_terminal_summary(terminalreporter: Any, exitstatus: int, config: pyte
     pytest-benchmark reports a failed ``--benchmark-compare-fail`` by raising out of the summary (a
     traceback, exit status 1); this says it in one line instead and fails the session the same way."""
     _units_line(terminalreporter, config)
+    _skipped_lines(terminalreporter, config)
     try:
         return (yield)
     except PerformanceRegression:

@@ -26,7 +26,7 @@ def test_timing(name: str, benchmark: BenchmarkFixture, perf: PerfSession) -> No
     try:
         run = prepare(spec)
     except SpecUnavailable as exc:
-        pytest.skip(str(exc))
+        perf.skip(f"timing {name}", str(exc))
     units: list[float] = []
 
     def calibrate() -> None:
@@ -50,8 +50,12 @@ def test_work_counts(name: str, perf: PerfSession) -> None:
         try:
             measured = measure(spec)
         except SpecUnavailable as exc:
-            pytest.skip(str(exc))
+            perf.skip(f"work counts {name}", str(exc))
         perf.measured[name] = measured
+    if perf.blas_unpinned is not None:
+        if perf.record is not None:
+            pytest.fail(f"cannot record the work counts: {perf.blas_unpinned}", pytrace=False)
+        perf.skip(f"work counts {name}", perf.blas_unpinned)
     if perf.record is not None:
         return  # refreshing: record, compare nothing
     try:
@@ -60,6 +64,6 @@ def test_work_counts(name: str, perf: PerfSession) -> None:
         pytest.fail(str(exc), pytrace=False)
     result = compare(spec, measured, baseline, perf.versions, strict_versions=perf.strict_versions)
     if result.skipped:
-        pytest.skip(result.skipped)
+        perf.skip(f"work counts {name}", result.skipped)
     if not result.ok:
         pytest.fail(result.message(perf.baseline_path), pytrace=False)
