@@ -37,7 +37,8 @@ def run_parts(parts: Sequence[tuple[str, Sequence[str]]], cwd: Path = ROOT) -> i
     """Run each part as ``python <args>`` (all of them, whatever the earlier ones give); 0 if all passed."""
     results: list[tuple[str, int, float]] = []
     for name, args in parts:
-        print(f"uavbench selftest: {name}: {' '.join(['python', *args])}", flush=True)
+        now = time.strftime("%H:%M:%S UTC", time.gmtime())
+        print(f"uavbench selftest: {name} (from {now}): {' '.join(['python', *args])}", flush=True)
         start = time.perf_counter()
         code = subprocess.run([sys.executable, *args], cwd=cwd, check=False).returncode
         results.append((name, code, time.perf_counter() - start))
