@@ -8,7 +8,6 @@ Exit codes: 0 success; 1 a solver error or infeasible answer; 2 bad input or an 
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import warnings
@@ -16,8 +15,43 @@ from collections.abc import Sequence
 from typing import Any
 
 from uavbench.errors import UserError
+from uavbench.user_input import MAX_WEIGHT, check_output_path, check_seed, check_threads, check_weights
 
 EXIT_OK, EXIT_SOLVER, EXIT_INPUT, EXIT_TIME_LIMIT, EXIT_MISMATCH = 0, 1, 2, 3, 4
+#: ``solve``'s time limit when none is given (the heuristic keeps its own budget, HEURISTIC_BUDGET_S)
+DEFAULT_TIME_LIMIT_S = 300.0
+HEURISTIC_BUDGET_S = 10.0
+#: ``demo``'s time limit per route
+DEMO_TIME_LIMIT_S = 60.0
+
+
+class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Adds "(default: X)" to an option's help unless the help already names its default or there
+    is none to name (a flag, a required option, a None that the help explains)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = action.help or ""
+        if "default" in text or action.default in (None, False, argparse.SUPPRESS) or action.required:
+            return text
+        return super()._get_help_string(action)
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """A usage error is one line on stderr and exit 2, like every other bad input."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("formatter_class", HelpFormatter)
+        super().__init__(*args, **kwargs)
+
+    def error(self, message: str) -> Any:  # type: ignore[override]
+        self.exit(EXIT_INPUT, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
+def _user_check(check: Any, *args: Any) -> Any:
+    try:
+        return check(*args)
+    except UserError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _weights_arg(text: str) -> tuple[float, float]:
@@ -25,9 +59,32 @@ def _weights_arg(text: str) -> tuple[float, float]:
     if len(parts) != 2:
         raise argparse.ArgumentTypeError(f"expected A,B (two numbers), got {text!r}")
     try:
-        return float(parts[0]), float(parts[1])
+        a, b = float(parts[0]), float(parts[1])
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected A,B (two numbers), got {text!r}") from None
+    return _user_check(check_weights, a, b, "weights")  # type: ignore[no-any-return]
+
+
+def _threads_arg(text: str) -> int:
+    return _user_check(check_threads, _positive_int(text), "thread count")  # type: ignore[no-any-return]
+
+
+def _seed_arg(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    return _user_check(check_seed, value, "seed")  # type: ignore[no-any-return]
+
+
+def _time_limit_arg(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
+    if not (value > 0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}")
+    return value
 
 
 def _data_arg(text: str) -> float | tuple[float, float]:
@@ -50,10 +107,34 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _lambda_arg(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number in [0, 1], got {text!r}") from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"lambda must lie in [0, 1], got {text}")
+    return value
+
+
 def _add_objective(p: argparse.ArgumentParser) -> None:
     group = p.add_mutually_exclusive_group(required=True)
-    group.add_argument("--lambda", dest="lam", type=float, help="P2 scalarisation weight in [0, 1]")
-    group.add_argument("--weights", type=_weights_arg, metavar="A,B", help="raw weights: A * energy + B * sum of AoI")
+    group.add_argument("--lambda", dest="lam", type=_lambda_arg, metavar="L",
+                       help="the paper's P2 scalarisation weight in [0, 1] (normalised by the exact extremes)")
+    group.add_argument("--weights", type=_weights_arg, metavar="A,B",
+                       help=f"raw weights: A * energy + B * sum of AoI, each in [0, {MAX_WEIGHT:g}], not both 0")
+
+
+def _formulation_help(extra: str = "") -> str:
+    from uavbench.formulations import formulation_names
+
+    return f"one of: {', '.join(formulation_names())}{extra} (what each is: uavbench formulations)"
+
+
+def _solver_help(what: str) -> str:
+    from uavbench.formulations.solvers import solver_names
+
+    return f"{what}: one of {', '.join(solver_names())} (which are installed: uavbench solvers)"
 
 
 def _load_instance(path: str) -> Any:
@@ -63,13 +144,16 @@ def _load_instance(path: str) -> Any:
 
 
 def _print_json(data: object) -> None:
-    print(json.dumps(data, indent=1, default=float))
+    from uavbench.result import json_text
+
+    print(json_text(data))
 
 
 def cmd_generate(args: argparse.Namespace) -> int:
     from uavbench.instances.fileformat import save
     from uavbench.instances.generate import generate, paper_instance
 
+    check_output_path(args.output, "instance file")
     if args.preset == "paper":
         if args.layout != "uniform" or args.side != 1000.0 or args.data_mbit != 500.0:
             raise UserError("--preset paper fixes the layout, side, depot and data size: give only --speed and --seed")
@@ -93,6 +177,7 @@ def cmd_generate(args: argparse.Namespace) -> int:
 def cmd_import_dat(args: argparse.Namespace) -> int:
     from uavbench.instances.fileformat import import_coefficients, save
 
+    check_output_path(args.output, "instance file")
     instance = import_coefficients(args.t_coef, args.e_coef, name=args.name)
     save(instance, args.output)
     print(
@@ -144,6 +229,13 @@ def _format_result(r: Any) -> str:
     return "\n".join(lines)
 
 
+def solve_time_limit(formulation: str, given: float | None) -> float:
+    """The time limit ``solve`` uses: the one given, else the heuristic's budget or the default."""
+    if given is not None:
+        return given
+    return HEURISTIC_BUDGET_S if formulation == "heuristic" else DEFAULT_TIME_LIMIT_S
+
+
 def cmd_solve(args: argparse.Namespace) -> int:
     from uavbench.formulations.solvers.base import native_stdout_to_stderr
     from uavbench.solve import run_solve
@@ -156,7 +248,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
             args.solver,
             weights=args.weights,
             lam=args.lam,
-            time_limit_s=args.time_limit,
+            time_limit_s=solve_time_limit(args.formulation, args.time_limit),
             threads=args.threads,
             verbose=args.verbose,
             subproblem_solver=args.subproblem_solver,
@@ -213,6 +305,7 @@ def cmd_export_mps(args: argparse.Namespace) -> int:
     from uavbench.normalisation import compute_normalisation
     from uavbench.solve import resolve_formulation, resolve_solver
 
+    check_output_path(args.output, "MPS file")
     instance = _load_instance(args.instance)
     form = resolve_formulation(args.formulation)
     if not isinstance(form, MilpFormulation):
@@ -247,7 +340,7 @@ def cmd_check(args: argparse.Namespace) -> int:
 def cmd_demo(args: argparse.Namespace) -> int:
     from uavbench.demo import run_demo
 
-    return run_demo(args.sensors, args.seed, args.lam)
+    return run_demo(args.sensors, args.seed, args.lam, solver=args.solver, time_limit_s=args.time_limit)
 
 
 #: subcommands that live in modules of their own: name -> (module, help)
@@ -278,51 +371,66 @@ def _module_commands() -> list[tuple[str, str, object]]:
 
 def build_parser() -> argparse.ArgumentParser:
     from uavbench import __version__
+    from uavbench.instances.generate import DEPOT_POSITIONS, LAYOUTS
 
-    parser = argparse.ArgumentParser(prog="uavbench", description="UAV energy/AoI routing benchmark suite")
+    parser = OneLineParser(prog="uavbench", description="UAV energy/AoI routing benchmark suite")
     parser.add_argument("--version", action="version", version=f"uavbench {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    p = sub.add_parser("demo", help="generate a small instance, solve it every way, and compare (the default job)")
-    p.add_argument("--sensors", type=_positive_int, default=8)
-    p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--lambda", dest="lam", type=float, default=0.5)
+    def command(name: str, help_text: str) -> argparse.ArgumentParser:
+        return sub.add_parser(name, help=help_text, description=help_text, formatter_class=HelpFormatter)
+
+    p = command("demo", "generate a small instance, solve it every way, and compare (the default job)")
+    p.add_argument("--sensors", type=_positive_int, default=8, metavar="K", help="number of sensors K")
+    p.add_argument("--seed", type=_seed_arg, default=1, help="generator seed (>= 0)")
+    p.add_argument("--lambda", dest="lam", type=_lambda_arg, default=0.5, metavar="L",
+                   help="the paper's P2 scalarisation weight in [0, 1]")
+    p.add_argument("--solver", "-s", default=None,
+                   help=_solver_help("MILP solver of every MILP route and of the normalisation above K = 14")
+                   + "; default: HiGHS, plus flow-strong and benders-bc-strong with every installed MILP solver")
+    p.add_argument("--time-limit", type=_time_limit_arg, default=DEMO_TIME_LIMIT_S, metavar="SEC",
+                   help="time limit of each route (a route that reaches it is listed, exit 3)")
     p.set_defaults(func=cmd_demo)
 
-    p = sub.add_parser("generate", help="write a seeded random instance")
-    p.add_argument("--sensors", "-K", type=_positive_int, required=True)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--layout", choices=["uniform", "clustered"], default="uniform")
-    p.add_argument("--depot", choices=["centre", "corner"], default="centre")
-    p.add_argument("--side", type=float, default=1000.0, help="side of the square area in metres")
-    p.add_argument("--speed", default="MR", help="ME, MR, MAX or a speed in m/s (default MR)")
-    p.add_argument("--data-mbit", type=_data_arg, default=500.0, help="MBIT for all, or LOW:HIGH uniform")
+    p = command("generate", "write a seeded random instance")
+    p.add_argument("--sensors", "-K", type=_positive_int, required=True, metavar="K", help="number of sensors K")
+    p.add_argument("--seed", type=_seed_arg, default=0, help="generator seed (>= 0); same seed, same file")
+    p.add_argument("--layout", choices=LAYOUTS, default="uniform", help="sensor positions")
+    p.add_argument("--depot", choices=DEPOT_POSITIONS, default="centre", help="depot position")
+    p.add_argument("--side", type=float, default=1000.0, metavar="M", help="side of the square area in metres")
+    p.add_argument("--speed", default="MR",
+                   help="flying speed: ME (10.2 m/s, minimum energy per metre), MR (18.3 m/s, maximum range), "
+                        "MAX (30 m/s) or a speed in m/s")
+    p.add_argument("--data-mbit", type=_data_arg, default=500.0, metavar="MBIT|LOW:HIGH",
+                   help="data per sensor: MBIT for all, or uniform in LOW:HIGH")
     p.add_argument("--preset", choices=["paper"], default=None,
-                   help="paper: uniform, 1000 m square, depot at a corner (reproduces the paper's Fig. 4 ratios)")
-    p.add_argument(
-        "--hover-power",
-        choices=["table", "model"],
-        default="table",
-        help="table: 165 W (Table I); model: P(0) = 168.5 W",
-    )
-    p.add_argument("-o", "--output", required=True)
+                   help="paper: uniform, 1000 m square, depot at a corner (reproduces the paper's Fig. 4 ratios); "
+                        "default: none")
+    p.add_argument("--hover-power", choices=["table", "model"], default="table",
+                   help="table: 165 W (Table I); model: P(0) = 168.5 W")
+    p.add_argument("-o", "--output", required=True, metavar="FILE", help="instance file to write (JSON)")
     p.set_defaults(func=cmd_generate)
 
-    p = sub.add_parser("import-dat", help="import the authors' T_coef.dat and E_coef.dat")
-    p.add_argument("t_coef")
-    p.add_argument("e_coef")
-    p.add_argument("--name", default="reference-K8")
-    p.add_argument("-o", "--output", required=True)
+    p = command("import-dat", "import the authors' T_coef.dat and E_coef.dat")
+    p.add_argument("t_coef", help="the authors' T_coef.dat (C^T, nested list of numbers)")
+    p.add_argument("e_coef", help="the authors' E_coef.dat (C^E, nested list of numbers)")
+    p.add_argument("--name", default="reference-K8", help="instance name stored in the file")
+    p.add_argument("-o", "--output", required=True, metavar="FILE", help="instance file to write (JSON)")
     p.set_defaults(func=cmd_import_dat)
 
-    p = sub.add_parser("solve", help="solve one instance with one formulation and solver")
-    p.add_argument("instance")
-    p.add_argument("--formulation", "-f", required=True)
-    p.add_argument("--solver", "-s", default=None, help="MILP solver (not needed for dp, star)")
+    p = command("solve", "solve one instance with one formulation and solver")
+    p.add_argument("instance", help="instance file (JSON)")
+    p.add_argument("--formulation", "-f", required=True, metavar="NAME", help=_formulation_help())
+    p.add_argument("--solver", "-s", default=None,
+                   help=_solver_help("MILP solver") + "; default: none, needed by MILP and decomposition "
+                   "formulations (auto: highs; dp, dp-*, star, heuristic need none)")
     _add_objective(p)
-    p.add_argument("--time-limit", type=float, default=None, metavar="SEC")
-    p.add_argument("--threads", type=_positive_int, default=1)
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--time-limit", type=_time_limit_arg, default=None, metavar="SEC",
+                   help=f"stop after SEC seconds with the best answer so far (exit 3); default "
+                        f"{DEFAULT_TIME_LIMIT_S:g} s, for the heuristic its budget of {HEURISTIC_BUDGET_S:g} s")
+    p.add_argument("--threads", type=_threads_arg, default=1, metavar="N",
+                   help="solver threads, at most the machine's cores")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     p.add_argument("--verbose", action="store_true", help="show the solver's own log")
     p.add_argument(
         "--subproblem-solver",
@@ -332,28 +440,30 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(func=cmd_solve)
 
-    p = sub.add_parser("check", help="recompute energy and AoI of given trips (the independent checker)")
-    p.add_argument("instance")
+    p = command("check", "recompute energy and AoI of given trips (the independent checker)")
+    p.add_argument("instance", help="instance file (JSON)")
     p.add_argument("--trips", required=True, help="e.g. '1,2;3' for 0-1-2-0 then 0-3-0")
+    p.add_argument("--json", action="store_true", help="the output is one JSON object with or without it")
     p.set_defaults(func=cmd_check)
 
-    p = sub.add_parser("solvers", help="list solvers, versions, availability and capabilities")
-    p.add_argument("--json", action="store_true")
+    p = command("solvers", "list solvers, versions, availability and capabilities")
+    p.add_argument("--json", action="store_true", help="print a JSON list instead of text")
     p.set_defaults(func=cmd_solvers)
 
-    p = sub.add_parser("formulations", help="list formulations")
+    p = command("formulations", "list formulations")
     p.set_defaults(func=cmd_formulations)
 
-    p = sub.add_parser("export-mps", help="write a formulation's model as MPS for any external solver")
-    p.add_argument("instance")
-    p.add_argument("--formulation", "-f", required=True)
-    p.add_argument("--solver", "-s", default="highs", help="solver used to normalise for --lambda")
+    p = command("export-mps", "write a formulation's model as MPS for any external solver")
+    p.add_argument("instance", help="instance file (JSON)")
+    p.add_argument("--formulation", "-f", required=True, metavar="NAME",
+                   help=_formulation_help() + "; MILP formulations only")
+    p.add_argument("--solver", "-s", default="highs", help=_solver_help("solver used to normalise for --lambda"))
     _add_objective(p)
-    p.add_argument("-o", "--output", required=True)
+    p.add_argument("-o", "--output", required=True, metavar="FILE", help="MPS file to write")
     p.set_defaults(func=cmd_export_mps)
 
     for name, help_text, module in _module_commands():
-        p = sub.add_parser(name, help=help_text)
+        p = command(name, help_text)
         module.add_arguments(p)  # type: ignore[attr-defined]
         p.set_defaults(func=module.run)  # type: ignore[attr-defined]
     return parser

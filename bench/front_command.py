@@ -10,7 +10,8 @@
 ``epsilon`` is the exact epsilon-constraint method over any MILP formulation and solver, or over
 the dynamic program; ``pareto-dp`` is the exact bi-objective dynamic program (fastest for
 K <= 16). Without ``--formulation`` the dynamic program is used where it fits (and no ``--solver``
-was asked for), else ``flow-strong``; a MILP formulation without ``--solver`` uses HiGHS.
+was asked for), else ``flow-strong``; a MILP formulation without ``--solver`` uses HiGHS. The
+whole front has a time limit of 600 s unless ``--time-limit`` says otherwise.
 
 With ``--json`` one object is printed: ``method``, ``complete`` (true only when the method proved
 the front exact), ``status``, ``time_s``, ``points`` (sorted by energy, each with ``energy_j``,
@@ -22,7 +23,6 @@ and details. Every point has been recomputed by the independent checker. Exit co
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from typing import Any
 
@@ -30,6 +30,8 @@ from uavbench.errors import UserError
 
 EXIT_OK, EXIT_SOLVER, EXIT_INPUT, EXIT_TIME_LIMIT = 0, 1, 2, 3
 DEFAULT_SOLVER = "highs"
+#: the whole front's time limit when none is given
+DEFAULT_TIME_LIMIT_S = 600.0
 
 
 def _positive_float(text: str) -> float:
@@ -52,24 +54,51 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _threads(text: str) -> int:
+    from uavbench.user_input import check_threads
+
+    try:
+        return check_threads(_positive_int(text), "thread count")
+    except UserError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from uavbench.formulations.pareto import METHODS
 
     parser.add_argument("instance", help="instance file (JSON)")
     parser.add_argument("--method", "-m", choices=METHODS, default="epsilon",
                         help="weighted-sum (the paper's sweep), epsilon (exact), pareto-dp (exact, DP only)")
-    parser.add_argument("--formulation", "-f", default=None,
-                        help="formulation (default: dp where it fits, else flow-strong)")
-    parser.add_argument("--solver", "-s", default=None, help=f"MILP solver (default {DEFAULT_SOLVER} for MILPs)")
-    parser.add_argument("--time-limit", type=_positive_float, default=None, metavar="SEC",
+    parser.add_argument("--formulation", "-f", default=None, metavar="NAME",
+                        help="a multi-return MILP or DP formulation (names: uavbench formulations); "
+                             "default: dp where it fits, else flow-strong")
+    parser.add_argument("--solver", "-s", default=None,
+                        help=f"MILP solver (names: uavbench solvers); default {DEFAULT_SOLVER} for MILPs")
+    parser.add_argument("--time-limit", type=_positive_float, default=DEFAULT_TIME_LIMIT_S, metavar="SEC",
                         help="for the whole front; on reaching it the partial front is printed (exit 3)")
     parser.add_argument("--lambda-step", type=_positive_float, default=0.01,
                         help="weighted-sum grid step (default 0.01, the paper's)")
     parser.add_argument("--every-lambda", action="store_true",
                         help="weighted-sum: solve every grid lambda (same points as the default bisection)")
-    parser.add_argument("--threads", type=_positive_int, default=1)
-    parser.add_argument("--plot", metavar="FILE", help="also write a figure of the front")
-    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--threads", type=_threads, default=1, metavar="N",
+                        help="solver threads, at most the machine's cores")
+    parser.add_argument("--plot", metavar="FILE", help="also write a figure of the front (.png, .svg, .pdf)")
+    parser.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+
+
+def _check_figure_format(path: str) -> None:
+    """Fail before computing if matplotlib cannot write this file type."""
+    from pathlib import Path
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    suffix = Path(path).suffix.lstrip(".").lower()
+    known = Figure().canvas.get_supported_filetypes()
+    if suffix not in known:
+        raise UserError(f"cannot write figure {path!r}: the suffix must be one of .{', .'.join(sorted(known))}")
 
 
 def _format(front: Any) -> str:
@@ -94,7 +123,11 @@ def run(args: argparse.Namespace) -> int:
     from uavbench.formulations.solvers.base import native_stdout_to_stderr
     from uavbench.instances.fileformat import load
     from uavbench.solve import resolve_formulation, resolve_solver
+    from uavbench.user_input import check_output_path
 
+    if args.plot:
+        check_output_path(args.plot, "figure")
+        _check_figure_format(args.plot)
     instance = load(args.instance)
     name = resolve_formulation_name(instance, args.method, args.formulation, args.solver)
     form = resolve_formulation(name)
@@ -123,7 +156,9 @@ def run(args: argparse.Namespace) -> int:
 
         save_front_plot(front, args.plot)
     if args.json:
-        print(json.dumps(front.to_dict(), indent=1, default=float))
+        from uavbench.result import json_text
+
+        print(json_text(front.to_dict()))
     else:
         print(_format(front))
     if front.status == "time_limit":

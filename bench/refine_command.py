@@ -33,17 +33,29 @@ def _weights(text: str) -> tuple[float, float]:
         raise argparse.ArgumentTypeError(f"expected A,B (two numbers), got {text!r}") from None
 
 
+def _threads(text: str) -> int:
+    from uavbench.user_input import check_threads
+
+    try:
+        return check_threads(int(text), "thread count")
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    except UserError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("instance", nargs="?", help="instance file (JSON with a physical layout)")
+    parser.add_argument("instance", nargs="?", help="instance file (JSON with a physical layout); default: none")
     parser.add_argument("--reference-case", metavar="DIR", help="directory of the authors' .mat files (one pass)")
-    parser.add_argument("--formulation", "-f", help="routing formulation (route mode)")
+    parser.add_argument("--formulation", "-f", metavar="NAME",
+                        help="routing formulation (route mode; names: uavbench formulations)")
     parser.add_argument("--solver", "-s", help="route mode: the MILP solver; reference mode: the conic solver")
     parser.add_argument("--conic-solver", "-c", help="conic solver of the SCA: clarabel, ecos, scs, mosek, gurobi")
     group = parser.add_mutually_exclusive_group()
     group.add_argument("--lambda", dest="lam", type=float, help="the paper's P2 scalarisation weight in [0, 1]")
     group.add_argument("--weights", type=_weights, metavar="A,B", help="raw weights: A * energy + B * sum of AoIs")
     parser.add_argument("--tol", type=float, default=1e-6, help="stop at this relative objective change (1e-6)")
-    parser.add_argument("--max-iterations", type=int, default=200)
+    parser.add_argument("--max-iterations", type=int, default=200, help="SCA iterations at most")
     parser.add_argument("--scheme", choices=["tight", "zeng"], default="tight",
                         help="convex approximation: tight (default) or zeng (the paper's slacks)")
     parser.add_argument("--initial", choices=["fly-hover-tuned", "fly-hover", "straight"], default="fly-hover-tuned",
@@ -52,12 +64,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--segments", type=int, default=None,
                         help="segments per pass (default 2 d_th / delta_max + 1, the paper's M + 1)")
     parser.add_argument("--coarse-segments", type=int, default=0, help="coarse-to-fine: solve this grid first")
-    parser.add_argument("--time-limit", type=float, default=None, metavar="SEC", help="routing solve time limit")
-    parser.add_argument("--threads", type=int, default=1, help="routing solver threads")
+    parser.add_argument("--time-limit", type=float, default=None, metavar="SEC",
+                        help="routing solve time limit (default: 300 s, as for solve)")
+    parser.add_argument("--threads", type=_threads, default=1, metavar="N",
+                        help="routing solver threads, at most the machine's cores")
     parser.add_argument("--plot", metavar="FILE", help="write a figure of the refined pass or route")
     parser.add_argument("--history", action="store_true", help="include every SCA iteration in --json output")
     parser.add_argument("--list-conic-solvers", action="store_true", help="show which conic solvers can run the SCA")
-    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--json", action="store_true", help="print one JSON object instead of text")
 
 
 def _options(args: argparse.Namespace, initial_speed: float | None = None) -> Any:
@@ -144,6 +158,7 @@ def _run_reference(args: argparse.Namespace) -> int:
         raise UserError("--reference-case runs the stored pass: give no instance, --formulation, --lambda or --weights")
     if args.solver and args.conic_solver and args.solver.lower() != args.conic_solver.lower():
         raise UserError("with --reference-case, --solver is the conic solver: give it once")
+    _check_plot(args)
     case = load_reference_case(args.reference_case)
     solver, _ = _conic(args.conic_solver or args.solver, args.json)
     disc = _discretisation(args, case.spec.radius_m)
@@ -168,6 +183,13 @@ def _run_reference(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _check_plot(args: argparse.Namespace) -> None:
+    if args.plot:
+        from uavbench.user_input import check_output_path
+
+        check_output_path(args.plot, "figure")
+
+
 def _plot_pass(result: Any, spec: Any, path: str, title: str) -> None:
     from uavbench.reports.trajectory_plots import plot_pass
 
@@ -177,6 +199,7 @@ def _plot_pass(result: Any, spec: Any, path: str, title: str) -> None:
 
 
 def _run_route(args: argparse.Namespace) -> int:
+    from uavbench.cli import solve_time_limit
     from uavbench.formulations.sca import DiscretisationTooShort, RefinementError, refine_route
     from uavbench.instances.fileformat import load
     from uavbench.solve import run_solve
@@ -187,6 +210,7 @@ def _run_route(args: argparse.Namespace) -> int:
         raise UserError("route mode needs --formulation")
     if args.lam is None and args.weights is None:
         raise UserError("give exactly one of --weights A,B and --lambda L")
+    _check_plot(args)
     instance = load(args.instance)
     if instance.layout is None:
         raise UserError(f"{args.instance} holds only arc matrices: refinement needs sensor positions (a layout)")
@@ -194,7 +218,7 @@ def _run_route(args: argparse.Namespace) -> int:
     disc = _discretisation(args, 50.0)
     opts = _options(args)
     route = run_solve(instance, args.formulation, args.solver, weights=args.weights, lam=args.lam,
-                      time_limit_s=args.time_limit, threads=args.threads)
+                      time_limit_s=solve_time_limit(args.formulation, args.time_limit), threads=args.threads)
     if route.status not in ("optimal", "feasible", "time_limit") or not route.trips:
         raise UserError(f"the route solve ended '{route.status}' without a route to refine: {route.message}")
     w = route.weights

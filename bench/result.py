@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+import math
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -43,3 +45,26 @@ class RunResult:
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
+
+
+def finite_json(value: Any) -> Any:
+    """``value`` with every non-finite float (inf, nan) replaced by None, so that it is valid JSON."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: finite_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [finite_json(v) for v in value]
+    return value
+
+
+def json_text(data: Any) -> str:
+    """Valid JSON (RFC 8259: no Infinity or NaN) of a command's output, indented by one."""
+    return json.dumps(finite_json(data), indent=1, default=_plain, allow_nan=False)
+
+
+def _plain(value: Any) -> Any:
+    """numpy scalars and arrays as plain numbers and lists (non-finite ones as null)."""
+    if hasattr(value, "tolist"):
+        return finite_json(value.tolist())
+    return finite_json(float(value))

@@ -64,16 +64,33 @@ def _export(args: argparse.Namespace) -> None:
         print(f"wrote {path}: {n} cells")
 
 
+def _check_exports(paths: list[str]) -> None:
+    """Every --export path must be writable and of a known format before the matrix runs."""
+    from pathlib import Path
+
+    from uavbench.matrix.export import FORMATS
+    from uavbench.user_input import check_output_path
+
+    for path in paths:
+        check_output_path(path, "export file")
+        if Path(path).suffix.lower() not in FORMATS:
+            raise UserError(f"cannot export to {path!r}: the suffix must be one of {', '.join(sorted(FORMATS))}")
+
+
 def run(args: argparse.Namespace) -> int:
     from uavbench.matrix.config import load_config
     from uavbench.matrix.executors import security_from
     from uavbench.matrix.runner import RunOptions, format_report, run_matrix
 
+    _check_exports(args.export)
     if args.export_only:
         if not args.export:
             raise UserError("--export-only needs --export PATH")
         _export(args)
         return EXIT_OK
+    from uavbench.user_input import check_output_path
+
+    check_output_path(args.db, "results store")
     config = load_config(args.config)
     security = None
     if args.scheduler:

@@ -28,10 +28,14 @@ from uavbench.formulations.solvers.base import SolverResult
 from uavbench.instances.evaluation import SolutionError, Weights, evaluate, relative_difference
 from uavbench.instances.instance import Instance
 from uavbench.result import RunResult
+from uavbench.user_input import check_threads, check_weights
 
 CHECK_RTOL = 1e-6
 #: solver name reported for formulations that need none
 NO_SOLVER = "none"
+#: formulations that need an adapter but have a default one: ``auto`` only uses the solver above
+#: K = 12 (else it answers by the dynamic program), so it should not need the user to name one
+DEFAULT_SOLVERS = {"auto": "highs"}
 
 
 @dataclass(frozen=True)
@@ -306,12 +310,13 @@ def run_solve(
 
     if (weights is None) == (lam is None):
         raise UserError("give exactly one of --weights A,B and --lambda L")
-    if threads < 1:
-        raise UserError(f"--threads must be >= 1, got {threads}")
+    check_threads(threads)
     if time_limit_s is not None and not time_limit_s > 0:
         raise UserError(f"--time-limit must be positive, got {time_limit_s}")
     form = resolve_formulation(formulation)
     needs_solver = isinstance(form, (MilpFormulation, DecompositionFormulation))
+    if solver is None:
+        solver = DEFAULT_SOLVERS.get(form.info.name)
     adapter = resolve_solver(solver) if (needs_solver and solver not in (None, NO_SOLVER)) else None
     if needs_solver and adapter is None:
         raise UserError(f"formulation {formulation!r} needs a solver: give --solver")
@@ -330,7 +335,7 @@ def run_solve(
     else:
         assert weights is not None
         try:
-            w = Weights(float(weights[0]), float(weights[1]))
+            w = Weights(*check_weights(float(weights[0]), float(weights[1])))
         except ValueError as exc:
             raise UserError(f"bad --weights: {exc}") from None
     result = solve_with_weights(instance, form, adapter, w, options)

@@ -60,6 +60,28 @@ def _reject_constant(token: str) -> float:
     raise InstanceError(f"the file holds {token}, which is not a finite number")
 
 
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """A JSON object whose keys are all distinct (a repeated key is ambiguous: reject, never take the last)."""
+    data: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in data:
+            raise InstanceError(f"the key {key!r} appears twice in one object")
+        data[key] = value
+    return data
+
+
+def _parse_json(text: str, what: str, invalid: str = "is not valid JSON") -> Any:
+    """Strict JSON: finite numbers only, no repeated keys, no nesting deeper than Python can follow."""
+    try:
+        return json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_unique_keys)
+    except json.JSONDecodeError as exc:
+        raise InstanceError(f"{what} {invalid}: {exc.msg} at line {exc.lineno}") from None
+    except RecursionError:
+        raise InstanceError(f"{what} is nested too deeply to be an instance") from None
+    except InstanceError as exc:
+        raise InstanceError(f"{what}: {exc}") from None
+
+
 def _layout_from_dict(raw: object) -> PhysicalLayout:
     if not isinstance(raw, dict):
         raise InstanceError("'layout' must be an object")
@@ -97,7 +119,7 @@ def instance_from_dict(data: object, name: str = "instance") -> Instance:
     if fmt != FORMAT_NAME:
         raise InstanceError(f"'format' is {fmt!r}, expected {FORMAT_NAME!r}")
     version = data.get("version", FORMAT_VERSION)
-    if version != FORMAT_VERSION:
+    if isinstance(version, bool) or version != FORMAT_VERSION:
         raise InstanceError(f"instance format version {version!r} is not supported (this is version {FORMAT_VERSION})")
     name = str(data.get("name", name))
     has_matrices = "time_s" in data or "energy_j" in data
@@ -124,30 +146,24 @@ def load(path: str | Path) -> Instance:
     """Read an instance file; any problem is an :class:`InstanceError` naming it."""
     p = Path(path)
     try:
-        text = p.read_text()
+        text = p.read_text(encoding="utf-8")
     except OSError as exc:
         raise InstanceError(f"cannot read instance file {str(p)!r}: {exc.strerror or exc}") from None
     except UnicodeDecodeError:
         raise InstanceError(f"instance file {str(p)!r} is not UTF-8 text") from None
-    try:
-        data = json.loads(text, parse_constant=_reject_constant)
-    except json.JSONDecodeError as exc:
-        raise InstanceError(f"instance file {str(p)!r} is not valid JSON: {exc.msg} at line {exc.lineno}") from None
+    data = _parse_json(text, f"instance file {str(p)!r}")
     return instance_from_dict(data, name=p.stem)
 
 
 def _read_coefficients(path: Path) -> list[Any]:
     """Parse one nested list of numbers as data (JSON), never as code."""
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise InstanceError(f"cannot read coefficient file {str(path)!r}: {exc.strerror or exc}") from None
-    try:
-        value = json.loads(text, parse_constant=_reject_constant)
-    except json.JSONDecodeError as exc:
-        raise InstanceError(
-            f"coefficient file {str(path)!r} is not a nested list of numbers: {exc.msg} at line {exc.lineno}"
-        ) from None
+    except UnicodeDecodeError:
+        raise InstanceError(f"coefficient file {str(path)!r} is not UTF-8 text") from None
+    value = _parse_json(text, f"coefficient file {str(path)!r}", "is not a nested list of numbers")
     if not isinstance(value, list):
         raise InstanceError(f"coefficient file {str(path)!r} must hold one nested list")
     return value

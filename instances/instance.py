@@ -17,6 +17,11 @@ import numpy as np
 
 from uavbench.instances.physics import UAVParams, arc_matrices
 
+#: largest arc time (s) or energy (J) accepted: far above any real flight (a 1000 m square gives arcs
+#: of tens of seconds and kilojoules), and small enough that every weighted cost of an instance stays
+#: finite and below a MILP solver's "infinity" (README "Instance files")
+MAX_ARC_VALUE = 1e9
+
 
 class InstanceError(ValueError):
     """A malformed or inconsistent instance; the message names the problem in one line."""
@@ -101,6 +106,12 @@ def _check_arcs(name: str, matrix: np.ndarray) -> None:
     if negative.any():
         r, c = np.argwhere(negative)[0]
         raise InstanceError(f"'{name}'[{r}][{c}] = {matrix[r, c]} is negative: arc values must be >= 0")
+    large = off & (matrix > MAX_ARC_VALUE)
+    if large.any():
+        r, c = np.argwhere(large)[0]
+        raise InstanceError(
+            f"'{name}'[{r}][{c}] = {matrix[r, c]:g} is out of range: arc values must lie in [0, {MAX_ARC_VALUE:g}]"
+        )
 
 
 def triangle_violation(matrix: np.ndarray, rtol: float = 1e-9) -> tuple[int, int, int, float] | None:

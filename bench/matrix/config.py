@@ -7,10 +7,10 @@ limits and repeats; every combination is one *cell* (one solve). Example::
     time_limit_s = 30         # the solver's own limit
     grace_s = 10              # hard wall-clock kill this much later
     memory_mb = 4096          # address-space cap of each cell's process
-    threads = 1
+    threads = 1               # 1 up to the cores of this machine
     repeats = 1
-    lambdas = [0.0, 0.5, 1.0]               # or {start = 0, stop = 1, step = 0.01}
-    weights = [[1.0, 30.0]]                 # raw a * energy + b * sum of AoI (optional)
+    lambdas = [0.0, 0.5, 1.0]               # or {start = 0, stop = 1, step = 0.01}; not empty
+    weights = [[1.0, 30.0]]                 # raw a * energy + b * sum of AoI, each in [0, 1e6] (optional)
     formulations = "*"                      # every registered formulation, or a list
     solvers = "*"                           # every installed solver, or a list
     # routes = ["dp", "flow-strong/highs"]  # or exactly these routes instead of the cross product
@@ -18,7 +18,7 @@ limits and repeats; every combination is one *cell* (one solve). Example::
     [[instances]]
     name = "uniform"
     sensors = [6, 8]
-    seeds = "1..3"                          # or a list
+    seeds = "1..3"                          # or a list; whole numbers >= 0
     layout = "uniform"                      # or a list; also depot, speed, side_m, data_mbit, ...
     # lambdas, weights, routes, formulations and solvers may be set per set too
 
@@ -54,6 +54,7 @@ from pathlib import Path
 from typing import Any
 
 from uavbench.errors import UserError
+from uavbench.user_input import check_threads, check_weights
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -231,6 +232,14 @@ def _number(where: str, key: str, value: Any, *, positive: bool = False, integer
     return int(value) if integer else float(value)
 
 
+def _threads(where: str, value: Any) -> int:
+    threads = _number(where, "threads", value, positive=True, integer=True)
+    try:
+        return check_threads(threads, "'threads'")
+    except UserError as exc:
+        raise _fail(where, str(exc)) from None
+
+
 def _as_list(value: Any) -> list[Any]:
     return list(value) if isinstance(value, list) else [value]
 
@@ -274,6 +283,8 @@ def _lambdas(where: str, value: Any) -> tuple[float, ...]:
         values = [round(start + i * step, 12) for i in range(count)]
     else:
         values = [_number(where, "lambdas", v) for v in _as_list(value)]
+    if not values:
+        raise _fail(where, "'lambdas' is empty: give at least one lambda in [0, 1] (or leave the key out)")
     for v in values:
         if not 0.0 <= v <= 1.0:
             raise _fail(where, f"every lambda must lie in [0, 1], got {v}")
@@ -282,12 +293,17 @@ def _lambdas(where: str, value: Any) -> tuple[float, ...]:
 
 def _weights(where: str, value: Any) -> tuple[tuple[float, float], ...]:
     out = []
-    for pair in _as_list(value):
+    pairs = _as_list(value)
+    if not pairs:
+        raise _fail(where, "'weights' is empty: give at least one [a, b] pair (or leave the key out)")
+    for pair in pairs:
         if not isinstance(pair, list) or len(pair) != 2:
             raise _fail(where, f"'weights' entries must be [a, b] pairs, got {pair!r}")
         a, b = (_number(where, "weights", v) for v in pair)
-        if a < 0 or b < 0 or (a == 0 and b == 0):
-            raise _fail(where, f"weights must be >= 0 and not both 0, got {pair!r}")
+        try:
+            check_weights(a, b, "'weights'")
+        except UserError as exc:
+            raise _fail(where, str(exc)) from None
         out.append((a, b))
     return tuple(dict.fromkeys(out))
 
@@ -384,6 +400,10 @@ def _instance_set(index: int, raw: Any, base: Path) -> InstanceSet:
     if any(k < 1 for k in sensors):
         raise _fail(where, "'sensors' must be >= 1")
     seeds = _int_range(where, "seeds", raw.get("seeds", [0]))
+    if not seeds:
+        raise _fail(where, "'seeds' is empty")
+    if any(seed < 0 for seed in seeds):
+        raise _fail(where, f"'seeds' must be whole numbers >= 0, got {min(seeds)}")
     layouts = _strings(where, "layout", raw.get("layout", "uniform"))
     depots = _strings(where, "depot", raw.get("depot", "centre"))
     speeds = [_speed(where, s) for s in _as_list(raw.get("speed", "MR"))]
@@ -483,7 +503,7 @@ def parse_config(text: str, source: str, base: Path) -> MatrixConfig:
         time_limit_s=_number(where, "time_limit_s", raw.get("time_limit_s", 60.0), positive=True),
         grace_s=_number(where, "grace_s", raw.get("grace_s", 10.0), positive=True),
         memory_mb=_number(where, "memory_mb", raw.get("memory_mb", 4096), positive=True, integer=True),
-        threads=_number(where, "threads", raw.get("threads", 1), positive=True, integer=True),
+        threads=_threads(where, raw.get("threads", 1)),
         repeats=_number(where, "repeats", raw.get("repeats", 1), positive=True, integer=True),
         normalisation_solver=str(raw.get("normalisation_solver", "highs")),
         normalisation_time_limit_s=_number(
