@@ -39,6 +39,9 @@ class FormulationInfo:
     energy_only: bool  # True: optimises energy alone, whatever weights are asked for
     description: str
     uses_lazy_constraints: bool = False
+    #: False for routes that answer without proving optimality (the closed-form star, the heuristic,
+    #: whose bound closes only sometimes): reports time them apart from the exact routes
+    exact: bool = True
 
 
 @dataclass

@@ -854,6 +854,7 @@ class HeuristicFormulation(DirectFormulation):
         "multi",
         False,
         "giant-tour split + iterated local search; bound by q-route column generation (>= position LP)",
+        exact=False,
     )
 
     def __init__(self, seed: int = 0, iterations: int | None = None, with_bound: bool = True) -> None:

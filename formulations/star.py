@@ -13,7 +13,7 @@ class StarFormulation(DirectFormulation):
     """Optimal (and so reported) only for a pure-AoI objective on T obeying the triangle inequality:
     then every sensor's age is at least its direct time to the depot, which the star attains."""
 
-    info = FormulationInfo("star", "direct", "multi", False, "one trip per sensor (closed form)")
+    info = FormulationInfo("star", "direct", "multi", False, "one trip per sensor (closed form)", exact=False)
 
     def solve(self, instance: Instance, weights: Weights, time_limit_s: float | None = None) -> DirectResult:
         start = time.perf_counter()

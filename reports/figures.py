@@ -22,6 +22,7 @@ import pandas as pd  # noqa: E402
 
 from uavbench.reports.pareto_plots import draw_fronts  # noqa: E402
 from uavbench.reports.profiles import Profile  # noqa: E402
+from uavbench.reports.tables import is_answer_class  # noqa: E402
 
 #: at most this many routes are drawn in one performance-profile panel (the fastest ones)
 MAX_PROFILE_CURVES = 12
@@ -119,7 +120,8 @@ def time_vs_k_figure(rp: pd.DataFrame, cls: str) -> Any:
         ax.set_xticks(sorted(mine["num_sensors"].unique()))
         ax.grid(alpha=0.3)
         ax.legend(fontsize=6.5, loc="best")
-    fig.suptitle(f"Solve time versus K, {cls} (open marker: some problem of that K not solved, "
+    done = "answered" if is_answer_class(cls) else "solved"
+    fig.suptitle(f"Solve time versus K, {cls} (open marker: some problem of that K not {done}, "
                  "counted at the time limit)", fontsize=10)
     fig.tight_layout()
     return fig

@@ -70,7 +70,7 @@ def _is_text_column(values: Sequence[str]) -> bool:
 
 def table_html(table: TableFile, base: Path) -> str:
     frame = table.frame
-    parts = [f'<h3 id="{_e(table.name)}">{_e(table.title)}</h3>']
+    parts = [f'<h3 id="table-{_e(table.name)}">{_e(table.title)}</h3>']
     if table.note:
         parts.append(f"<p>{_e(table.note)}</p>")
     parts.append(f'<p class="links">{len(frame)} row{"s" if len(frame) != 1 else ""} · '
@@ -100,7 +100,7 @@ def table_html(table: TableFile, base: Path) -> str:
 def figure_html(fig: FigureFile, base: Path) -> str:
     data = base64.b64encode(fig.png.read_bytes()).decode("ascii")
     return (
-        f'<figure id="{_e(fig.name)}"><h3>{_e(fig.title)}</h3>'
+        f'<figure id="figure-{_e(fig.name)}"><h3>{_e(fig.title)}</h3>'
         f'<img src="data:image/png;base64,{data}" alt="{_e(fig.title)}">'
         f"<figcaption>{_e(fig.caption)} "
         f'<span class="links">(<a href="{_href(fig.svg, base)}">SVG</a> · <a href="{_href(fig.png, base)}">PNG</a>)'

@@ -120,7 +120,11 @@ def _timing(b: _Builder, sc: pd.DataFrame, rp: pd.DataFrame) -> Section:
                   "class's problems, a problem the route did not solve (or did not run, or could not take) counted at "
                   "its time limit; scaled divides it by the best route's; sgm_solve_ran_s and sgm_build_s are the same "
                   "means of solve time and of model-build time over the problems the route ran. The virtual best "
-                  "takes, per problem, the fastest route that solved it."))
+                  "takes, per problem, the fastest route that solved it. Routes that answer without proving "
+                  f"optimality (the star, the heuristic) form the classes '..., {T.ANSWERS_WITHOUT_PROOF}': there "
+                  "solved counts the problems they answered (a checked answer), at the time they took, proven how "
+                  "many of those answers were proven optimal; they are not failures and are not compared with the "
+                  "exact routes (no scaled time, no virtual best)."))
     idle = T.idle_routes(rp)
     if idle:
         s.add(Text("Left out of the table, as they could take no problem of the class (not applicable): "

@@ -11,6 +11,12 @@ Conventions (as in Mittelmann's benchmarks and MIPLIB's):
 * A cell is *solved* when its final status is ``optimal`` (the solver said so, the checker agreed and
   no other route contradicted it). A route that did not solve a problem, did not run on it, or could
   not (``not_applicable``) is counted at the problem's time limit.
+* Routes that answer without proving optimality (the closed-form star, the heuristic: formulations
+  whose ``FormulationInfo.exact`` is False) are timed as a class of their own, "CLASS, answers
+  without proof": there a problem counts as done when the route answered it (a checked answer,
+  ``optimal`` or ``feasible``), at its own time, and ``proven`` says how many answers were proven
+  optimal. They are neither failures nor part of the exact routes' comparison (no scaled time, no
+  virtual best).
 * Time is the solver's solve time; model-build time is reported apart. Means are shifted geometric
   means with a shift of 10 s: ``exp(mean(log(t + 10))) - 10``.
 """
@@ -19,6 +25,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
+from functools import cache
 from typing import Any
 
 import numpy as np
@@ -27,6 +34,9 @@ import pandas as pd
 SHIFT_S = 10.0
 CHECKED = ("optimal", "feasible", "time_limit")
 SOLVED = "optimal"
+ANSWERED = ("optimal", "feasible")
+#: the suffix of the class of routes that answer without proof
+ANSWERS_WITHOUT_PROOF = "answers without proof"
 GAP_CLOSED = 1e-6
 VIRTUAL_BEST = "virtual best"
 
@@ -57,6 +67,26 @@ def problem_class(mode: Any, energy_only: Any) -> str:
     if bool(energy_only) and not (isinstance(energy_only, float) and math.isnan(energy_only)):
         return f"energy only ({mode})"
     return {"multi": "multi-return", "single": "single tour"}.get(str(mode), str(mode))
+
+
+@cache
+def is_exact(formulation: Any) -> bool:
+    """Whether the formulation proves what it answers (unknown names count as exact)."""
+    from uavbench.formulations import UnknownFormulation, get_formulation
+
+    try:
+        return bool(get_formulation(str(formulation)).info.exact)
+    except (UnknownFormulation, ImportError):
+        return True
+
+
+def answer_class(cls: str) -> str:
+    """The class a non-exact route of class ``cls`` is timed in."""
+    return f"{cls}, {ANSWERS_WITHOUT_PROOF}"
+
+
+def is_answer_class(cls: Any) -> bool:
+    return str(cls).endswith(ANSWERS_WITHOUT_PROOF)
 
 
 def objective_label(row: pd.Series | dict[str, Any]) -> str:
@@ -97,7 +127,7 @@ def annotate(cells: pd.DataFrame) -> pd.DataFrame:
     out = cells.copy()
     if out.empty:
         for column in ("route", "cls", "problem", "problem_label", "objective_label", "solved", "attempted",
-                       "counted_s"):
+                       "exact", "done", "counted_s"):
             out[column] = pd.Series(dtype=object)
         return out
     out["route"] = [route_label(f, s) for f, s in zip(out["formulation"], out["solver"], strict=True)]
@@ -107,9 +137,12 @@ def annotate(cells: pd.DataFrame) -> pd.DataFrame:
     out["objective_label"] = out.apply(objective_label, axis=1)
     out["solved"] = out["status"] == SOLVED
     out["attempted"] = out["status"] != "not_applicable"
+    out["exact"] = [is_exact(f) for f in out["formulation"]]
+    # done: what the route's time counts for -- a proof for exact routes, a checked answer for the others
+    out["done"] = np.where(out["exact"], out["solved"], out["status"].isin(ANSWERED))
     solve = pd.to_numeric(out["solve_time_s"], errors="coerce").fillna(0.0)
     limit = pd.to_numeric(out["time_limit_s"], errors="coerce")
-    out["counted_s"] = np.where(out["solved"], solve, limit)
+    out["counted_s"] = np.where(out["done"], solve, limit)
     return out
 
 
@@ -123,20 +156,22 @@ def solve_cells(cells: pd.DataFrame) -> pd.DataFrame:
 
 def route_problem(sc: pd.DataFrame) -> pd.DataFrame:
     """One row per (class, route, problem): repeats and same-problem cells pooled. A problem counts
-    as solved by a route when every cell of it that ran is solved; its time is their mean counted time."""
+    as solved by a route when every cell of it that ran is done (proven; answered, for a route that
+    answers without proof, whose rows go to its class's "answers without proof"); its time is their
+    mean counted time; ``proven`` when every cell that ran is optimal."""
     if sc.empty:
-        return pd.DataFrame(columns=["cls", "route", "problem", "attempted", "solved", "counted_s", "build_s",
-                                     "time_limit_s", "nodes", "num_sensors", "problem_label", "formulation",
-                                     "solver", "formulation_kind", "cells"])
+        return pd.DataFrame(columns=["cls", "route", "problem", "attempted", "solved", "proven", "counted_s",
+                                     "build_s", "time_limit_s", "nodes", "num_sensors", "problem_label",
+                                     "formulation", "solver", "formulation_kind", "cells"])
     rows = []
     for (cls, route, problem), g in sc.groupby(["cls", "route", "problem"], sort=True):
         ran = g[g["attempted"]]
         attempted = not ran.empty
-        solved = attempted and bool(ran["solved"].all())
+        solved = attempted and bool(ran["done"].all())
         nodes = pd.to_numeric(ran["nodes"], errors="coerce")
         rows.append({
-            "cls": cls, "route": route, "problem": problem,
-            "attempted": attempted, "solved": solved,
+            "cls": cls if bool(g["exact"].iloc[0]) else answer_class(cls), "route": route, "problem": problem,
+            "attempted": attempted, "solved": solved, "proven": attempted and bool(ran["solved"].all()),
             "counted_s": float(ran["counted_s"].mean()) if attempted else float(g["time_limit_s"].max()),
             "build_s": float(pd.to_numeric(ran["build_time_s"], errors="coerce").fillna(0).mean()) if attempted
             else float("nan"),
@@ -171,11 +206,13 @@ def _problem_limits(rp: pd.DataFrame, cls: str) -> pd.Series:
 
 
 def timing_table(rp: pd.DataFrame, shift: float = SHIFT_S, include_idle: bool = False) -> pd.DataFrame:
-    """Per class and route: problems, attempted, solved, shifted geometric mean of the solve time
+    """Per class and route: problems, attempted, solved, proven, shifted geometric mean of the solve time
     over all the class's problems (unsolved, not run or not applicable at the time limit) and scaled
     to the best route of the class, the same mean over the problems the route ran, and the shifted
     geometric mean of the model-build time; plus the virtual best route of each class. Routes that
-    ran on no problem of a class (not applicable to any) are left out unless ``include_idle``."""
+    ran on no problem of a class (not applicable to any) are left out unless ``include_idle``. In a
+    class of answers without proof, solved counts the problems answered, and there is no scaled time
+    and no virtual best (the answers are not compared)."""
     rows = []
     for cls in sorted(rp["cls"].unique()) if not rp.empty else []:
         part = rp[rp["cls"] == cls]
@@ -192,16 +229,24 @@ def timing_table(rp: pd.DataFrame, shift: float = SHIFT_S, include_idle: bool = 
             block.append({
                 "class": cls, "route": route, "formulation": g["formulation"].iloc[0], "solver": g["solver"].iloc[0],
                 "problems": len(limits), "attempted": int(g["attempted"].sum()), "solved": int(g["solved"].sum()),
+                "proven": int(g["proven"].sum()),
                 "sgm_solve_s": shifted_geometric_mean(counted[route], shift),
                 "sgm_solve_ran_s": shifted_geometric_mean(ran["counted_s"], shift) if len(ran) else float("nan"),
                 "sgm_build_s": shifted_geometric_mean(ran["build_s"], shift) if len(ran) else float("nan"),
                 "max_solve_ran_s": float(ran["counted_s"].max()) if len(ran) else float("nan"),
             })
+        if is_answer_class(cls):  # answers are not compared: no virtual best, no scaled time
+            for r in block:
+                r["scaled"] = float("nan")
+            block.sort(key=lambda r: (r["sgm_solve_s"], r["route"]))
+            rows.extend(block)
+            continue
         best_time = times.min(axis=1)
         virtual = np.where(np.isfinite(best_time), best_time, limits.reindex(times.index))
         block.append({
             "class": cls, "route": VIRTUAL_BEST, "formulation": "", "solver": "",
             "problems": len(limits), "attempted": len(limits), "solved": int(np.isfinite(best_time).sum()),
+            "proven": int(np.isfinite(best_time).sum()),
             "sgm_solve_s": shifted_geometric_mean(virtual, shift), "sgm_solve_ran_s": float("nan"),
             "sgm_build_s": float("nan"), "max_solve_ran_s": float(np.max(virtual)) if len(virtual) else float("nan"),
         })
@@ -210,8 +255,8 @@ def timing_table(rp: pd.DataFrame, shift: float = SHIFT_S, include_idle: bool = 
             r["scaled"] = r["sgm_solve_s"] / best if best > 0 else float("nan")
         block.sort(key=lambda r: (r["route"] != VIRTUAL_BEST, r["scaled"], r["route"]))
         rows.extend(block)
-    columns = ["class", "route", "formulation", "solver", "problems", "attempted", "solved", "sgm_solve_s", "scaled",
-               "sgm_solve_ran_s", "sgm_build_s", "max_solve_ran_s"]
+    columns = ["class", "route", "formulation", "solver", "problems", "attempted", "solved", "proven", "sgm_solve_s",
+               "scaled", "sgm_solve_ran_s", "sgm_build_s", "max_solve_ran_s"]
     return pd.DataFrame(rows, columns=columns)
 
 
