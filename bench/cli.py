@@ -26,13 +26,16 @@ DEMO_TIME_LIMIT_S = 60.0
 
 
 class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
-    """Adds "(default: X)" to an option's help unless the help already names its default or there
-    is none to name (a flag, a required option, a None that the help explains)."""
+    """Adds "(default: X)" to an option's help ("none" for None) unless the help already names its
+    default or there is none to name (a flag, a required option)."""
 
     def _get_help_string(self, action: argparse.Action) -> str | None:
         text = action.help or ""
-        if "default" in text or action.default in (None, False, argparse.SUPPRESS) or action.required:
+        takes_value = action.nargs != 0
+        if "default" in text or not takes_value or action.required or action.default is argparse.SUPPRESS:
             return text
+        if action.default is None or action.default == []:
+            return f"{text} (default: none)" if action.option_strings or action.nargs == "?" else text
         return super()._get_help_string(action)
 
 
@@ -120,9 +123,11 @@ def _lambda_arg(text: str) -> float:
 def _add_objective(p: argparse.ArgumentParser) -> None:
     group = p.add_mutually_exclusive_group(required=True)
     group.add_argument("--lambda", dest="lam", type=_lambda_arg, metavar="L",
-                       help="the paper's P2 scalarisation weight in [0, 1] (normalised by the exact extremes)")
+                       help="the paper's P2 scalarisation weight in [0, 1] (normalised by the exact extremes); "
+                            "no default: give --lambda or --weights")
     group.add_argument("--weights", type=_weights_arg, metavar="A,B",
-                       help=f"raw weights: A * energy + B * sum of AoI, each in [0, {MAX_WEIGHT:g}], not both 0")
+                       help=f"raw weights: A * energy + B * sum of AoI, each in [0, {MAX_WEIGHT:g}], not both 0; "
+                            "no default: give --weights or --lambda")
 
 
 def _formulation_help(extra: str = "") -> str:
