@@ -259,8 +259,8 @@ def bad_files(tmp_path_factory) -> dict[str, Path]:
     files["deep"].write_text("[" * 100000 + "]" * 100000)
     files["binary_dat"].write_bytes(bytes(range(256)))
     files["binary_json"].write_bytes(b"\xff\xfe{\x00}")
-    files["duplicate"].write_text('{"time_s": %s, "energy_j": %s, "energy_j": %s}' % (ok, ok, [[0, 9, 9], [9, 0, 9],
-                                                                                             [9, 9, 0]]))
+    other = [[0, 9, 9], [9, 0, 9], [9, 9, 0]]
+    files["duplicate"].write_text(f'{{"time_s": {ok}, "energy_j": {ok}, "energy_j": {other}}}')
     files["version_true"].write_text(json.dumps({"version": True, "time_s": ok, "energy_j": ok}))
     files["huge"].write_text(json.dumps({"time_s": [[0, 1e308, 2], [1, 0, 1], [2, 1, 0]], "energy_j": ok}))
     files["good_dat"].write_text(json.dumps(ok))

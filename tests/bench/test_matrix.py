@@ -131,6 +131,28 @@ def test_config_errors_are_one_line(tmp_path):
     assert len(cfg.instance_sets[0].generators) == 2 * 3 * 2
 
 
+def test_config_ranges_threads_seeds_and_objectives(tmp_path):
+    from uavbench.user_input import machine_cores
+
+    base = '[[instances]]\nname = "a"\nsensors = 4\n'
+    for text, fragment in [
+        ("threads = 100000\n" + base, f"'threads' must lie in 1..{machine_cores()}"),
+        (base + "seeds = [-1]\n", "'seeds' must be whole numbers >= 0"),
+        (base + 'seeds = "-3..2"\n', "'seeds' must be whole numbers >= 0"),
+        (base + "seeds = []\n", "'seeds' is empty"),
+        ("lambdas = []\n" + base, "'lambdas' is empty"),
+        (base + "lambdas = []\n", "'lambdas' is empty"),
+        ("weights = []\n" + base, "'weights' is empty"),
+        ("weights = [[1e308, 1e308]]\n" + base, "each weight must lie in [0, 1e+06]"),
+        ("weights = [[0, 0]]\n" + base, "at least one objective weight must be positive"),
+    ]:
+        with pytest.raises(UserError) as info:
+            parse_config(text, "t.toml", tmp_path)
+        assert fragment in str(info.value) and "\n" not in str(info.value), (text, str(info.value))
+    cfg = parse_config(f"threads = {machine_cores()}\n" + base + "seeds = [0, 3]\n", "t.toml", tmp_path)
+    assert cfg.threads == machine_cores() and cfg.lambdas == (0.5,)  # no objective given: lambda 0.5
+
+
 def test_cli_bad_config_is_one_line(tmp_path):
     proc = uavbench("run", str(tmp_path / "missing.toml"), "--db", str(tmp_path / "x.sqlite"))
     assert proc.returncode == 2

@@ -70,3 +70,26 @@ def test_empty_store_page(tmp_path: Path, chromium: str) -> None:
     headings = seen["headings"]
     assert seen["images"] == [] and isinstance(headings, list) and "The store" in headings
     assert "The store holds no cells" in result.html.read_text()
+
+
+def test_html_ids_are_unique(report: ReportResult) -> None:
+    ids = re.findall(r'\sid="([^"]+)"', report.html.read_text())
+    assert ids and len(ids) == len(set(ids)), sorted(i for i in ids if ids.count(i) > 1)
+
+
+def test_star_is_timed_as_an_answer_not_as_unsolved(report: ReportResult) -> None:
+    import pandas as pd
+
+    from uavbench.reports.tables import ANSWERS_WITHOUT_PROOF
+
+    timing = pd.read_csv(report.html.parent / "tables" / "timing.csv")
+    star = timing[timing["route"] == "star"]
+    assert len(star) == 1
+    row = star.iloc[0]
+    # the star answers both problems in microseconds: counted at its own time, not at the 10 s limit
+    assert row["class"] == f"multi-return, {ANSWERS_WITHOUT_PROOF}"
+    assert row["solved"] == row["problems"] == 2 and row["proven"] == 0
+    assert row["sgm_solve_s"] < 0.5 and pd.isna(row["scaled"])
+    exact = timing[timing["class"] == "multi-return"]
+    assert "star" not in set(exact["route"]) and exact["scaled"].max() < 100
+    assert "virtual best" not in set(timing.loc[timing["class"] == row["class"], "route"])

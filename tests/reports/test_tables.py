@@ -187,3 +187,34 @@ def test_status_table_counts_per_class() -> None:
     table = T.status_table(timing_cells()).set_index("class")
     assert table.loc["multi-return", "cells"] == 6
     assert table.loc["multi-return", "optimal"] == 3 and table.loc["multi-return", "not_applicable"] == 2
+
+
+def test_routes_that_answer_without_proof_are_their_own_class() -> None:
+    # flow/highs proves both problems; the star answers both in microseconds, the heuristic answers
+    # P1 and proves it (its bound closed) and answers P2 without proof
+    cells = frame([
+        cell("a1", "flow", "highs", "P1", "optimal", 10.0),
+        cell("a2", "flow", "highs", "P2", "optimal", 40.0),
+        cell("s1", "star", "none", "P1", "feasible", 2e-5, formulation_kind="direct"),
+        cell("s2", "star", "none", "P2", "feasible", 2e-5, formulation_kind="direct"),
+        cell("h1", "heuristic", "none", "P1", "optimal", 6.0, formulation_kind="direct"),
+        cell("h2", "heuristic", "none", "P2", "feasible", 15.0, formulation_kind="direct"),
+    ])
+    table = T.timing_table(T.route_problem(T.solve_cells(cells)))
+    exact = table[table["class"] == "multi-return"].set_index("route")
+    answers = table[table["class"] == T.answer_class("multi-return")].set_index("route")
+    assert set(exact.index) == {"flow/highs", T.VIRTUAL_BEST} and set(answers.index) == {"star", "heuristic"}
+    # the exact class is as if the star and heuristic were absent: scaled 1, virtual best = flow/highs
+    assert exact.loc["flow/highs", "scaled"] == pytest.approx(1.0)
+    assert exact.loc[T.VIRTUAL_BEST, "sgm_solve_s"] == pytest.approx(exact.loc["flow/highs", "sgm_solve_s"])
+    # answers at their own time: sqrt((6 + 10)(15 + 10)) - 10 = 20 - 10 = 10 s for the heuristic
+    assert answers.loc["heuristic", "sgm_solve_s"] == pytest.approx(10.0)
+    assert answers.loc["heuristic", "solved"] == 2 and answers.loc["heuristic", "proven"] == 1
+    assert answers.loc["star", "sgm_solve_s"] == pytest.approx(2e-5, rel=1e-3)
+    assert answers.loc["star", "solved"] == 2 and answers.loc["star", "proven"] == 0
+    assert answers["scaled"].isna().all()
+    # an answer route that fails on a problem is still charged at the time limit there
+    cells.loc[cells["cell_key"] == "h2", "status"] = "error"
+    again = T.timing_table(T.route_problem(T.solve_cells(cells))).set_index("route")
+    assert again.loc["heuristic", "solved"] == 1
+    assert again.loc["heuristic", "sgm_solve_s"] == pytest.approx(math.sqrt(16.0 * 110.0) - 10.0)
