@@ -12,7 +12,7 @@ import os
 import sys
 import warnings
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, NoReturn
 
 from uavbench.errors import UserError
 from uavbench.user_input import MAX_WEIGHT, check_output_path, check_seed, check_threads, check_weights
@@ -46,7 +46,7 @@ class OneLineParser(argparse.ArgumentParser):
         kwargs.setdefault("formatter_class", HelpFormatter)
         super().__init__(*args, **kwargs)
 
-    def error(self, message: str) -> Any:  # type: ignore[override]
+    def error(self, message: str) -> NoReturn:
         self.exit(EXIT_INPUT, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
 
 
@@ -65,11 +65,11 @@ def _weights_arg(text: str) -> tuple[float, float]:
         a, b = float(parts[0]), float(parts[1])
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected A,B (two numbers), got {text!r}") from None
-    return _user_check(check_weights, a, b, "weights")  # type: ignore[no-any-return]
+    return _user_check(check_weights, a, b, "weights")
 
 
 def _threads_arg(text: str) -> int:
-    return _user_check(check_threads, _positive_int(text), "thread count")  # type: ignore[no-any-return]
+    return _user_check(check_threads, _positive_int(text), "thread count")
 
 
 def _seed_arg(text: str) -> int:
@@ -77,7 +77,7 @@ def _seed_arg(text: str) -> int:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    return _user_check(check_seed, value, "seed")  # type: ignore[no-any-return]
+    return _user_check(check_seed, value, "seed")
 
 
 def _time_limit_arg(text: str) -> float:
