@@ -37,9 +37,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from uavbench.formulations.solvers.base import native_stdout_to_stderr
     from uavbench.reports.report import build_report
-    from uavbench.user_input import check_output_dir
-
-    check_output_dir(args.output, "report folder")
 
     def progress(text: str) -> None:
         if not args.quiet:

@@ -65,19 +65,3 @@ def check_output_path(path: str | os.PathLike[str], what: str = "output file") -
         raise UserError(f"cannot write {what} {str(p)!r}: permission denied")
     if not p.exists() and not os.access(folder, os.W_OK | os.X_OK):
         raise UserError(f"cannot write {what} {str(p)!r}: folder {str(folder)!r} is not writable")
-
-
-def check_output_dir(path: str | os.PathLike[str], what: str = "output folder") -> None:
-    """Fail now if folder ``path`` can neither be used nor created (its nearest existing parent)."""
-    p = Path(path)
-    if p.exists():
-        if not p.is_dir():
-            raise UserError(f"cannot write {what} {str(p)!r}: it is a file")
-        if not os.access(p, os.W_OK | os.X_OK):
-            raise UserError(f"cannot write {what} {str(p)!r}: permission denied")
-        return
-    parent = p.absolute().parent
-    while not parent.exists():
-        parent = parent.parent
-    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
-        raise UserError(f"cannot create {what} {str(p)!r}: {str(parent)!r} is not a writable folder")

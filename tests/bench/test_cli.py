@@ -279,7 +279,6 @@ BAD_INPUTS = [
     (["run", "smoke", "--db", "{tmp}/r.db", "--export", "/missing/dir/c.csv"], "does not exist"),
     (["run", "smoke", "--db", "{tmp}/r.db", "--export", "{tmp}/c.txt"], "the suffix must be one of"),
     (["run", "smoke", "--db", "/missing/dir/r.db"], "does not exist"),
-    (["report", "--db", "{tmp}/r.db", "-o", "{inst}"], "it is a file"),
     # malformed files
     (["solve", "{deep}", "-f", "dp", "--weights", "1,1"], "nested too deeply"),
     (["import-dat", "{binary_dat}", "{good_dat}", "-o", "{tmp}/x.json"], "is not UTF-8 text"),

@@ -9,7 +9,6 @@ import pytest
 from uavbench.errors import UserError
 from uavbench.user_input import (
     MAX_WEIGHT,
-    check_output_dir,
     check_output_path,
     check_seed,
     check_threads,
@@ -46,8 +45,3 @@ def test_output_paths(tmp_path):
         check_output_path(tmp_path / "missing" / "x.json")
     with pytest.raises(UserError, match="it is a folder"):
         check_output_path(tmp_path)
-    check_output_dir(tmp_path / "a" / "b")  # created later, under a writable folder
-    with pytest.raises(UserError, match="it is a file"):
-        check_output_dir(tmp_path / "old.json")
-    with pytest.raises(UserError, match="not a writable folder"):
-        check_output_dir(tmp_path / "old.json" / "sub")
