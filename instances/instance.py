@@ -103,22 +103,47 @@ def _check_arcs(name: str, matrix: np.ndarray) -> None:
         raise InstanceError(f"'{name}'[{r}][{c}] = {matrix[r, c]} is negative: arc values must be >= 0")
 
 
+#: bytes of the (rows, K+1, K+1) scratch block of :func:`triangle_violation` (cache-sized: fastest)
+_TRIANGLE_BLOCK_BYTES = 32 * 1024 * 1024
+
+
 def triangle_violation(matrix: np.ndarray, rtol: float = 1e-9) -> tuple[int, int, int, float] | None:
-    """The worst (i, k, j, excess) with m[i,j] > m[i,k] + m[k,j], or None if none."""
+    """The worst (i, k, j, excess) with m[i,j] > m[i,k] + m[k,j], or None if none.
+
+    O(n^2) memory: a few rows i at a time, ``min over k of m[i,k] + m[k,j]`` (k not i or j) gives each
+    pair's worst excess; the winning row is then replayed to name its k. Ties go to the smallest
+    (i, k, j) in that order, as a full (n, n, n) search would."""
     n = matrix.shape[0]
-    m = matrix.copy()
+    m = np.array(matrix, dtype=float)
     np.fill_diagonal(m, 0.0)
-    via = m[:, :, None] + m[None, :, :]  # via[i, k, j] = m[i,k] + m[k,j]
+    if n < 3:
+        return None
     idx = np.arange(n)
-    via[idx, idx, :] = np.inf
-    via[:, idx, idx] = np.inf
-    excess = m[:, None, :] - via
-    excess[idx, :, idx] = -np.inf
-    worst = np.unravel_index(int(np.argmax(excess)), excess.shape)
-    value = float(excess[worst])
-    if value > rtol * max(1.0, float(np.abs(m).max())):
-        return int(worst[0]), int(worst[1]), int(worst[2]), value
-    return None
+    rows = max(1, min(n, _TRIANGLE_BLOCK_BYTES // (8 * n * n)))
+    scratch = np.empty((rows, n, n))
+    best_value, best_row = -np.inf, -1
+    for start in range(0, n, rows):
+        stop = min(n, start + rows)
+        b = np.arange(stop - start)
+        via = scratch[: stop - start]
+        np.add(m[start:stop, :, None], m[None, :, :], out=via)  # via[b, k, j] = m[i,k] + m[k,j]
+        via[b, idx[start:stop], :] = np.inf  # k == i
+        via[:, idx, idx] = np.inf  # k == j
+        excess = m[start:stop] - via.min(axis=1)
+        excess[b, idx[start:stop]] = -np.inf  # j == i
+        row = int(np.argmax(excess.max(axis=1)))
+        if excess[row].max() > best_value:
+            best_value, best_row = float(excess[row].max()), start + row
+    if not best_value > rtol * max(1.0, float(np.abs(m).max())):
+        return None
+    i = best_row
+    via = m[i, :, None] + m  # via[k, j] for this i
+    via[i, :] = np.inf
+    via[idx, idx] = np.inf
+    row_excess = m[i][None, :] - via
+    row_excess[:, i] = -np.inf
+    k, j = np.unravel_index(int(np.argmax(row_excess)), row_excess.shape)
+    return int(i), int(k), int(j), float(row_excess[k, j])
 
 
 def make_instance(
