@@ -3,6 +3,7 @@ written to disk (CSV with full precision, Markdown with the numbers formatted fo
 
 from __future__ import annotations
 
+import html
 import math
 import re
 from dataclasses import dataclass, field
@@ -102,10 +103,23 @@ def display_rows(frame: pd.DataFrame) -> list[list[str]]:
             for row in frame.itertuples(index=False, name=None)]
 
 
+def md_text(text: object, one_line: bool = True) -> str:
+    """Text for Markdown as plain text: HTML from names and solver messages is escaped, as the HTML
+    report escapes it (a Markdown viewer renders raw HTML); ``one_line`` also folds line breaks."""
+    out = html.escape(str(text), quote=False)
+    return out.replace("\r", " ").replace("\n", " ") if one_line else out
+
+
+def md_fence(text: str) -> str:
+    """A fence longer than any run of backticks in ``text``, so the text cannot close it."""
+    longest = max((len(run) for run in re.findall(r"`+", text)), default=0)
+    return "`" * max(3, longest + 1)
+
+
 def to_markdown(frame: pd.DataFrame) -> str:
     """A GitHub-flavoured Markdown table of the frame (numbers formatted as in the HTML)."""
     def cell(text: str) -> str:
-        return text.replace("|", "\\|").replace("\n", " ")
+        return md_text(text).replace("|", "\\|")
 
     header = [cell(str(c)) for c in frame.columns]
     lines = ["| " + " | ".join(header) + " |", "| " + " | ".join("---" for _ in header) + " |"]
@@ -119,7 +133,8 @@ def write_table(frame: pd.DataFrame, directory: Path, name: str, title: str, not
     directory.mkdir(parents=True, exist_ok=True)
     csv, md = directory / f"{name}.csv", directory / f"{name}.md"
     frame.to_csv(csv, index=False)
-    text = f"# {title}\n\n" + (f"{note}\n\n" if note else "") + (to_markdown(frame) if len(frame.columns) else "")
+    text = f"# {md_text(title)}\n\n" + (f"{md_text(note, one_line=False)}\n\n" if note else "")
+    text += to_markdown(frame) if len(frame.columns) else ""
     if frame.empty:
         text += "\n(no rows)\n"
     md.write_text(text, encoding="utf-8")

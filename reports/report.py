@@ -25,7 +25,18 @@ import pandas as pd
 from uavbench.errors import UserError
 from uavbench.reports import figures as F
 from uavbench.reports import tables as T
-from uavbench.reports.document import Notice, Pre, Section, TableFile, Text, slug, to_markdown, write_table
+from uavbench.reports.document import (
+    Notice,
+    Pre,
+    Section,
+    TableFile,
+    Text,
+    md_fence,
+    md_text,
+    slug,
+    to_markdown,
+    write_table,
+)
 from uavbench.reports.html import render
 from uavbench.reports.profiles import Profile, performance_profile
 from uavbench.reports.store_data import FAILURE_STATUSES, StoreData, completeness, read_store
@@ -305,30 +316,39 @@ def _runs(b: _Builder) -> Section:
 
 
 def _markdown(title: str, meta: list[str], sections: list[Section], base: Path) -> str:
+    """report.md: every piece of text escaped (names and solver messages are data, not markup)."""
     import os
 
-    out = [f"# {title}", "", *[f"{m}  " for m in meta], ""]
+    def e(text: object) -> str:
+        return md_text(text, one_line=False)
+
+    def link_text(text: object) -> str:
+        return md_text(text).replace("[", "\\[").replace("]", "\\]")
+
+    out = [f"# {e(title)}", "", *[f"{e(m)}  " for m in meta], ""]
     for s in sections:
-        out += [f"## {s.title}", ""]
+        out += [f"## {md_text(s.title)}", ""]
         for block in s.blocks:
             if isinstance(block, Text):
-                out += [block.text, ""]
+                out += [e(block.text), ""]
             elif isinstance(block, Notice):
-                out += [*[f"> {line}" for line in block.lines], ""]
+                out += [*[f"> {md_text(line)}" for line in block.lines], ""]
             elif isinstance(block, TableFile):
                 rel = Path(os.path.relpath(block.csv, base)).as_posix()
-                out += [f"### {block.title}", ""]
+                out += [f"### {md_text(block.title)}", ""]
                 if block.note:
-                    out += [block.note, ""]
+                    out += [e(block.note), ""]
                 out += [f"[CSV]({rel}), {len(block.frame)} rows", ""]
                 if not block.frame.empty:
                     out += [to_markdown(block.frame)]
             elif isinstance(block, F.FigureFile):
                 rel = Path(os.path.relpath(block.png, base)).as_posix()
                 svg = Path(os.path.relpath(block.svg, base)).as_posix()
-                out += [f"### {block.title}", "", f"![{block.title}]({rel})", "", f"{block.caption} ([SVG]({svg}))", ""]
+                out += [f"### {md_text(block.title)}", "", f"![{link_text(block.title)}]({rel})", "",
+                        f"{e(block.caption)} ([SVG]({svg}))", ""]
             elif isinstance(block, Pre):
-                out += [f"### {block.title}", "", "```toml", block.text.rstrip(), "```", ""]
+                fence = md_fence(block.text)
+                out += [f"### {md_text(block.title)}", "", f"{fence}toml", block.text.rstrip(), fence, ""]
     return "\n".join(out) + "\n"
 
 

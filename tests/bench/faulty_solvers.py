@@ -73,3 +73,14 @@ class LyingAdapter(_Faulty):
         worst = HighsAdapter().solve(replace(model, objective=-model.objective), options, separator)
         value = model.objective_value(worst.x)
         return replace(worst, status=Status.OPTIMAL, objective=value, bound=value)
+
+
+class HtmlMessageAdapter(_Faulty):
+    """Fails with a message full of markup, as a solver's error text may be: reports must show it as
+    text, never as HTML."""
+
+    name = "html-message"
+    MESSAGE = '<script>alert("uavbench")</script> <img src=x onerror=alert(1)> a|b & c'
+
+    def solve(self, model, options, separator=None):  # type: ignore[no-untyped-def]
+        raise RuntimeError(self.MESSAGE)
