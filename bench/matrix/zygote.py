@@ -11,6 +11,10 @@ on stdin and answers on stdout, one JSON object a line:
 It ends, killing its workers, when stdin closes (the runner is gone); each worker also has the kernel
 kill it when the server dies (PR_SET_PDEATHSIG) and a watchdog of its own.
 
+The server starts in an empty private directory with neither that directory nor ``''`` on its
+``sys.path``: whatever lies in the runner's working directory (a folder named ``uavbench``, say)
+is never imported in place of the installed package.
+
 :class:`Zygote` is the client side: one per process, started on first use, thread-safe.
 """
 
@@ -23,11 +27,21 @@ import select
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 from typing import Any
 
+#: run by ``python -c``: drop the working directory from sys.path before anything is imported
+_BOOT = (
+    "import os, sys; here = os.getcwd(); "
+    "sys.path[:] = [p for p in sys.path if p not in ('', '.') and os.path.abspath(p) != here]; "
+    "from uavbench.matrix.zygote import _serve; _serve(home=here)"
+)
 
-def _serve() -> None:
+
+def _serve(home: str | None = None) -> None:
+    """Serve until stdin closes; then kill the workers left and remove ``home`` (the private
+    directory the server was started in, empty)."""
     import uavbench.matrix._preload  # noqa: F401  (the point of the server)
     from uavbench.matrix.worker import forked_entry
 
@@ -56,6 +70,11 @@ def _serve() -> None:
             try:
                 os.killpg(pid, signal.SIGKILL)
             except (ProcessLookupError, PermissionError):
+                pass
+        if home is not None:
+            try:
+                os.rmdir(home)
+            except OSError:
                 pass
 
 
@@ -116,8 +135,9 @@ class Zygote:
             env[var] = "1"  # the server must stay single-threaded to fork safely
         env["MALLOC_ARENA_MAX"] = "2"
         env.pop("PYTHONSTARTUP", None)
+        self.home = tempfile.mkdtemp(prefix="uavbench-zygote-")  # neutral: empty, ours alone
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "uavbench.matrix.zygote"], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+            [sys.executable, "-c", _BOOT], stdin=subprocess.PIPE, stdout=subprocess.PIPE, cwd=self.home,
             stderr=subprocess.DEVNULL, env=env, text=True, bufsize=1, start_new_session=True,
         )
         self._lock = threading.Lock()
@@ -199,6 +219,10 @@ class Zygote:
             self.proc.wait(10)
         except (OSError, subprocess.TimeoutExpired):
             self.proc.kill()
+        try:
+            os.rmdir(self.home)
+        except OSError:
+            pass
 
 
 if __name__ == "__main__":
