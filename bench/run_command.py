@@ -47,6 +47,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     dask.add_argument("--tls-ca-file", default=None, metavar="PEM", help="CA certificate for a tls:// scheduler")
     dask.add_argument("--tls-cert", default=None, metavar="PEM", help="client certificate (may hold the key)")
     dask.add_argument("--tls-key", default=None, metavar="PEM", help="client private key")
+    p.add_argument("--max-cells", type=_positive_int, default=None, metavar="N",
+                   help="run a matrix of up to N cells (default: refuse more than 100,000; counted before "
+                        "anything is expanded)")
     p.add_argument("--revision", default=None, metavar="TEXT",
                    help="treat the code as this revision for resuming (default: a hash of the source)")
     p.add_argument("--dry-run", action="store_true", help="plan the matrix and say what would run; run nothing")
@@ -84,6 +87,7 @@ def run(args: argparse.Namespace) -> int:
     opts = RunOptions(
         jobs=jobs, rerun=args.rerun, revision=args.revision, dask=args.dask, scheduler=args.scheduler,
         security=security, progress=not args.quiet, argv=sys.argv[1:], dry_run=args.dry_run,
+        max_cells=args.max_cells,
     )
     report = run_matrix(config, args.db, opts)
     if args.dry_run:

@@ -48,6 +48,7 @@ from __future__ import annotations
 import glob
 import math
 import sys
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -110,6 +111,53 @@ class GeneratorSpec:
         )
 
 
+def sequence_size(values: Sequence[Any]) -> int:
+    """len() that also holds for ranges beyond sys.maxsize."""
+    if isinstance(values, range) and values.step == 1:
+        return max(0, values.stop - values.start)
+    if isinstance(values, LambdaRange):
+        return values.count
+    return len(values)
+
+
+@dataclass(frozen=True)
+class GeneratorGrid:
+    """Every combination of an instance set's generator arguments, made on demand (sensors outermost,
+    then layout, depot, speed, seed), with its size known without making any."""
+
+    sensors: Sequence[int]
+    layouts: tuple[str, ...]
+    depots: tuple[str, ...]
+    speeds: tuple[str | float, ...]
+    seeds: Sequence[int]
+    side_m: float = 1000.0
+    data_mbit: float | tuple[float, float] = 500.0
+    hover_power: str = "table"
+    clusters: int = 3
+
+    def per_size(self) -> int:
+        """Instances for one value of ``sensors``."""
+        return len(self.layouts) * len(self.depots) * len(self.speeds) * sequence_size(self.seeds)
+
+    def size(self) -> int:
+        return sequence_size(self.sensors) * self.per_size()
+
+    def __len__(self) -> int:
+        return self.size()
+
+    def __bool__(self) -> bool:
+        return self.size() > 0
+
+    def __iter__(self) -> Iterator[GeneratorSpec]:
+        for k in self.sensors:
+            for layout in self.layouts:
+                for depot in self.depots:
+                    for speed in self.speeds:
+                        for seed in self.seeds:
+                            yield GeneratorSpec(k, seed, layout, depot, speed, self.side_m, self.data_mbit,
+                                                self.hover_power, self.clusters)
+
+
 @dataclass(frozen=True)
 class Routes:
     """Which (formulation, solver) pairs run: an explicit list of routes, or formulations x solvers
@@ -123,10 +171,10 @@ class Routes:
 @dataclass(frozen=True)
 class InstanceSet:
     name: str
-    generators: tuple[GeneratorSpec, ...] = ()
+    generators: GeneratorGrid | tuple[GeneratorSpec, ...] = ()
     files: tuple[str, ...] = ()
     #: overrides of the matrix's objectives and routes for this set's cells (None: the matrix's)
-    lambdas: tuple[float, ...] | None = None
+    lambdas: Sequence[float] | None = None
     weights: tuple[tuple[float, float], ...] | None = None
     routes: Routes | None = None
 
@@ -163,7 +211,7 @@ class RefineSpec:
     route: str = "dp"
     route_solver: str | None = None
     solvers: tuple[str, ...] = ("clarabel",)
-    lambdas: tuple[float, ...] | None = None
+    lambdas: Sequence[float] | None = None
     weights: tuple[tuple[float, float], ...] | None = None
     time_limit_s: float | None = None
     sets: tuple[str, ...] | None = None  # only these instance sets (None: all)
@@ -178,7 +226,7 @@ class MatrixConfig:
     formulations: tuple[str, ...] | None  # None: every registered one
     solvers: tuple[str, ...] | None  # None: every installed one
     routes: tuple[tuple[str, str | None], ...] | None = None  # explicit routes instead of the cross product
-    lambdas: tuple[float, ...] = ()
+    lambdas: Sequence[float] = ()
     weights: tuple[tuple[float, float], ...] = ()
     time_limit_s: float = 60.0
     grace_s: float = 10.0
@@ -197,7 +245,7 @@ class MatrixConfig:
     def routes_of(self, iset: InstanceSet) -> Routes:
         return iset.routes or Routes(self.routes, self.formulations, self.solvers)
 
-    def objectives_of(self, iset: InstanceSet) -> tuple[tuple[float, ...], tuple[tuple[float, float], ...]]:
+    def objectives_of(self, iset: InstanceSet) -> tuple[Sequence[float], tuple[tuple[float, float], ...]]:
         if iset.lambdas is None and iset.weights is None:
             return self.lambdas, self.weights
         return iset.lambdas or (), iset.weights or ()
@@ -235,8 +283,9 @@ def _as_list(value: Any) -> list[Any]:
     return list(value) if isinstance(value, list) else [value]
 
 
-def _int_range(where: str, key: str, value: Any) -> list[int]:
-    """A whole number, a list of them, "A..B" (inclusive), or {start = A, stop = B} (inclusive)."""
+def _int_range(where: str, key: str, value: Any) -> Sequence[int]:
+    """A whole number, a list of them, "A..B" (inclusive), or {start = A, stop = B} (inclusive); a
+    range stays a lazy ``range`` (a million seeds cost nothing until the matrix is planned)."""
     if isinstance(value, str):
         parts = value.split("..")
         if len(parts) != 2:
@@ -247,7 +296,7 @@ def _int_range(where: str, key: str, value: Any) -> list[int]:
             raise _fail(where, f"'{key}' as text must look like 'A..B', got {value!r}") from None
         if high < low:
             raise _fail(where, f"'{key}' range {value!r} is empty")
-        return list(range(low, high + 1))
+        return range(low, high + 1)
     if isinstance(value, dict):
         _check_keys(f"{where} '{key}'", value, {"start", "stop"})
         if "start" not in value or "stop" not in value:
@@ -256,11 +305,57 @@ def _int_range(where: str, key: str, value: Any) -> list[int]:
         high = _number(where, key, value["stop"], integer=True)
         if high < low:
             raise _fail(where, f"'{key}' range is empty")
-        return list(range(low, high + 1))
+        return range(low, high + 1)
     return [_number(where, key, v, integer=True) for v in _as_list(value)]
 
 
-def _lambdas(where: str, value: Any) -> tuple[float, ...]:
+class LambdaRange(Sequence[float]):
+    """{start, stop, step} lambdas (stop included), each rounded to 12 decimals, computed on demand:
+    a range of a billion values costs nothing until cells are planned (and the cell cap refuses it)."""
+
+    def __init__(self, start: float, step: float, count: int) -> None:
+        self.start, self.step, self.count = start, step, count
+
+    def __len__(self) -> int:
+        return self.count
+
+    def __getitem__(self, index: Any) -> Any:
+        if isinstance(index, slice):
+            return tuple(self[i] for i in range(*index.indices(self.count)))
+        if index < 0:
+            index += self.count
+        if not 0 <= index < self.count:
+            raise IndexError("lambda index out of range")
+        return round(self.start + index * self.step, 12)
+
+    def __iter__(self) -> Iterator[float]:
+        start, step = self.start, self.step
+        return (round(start + i * step, 12) for i in range(self.count))
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, LambdaRange):
+            return (self.start, self.step, self.count) == (other.start, other.step, other.count)
+        return isinstance(other, tuple) and len(other) == self.count and tuple(self) == other
+
+    def __hash__(self) -> int:
+        return hash((self.start, self.step, self.count))
+
+    def indices_near(self, value: float, tol: float = 1e-12) -> set[int]:
+        """The indices whose lambda lies within ``tol`` of ``value`` (at most a few)."""
+        centre = round((value - self.start) / self.step)
+        return {i for i in range(centre - 1, centre + 2) if 0 <= i < self.count and abs(self[i] - value) < tol}
+
+    def __repr__(self) -> str:
+        return f"LambdaRange(start={self.start}, step={self.step}, count={self.count})"
+
+
+#: a {start, stop, step} range of more lambdas than this stays lazy (a LambdaRange)
+LAZY_LAMBDAS = 10_000
+#: the finest lambda step (lambdas are kept to 12 decimals: finer steps would repeat values)
+MIN_LAMBDA_STEP = 1e-11
+
+
+def _lambdas(where: str, value: Any, lazy: bool = True) -> Sequence[float]:
     """A list of numbers in [0, 1], or {start, stop, step} (stop included)."""
     if isinstance(value, dict):
         _check_keys(f"{where} 'lambdas'", value, {"start", "stop", "step"})
@@ -270,7 +365,20 @@ def _lambdas(where: str, value: Any) -> tuple[float, ...]:
             raise _fail(where, "'lambdas' as a table needs numbers 'start', 'stop' and 'step'") from None
         if not step > 0 or stop < start:
             raise _fail(where, "'lambdas' needs step > 0 and stop >= start")
-        count = int(math.floor((stop - start) / step + 1e-9)) + 1
+        if not all(math.isfinite(v) for v in (start, stop, step)):
+            raise _fail(where, "'lambdas' start, stop and step must be finite")
+        if step < MIN_LAMBDA_STEP and stop > start:
+            raise _fail(where, f"'lambdas' step must be at least {MIN_LAMBDA_STEP:g} (lambdas keep 12 decimals)")
+        ratio = (stop - start) / step
+        count = int(math.floor(ratio + 1e-9 * max(1.0, ratio))) + 1  # relative slack: stop stays in
+        if count > LAZY_LAMBDAS:
+            if not lazy:
+                raise _fail(where, f"'lambdas' here may hold at most {LAZY_LAMBDAS} values, got {count}")
+            values_range = LambdaRange(start, step, count)
+            for v in (values_range[0], values_range[-1]):
+                if not 0.0 <= v <= 1.0:
+                    raise _fail(where, f"every lambda must lie in [0, 1], got {v}")
+            return values_range
         values = [round(start + i * step, 12) for i in range(count)]
     else:
         values = [_number(where, "lambdas", v) for v in _as_list(value)]
@@ -393,15 +501,13 @@ def _instance_set(index: int, raw: Any, base: Path) -> InstanceSet:
     if hover not in ("table", "model"):
         raise _fail(where, f"'hover_power' must be 'table' or 'model', got {hover!r}")
     clusters = _number(where, "clusters", raw.get("clusters", 3), positive=True, integer=True)
-    gens = [
-        GeneratorSpec(k, seed, layout, depot, speed, side, data, hover, clusters)
-        for k in sensors
-        for layout in layouts
-        for depot in depots
-        for speed in speeds
-        for seed in seeds
-    ]
-    return InstanceSet(name, generators=tuple(gens), **_overrides(where, raw))
+    gens = GeneratorGrid(_frozen(sensors), layouts, depots, tuple(speeds), _frozen(seeds), side, data, hover,
+                         clusters)
+    return InstanceSet(name, generators=gens, **_overrides(where, raw))
+
+
+def _frozen(values: Sequence[int]) -> Sequence[int]:
+    return values if isinstance(values, range) else tuple(values)
 
 
 def _skip(index: int, raw: Any) -> SkipRule:
@@ -417,7 +523,7 @@ def _skip(index: int, raw: Any) -> SkipRule:
         sets=_strings(where, "set", raw["set"]) if "set" in raw else (),
         sensors_above=None if above is None else _number(where, "sensors_above", above, integer=True),
         sensors_below=None if below is None else _number(where, "sensors_below", below, integer=True),
-        lambdas=_lambdas(where, raw["lambda"]) if "lambda" in raw else (),
+        lambdas=tuple(_lambdas(where, raw["lambda"], lazy=False)) if "lambda" in raw else (),
     )
 
 

@@ -24,6 +24,7 @@ from typing import Any, TextIO
 
 from uavbench.errors import UserError
 from uavbench.matrix import sysinfo
+from uavbench.matrix.cellcount import check_cap, count_cells
 from uavbench.matrix.config import MatrixConfig, Routes
 from uavbench.matrix.crosscheck import group_key
 from uavbench.matrix.executors import DaskExecutor, Executor, LocalExecutor
@@ -82,6 +83,8 @@ class RunOptions:
     dry_run: bool = False
     #: an executor to use instead of making one (left open afterwards)
     executor: Executor | None = None
+    #: refuse a matrix of more cells than this (None: cellcount.DEFAULT_MAX_CELLS)
+    max_cells: int | None = None
 
 
 @dataclass
@@ -203,28 +206,73 @@ def _resolve_routes(routes: Routes, forms: dict[str, Any], solvers_info: dict[st
     return pairs
 
 
+def resolve_routes(config: MatrixConfig, probe: dict[str, Any]) -> tuple[dict[str, list[tuple[str, str]]], list[str]]:
+    """Each instance set's (formulation, solver) routes, and notes for the user."""
+    notes: list[str] = []
+    forms, solvers_info = probe["formulations"], probe["solvers"]
+    routes = {s.name: _resolve_routes(config.routes_of(s), forms, solvers_info, notes) for s in config.instance_sets}
+    return routes, notes
+
+
+class _KeyTemplate:
+    """:func:`_cell_key` of payloads that differ only in lam, weights and repeat, at a fraction of the
+    cost: the JSON is made once with placeholders and each cell fills them in (same text, same key)."""
+
+    _SLOTS = ("lam", "repeat", "weights")  # in the order sort_keys writes them
+
+    def __init__(self, payload: dict[str, Any]) -> None:
+        marked = dict(payload, **{k: f"\x00{k}\x00" for k in self._SLOTS})
+        text = json.dumps(marked, sort_keys=True, separators=(",", ":"), default=float)
+        self.payload = payload
+        self.parts: list[str] | None = []
+        for slot in self._SLOTS:
+            head, *rest = text.split(json.dumps(f"\x00{slot}\x00"))
+            if len(rest) != 1:  # the mark also occurs in a name: fall back to the plain way
+                self.parts = None
+                return
+            self.parts.append(head)
+            text = rest[0]
+        self.parts.append(text)
+
+    def key(self, lam: float | None, weights: tuple[float, float] | None, repeat: int) -> str:
+        if self.parts is None:
+            return _cell_key(dict(self.payload, lam=lam, weights=weights, repeat=repeat))
+        p = self.parts
+        w = "null" if weights is None else json.dumps(list(weights), separators=(",", ":"), default=float)
+        lam_text = "null" if lam is None else float.__repr__(lam)  # as json writes a finite float
+        text = f"{p[0]}{lam_text}{p[1]}{int(repeat)}{p[2]}{w}{p[3]}"
+        return hashlib.sha256(text.encode()).hexdigest()[:32]
+
+
 def plan_cells(
-    config: MatrixConfig, probe: dict[str, Any], instances: list[tuple[str, InstanceRef]], revision: str
+    config: MatrixConfig, probe: dict[str, Any], instances: list[tuple[str, InstanceRef]], revision: str,
+    routes_by_set: dict[str, list[tuple[str, str]]] | None = None,
 ) -> tuple[list[Cell], list[str]]:
     """Every cell of the matrix (deduplicated by key), and notes for the user."""
     notes: list[str] = []
     forms = probe["formulations"]
-    solvers_info = probe["solvers"]
     sets = {s.name: s for s in config.instance_sets}
-    routes_by_set = {name: _resolve_routes(config.routes_of(s), forms, solvers_info, notes) for name, s in sets.items()}
+    if routes_by_set is None:
+        routes_by_set, notes = resolve_routes(config, probe)
     cells: dict[str, Cell] = {}
+    repeats = range(config.repeats)
 
-    def add(cell_kwargs: dict[str, Any], key_extra: dict[str, Any]) -> None:
-        inst: InstanceRef = cell_kwargs["instance"]
-        payload = {
-            "v": KEY_VERSION, "revision": revision, "instance": inst.hash, "kind": cell_kwargs["kind"],
-            "formulation": cell_kwargs["formulation"], "solver": cell_kwargs["solver"],
-            "lam": cell_kwargs["lam"], "weights": cell_kwargs["weights_ab"], "repeat": cell_kwargs["repeat"],
-            "time_limit_s": cell_kwargs["time_limit_s"], "threads": cell_kwargs["threads"], **key_extra,
-        }
-        key = _cell_key(payload)
-        if key not in cells:
-            cells[key] = Cell(key=key, **cell_kwargs)
+    def add_all(kind: str, set_name: str, inst: InstanceRef, fname: str, solver: str,
+                objectives: list[tuple[float | None, tuple[float, float] | None]], limit: float,
+                info: dict[str, Any], refine: dict[str, Any] | None = None) -> None:
+        base = {"v": KEY_VERSION, "revision": revision, "instance": inst.hash, "kind": kind, "formulation": fname,
+                "solver": solver, "time_limit_s": limit, "threads": config.threads}
+        if refine is not None:
+            base["refine"] = refine
+        template = _KeyTemplate(base)
+        for lam, w in objectives:
+            if config.skip and config.skipped(fname, solver, set_name, inst.num_sensors, lam):
+                continue
+            for rep in repeats:
+                key = template.key(lam, w, rep)
+                if key not in cells:
+                    cells[key] = Cell(key, kind, set_name, inst, fname, solver, lam, w, rep, limit, config.threads,
+                                      refine, info)
 
     if config.refine is not None:
         ref = config.refine
@@ -235,20 +283,14 @@ def plan_cells(
         unknown = [s for s in (ref.sets or ()) if s not in sets]
         if unknown:
             raise UserError(f"[refine] names no instance set {unknown[0]!r}")
-    for set_name, inst in instances:
-        iset = sets[set_name]
+    objectives_by_set: dict[str, list[tuple[float | None, tuple[float, float] | None]]] = {}
+    for set_name, iset in sets.items():
         lambdas, weights = config.objectives_of(iset)
-        objectives: list[tuple[float | None, tuple[float, float] | None]] = [(lam, None) for lam in lambdas]
-        objectives += [(None, w) for w in weights]
+        objectives_by_set[set_name] = [(lam, None) for lam in lambdas] + [(None, w) for w in weights]
+    for set_name, inst in instances:
+        objectives = objectives_by_set[set_name]
         for fname, solver in routes_by_set[set_name]:
-            info = forms[fname]
-            for lam, w in objectives:
-                if config.skipped(fname, solver, set_name, inst.num_sensors, lam):
-                    continue
-                for rep in range(config.repeats):
-                    add(dict(kind="solve", set_name=set_name, instance=inst, formulation=fname, solver=solver,
-                             lam=lam, weights_ab=w, repeat=rep, time_limit_s=config.time_limit_s,
-                             threads=config.threads, info=info), {})
+            add_all("solve", set_name, inst, fname, solver, objectives, config.time_limit_s, forms[fname])
         ref = config.refine
         if ref is None or (ref.sets is not None and set_name not in ref.sets):
             continue
@@ -258,17 +300,10 @@ def plan_cells(
         else:
             r_objectives = [(lam, None) for lam in (ref.lambdas or ())] + [(None, w) for w in (ref.weights or ())]
         limit = ref.time_limit_s or config.time_limit_s
+        info = {"kind": "refine", "mode": forms[ref.route]["mode"], "energy_only": False, "needs_solver": True}
         for conic in ref.solvers:
-            for lam, w in r_objectives:
-                if config.skipped("sca", conic, set_name, inst.num_sensors, lam):
-                    continue
-                for rep in range(config.repeats):
-                    refine = {"route": ref.route, "route_solver": ref.route_solver, "solver": conic}
-                    add(dict(kind="refine", set_name=set_name, instance=inst, formulation="sca", solver=conic,
-                             lam=lam, weights_ab=w, repeat=rep, time_limit_s=limit, threads=config.threads,
-                             refine=refine, info={"kind": "refine", "mode": forms[ref.route]["mode"],
-                                                  "energy_only": False, "needs_solver": True}),
-                        {"refine": refine})
+            refine = {"route": ref.route, "route_solver": ref.route_solver, "solver": conic}
+            add_all("refine", set_name, inst, "sca", conic, r_objectives, limit, info, refine)
     return list(cells.values()), notes
 
 
@@ -545,8 +580,10 @@ def run_matrix(config: MatrixConfig, db_path: str | Path, opts: RunOptions | Non
         with _SigTerm():
             try:
                 probe = _probe(executor, config)
+                routes, notes = resolve_routes(config, probe)
+                check_cap(config, count_cells(config, routes), opts.max_cells)  # before anything is expanded
                 instances = expand_instances(config)
-                plan, notes = plan_cells(config, probe, instances, revision)
+                plan, _ = plan_cells(config, probe, instances, revision, routes)
                 for note in notes:
                     print(f"uavbench: note: {note}", file=stream)
                 existing = store.stored_statuses([c.key for c in plan])
