@@ -16,6 +16,8 @@ import sys
 
 from uavbench.errors import UserError
 
+DASHBOARD_ADDRESS = "127.0.0.1:8787"  # as uavbench.matrix.executors.DASHBOARD_ADDRESS (kept light to import)
+
 DEFAULT_DB = "uavbench-results.db"
 EXIT_OK, EXIT_INPUT, EXIT_MISMATCH, EXIT_INTERRUPTED = 0, 2, 4, 130
 
@@ -41,12 +43,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "memory, mismatch) or all")
     dask = p.add_argument_group("Dask")
     dask.add_argument("--dask", action="store_true",
-                      help="run the cells on a local Dask cluster of --jobs workers (loopback only)")
+                      help="run the cells on a local Dask cluster of --jobs workers (loopback only, TLS with "
+                           "temporary credentials, no HTTP server)")
+    dask.add_argument("--dask-dashboard", action="store_true",
+                      help=f"with --dask: also serve Dask's dashboard on {DASHBOARD_ADDRESS} (pages need bokeh)")
     dask.add_argument("--scheduler", metavar="ADDRESS", default=None,
-                      help="run the cells on the Dask cluster at tcp://HOST:PORT or tls://HOST:PORT")
-    dask.add_argument("--tls-ca-file", default=None, metavar="PEM", help="CA certificate for a tls:// scheduler")
-    dask.add_argument("--tls-cert", default=None, metavar="PEM", help="client certificate (may hold the key)")
-    dask.add_argument("--tls-key", default=None, metavar="PEM", help="client private key")
+                      help="run the cells on the Dask cluster at tls://HOST:PORT (see --tls-*)")
+    dask.add_argument("--tls-ca-file", default=None, metavar="PEM",
+                      help="CA certificate that signed the cluster's certificates (tls:// scheduler)")
+    dask.add_argument("--tls-cert", default=None, metavar="PEM", help="this client's certificate (may hold the key)")
+    dask.add_argument("--tls-key", default=None, metavar="PEM", help="this client's private key")
+    dask.add_argument("--insecure", action="store_true",
+                      help="accept a plain tcp:// scheduler: unencrypted and unauthenticated, so anyone who "
+                           "reaches it can run code as you; only on a network you trust")
     p.add_argument("--max-cells", type=_positive_int, default=None, metavar="N",
                    help="run a matrix of up to N cells (default: refuse more than 100,000; counted before "
                         "anything is expanded)")
@@ -80,14 +89,21 @@ def run(args: argparse.Namespace) -> int:
     config = load_config(args.config)
     security = None
     if args.scheduler:
-        security = security_from(args.scheduler, args.tls_ca_file, args.tls_cert, args.tls_key)
-    elif args.tls_ca_file or args.tls_cert or args.tls_key:
-        raise UserError("--tls-* options need --scheduler tls://HOST:PORT")
+        if args.dask_dashboard:
+            raise UserError("--dask-dashboard is for the local cluster (--dask); a --scheduler has its own")
+        security = security_from(args.scheduler, args.tls_ca_file, args.tls_cert, args.tls_key, args.insecure)
+        if args.insecure:
+            print(f"uavbench: warning: --insecure: {args.scheduler} is neither encrypted nor authenticated; "
+                  "anyone who reaches it can run code on its workers and read or forge results", file=sys.stderr)
+    elif args.tls_ca_file or args.tls_cert or args.tls_key or args.insecure:
+        raise UserError("--tls-* and --insecure need --scheduler ADDRESS")
+    elif args.dask_dashboard and not args.dask:
+        raise UserError("--dask-dashboard needs --dask")
     jobs = args.jobs or config.jobs or 1
     opts = RunOptions(
         jobs=jobs, rerun=args.rerun, revision=args.revision, dask=args.dask, scheduler=args.scheduler,
         security=security, progress=not args.quiet, argv=sys.argv[1:], dry_run=args.dry_run,
-        max_cells=args.max_cells,
+        max_cells=args.max_cells, dashboard=args.dask_dashboard,
     )
     report = run_matrix(config, args.db, opts)
     if args.dry_run:

@@ -8,6 +8,7 @@ Both executors hand finished tasks over through a queue: ``submit(tag, task, lim
 
 from __future__ import annotations
 
+import os
 import queue
 import uuid
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -125,51 +126,126 @@ def _dask_task(task: dict[str, Any], limits: dict[str, Any], stop_event: str) ->
     return run_isolated(task, Limits(**limits), stop_check=stopped)
 
 
+#: what no HTTP server of a cluster uavbench starts may serve (Dask would serve worker pages, metrics
+#: and JSON on the scheduler's port 8787 even with its dashboard off)
+_NO_HTTP = {"distributed.scheduler.http.routes": [], "distributed.worker.http.routes": []}
+DASHBOARD_ADDRESS = "127.0.0.1:8787"
+
+
+def _tls_file(option: str, path: str) -> str:
+    if not os.path.isfile(path):
+        raise UserError(f"{option} {path!r}: no such file")
+    if not os.access(path, os.R_OK):
+        raise UserError(f"{option} {path!r}: not readable")
+    return path
+
+
 def security_from(
-    address: str | None, ca_file: str | None, cert: str | None, key: str | None, require_encryption: bool = False
+    address: str | None, ca_file: str | None, cert: str | None, key: str | None, insecure: bool = False
 ) -> Any:
-    """Dask TLS settings: the given files, or Dask's own configuration (distributed.comm.tls.*)."""
+    """Dask TLS settings for the scheduler at ``address``: the given files, else Dask's own
+    configuration (``distributed.comm.tls.ca-file``, ``.client.cert``, ``.client.key``).
+
+    Only ``tls://`` (encrypted, and both ends show a certificate of one CA) is accepted; a plain
+    ``tcp://`` scheduler, where anyone who reaches the port can run code and results travel as
+    pickles, only with ``insecure`` (the caller warns). Anything else is a one-line UserError."""
+    import dask
+    from distributed.comm.addressing import parse_address, parse_host_port
     from distributed.security import Security
 
+    if not address:
+        raise UserError("--scheduler needs an address: tls://HOST:PORT")
+    scheme = address.split("://", 1)[0].lower() if "://" in address else ""
+    if scheme not in ("tls", "tcp"):
+        shown = f"'{scheme}://'" if scheme else "no scheme"
+        raise UserError(f"scheduler address {address!r} has {shown}: use tls://HOST:PORT "
+                        "(or tcp://HOST:PORT with --insecure on a network you trust)")
+    try:
+        _, location = parse_address(address)
+        host, port = parse_host_port(location)
+    except (ValueError, TypeError):
+        host, port = "", None
+    if not host or not isinstance(port, int) or not 0 < port < 65536:
+        raise UserError(f"scheduler address {address!r} is not {scheme}://HOST:PORT")
     given = {k: v for k, v in (("tls_ca_file", ca_file), ("tls_client_cert", cert), ("tls_client_key", key)) if v}
-    if given and not (address or "").startswith("tls://"):
-        raise UserError("TLS files were given, but the scheduler address does not start with tls://")
-    if (address or "").startswith("tls://") and given and not ca_file:
-        raise UserError("a tls:// scheduler needs --tls-ca-file (and usually --tls-cert/--tls-key)")
-    if given:
-        return Security(require_encryption=True, **given)
-    return Security(require_encryption=True) if require_encryption else Security()
+    if scheme == "tcp":
+        if given:
+            raise UserError("TLS files were given, but the scheduler address is tcp://: write tls://HOST:PORT")
+        if not insecure:
+            raise UserError(f"refusing the unencrypted, unauthenticated scheduler {address}: anyone who reaches it "
+                            "can run code here; use tls:// with --tls-ca-file/--tls-cert/--tls-key, or pass "
+                            "--insecure on a network you trust")
+        return Security()
+    if insecure:
+        raise UserError("--insecure is only for a tcp:// scheduler; a tls:// one needs no exception")
+    ca = ca_file or dask.config.get("distributed.comm.tls.ca-file", None)
+    client_cert = cert or dask.config.get("distributed.comm.tls.client.cert", None)
+    client_key = key or dask.config.get("distributed.comm.tls.client.key", None)
+    if not ca:
+        raise UserError(f"the tls:// scheduler {address} needs --tls-ca-file PEM (the CA that signed the "
+                        "cluster's certificates), or distributed.comm.tls.ca-file in Dask's config")
+    if not client_cert:
+        raise UserError(f"the tls:// scheduler {address} needs --tls-cert PEM (this client's certificate, "
+                        "signed by the same CA; add --tls-key unless the file holds the key)")
+    files = {"tls_ca_file": _tls_file("--tls-ca-file", ca), "tls_client_cert": _tls_file("--tls-cert", client_cert)}
+    if client_key:
+        files["tls_client_key"] = _tls_file("--tls-key", client_key)
+    try:
+        security = Security(require_encryption=True, **files)
+        security.get_connection_args("client")  # reads the files: a bad PEM fails here, in one line
+    except (OSError, ValueError) as exc:  # ssl.SSLError is an OSError
+        raise UserError(f"cannot use the TLS files for {address}: {exc}") from None
+    return security
 
 
 class DaskExecutor(Executor):
-    """Tasks on a Dask cluster: the one at ``address`` or, without one, a LocalCluster of ``jobs``
-    single-threaded workers listening on loopback only (no dashboard)."""
+    """Tasks on a Dask cluster: the one at ``address`` (reached with ``security``; see
+    :func:`security_from`) or, without one, a LocalCluster of ``jobs`` single-threaded workers on
+    loopback, speaking TLS with throw-away credentials (``Security.temporary()``, in memory only), so
+    that no other local user can submit work to it. No HTTP server serves anything unless
+    ``dashboard`` asks for Dask's dashboard (on 127.0.0.1)."""
 
     def __init__(self, jobs: int, address: str | None = None, security: Any = None,
-                 connect_timeout_s: float = 30.0) -> None:
+                 connect_timeout_s: float = 30.0, dashboard: bool = False) -> None:
         super().__init__()
         try:
+            import dask
             from distributed import Client, Event, LocalCluster
+            from distributed.security import Security
         except ImportError as exc:
             raise UserError(f"the Dask executor needs dask[distributed]: {exc}") from None
         self.cluster = None
+        self.dashboard_link: str | None = None
+        self._config = None if (dashboard and address is None) else dask.config.set(_NO_HTTP)
         try:
             if address is None:
+                try:
+                    credentials = Security.temporary()
+                except ImportError as exc:
+                    raise UserError(f"the local Dask cluster needs the 'cryptography' package for TLS: {exc}") from None
                 self.cluster = LocalCluster(
-                    n_workers=jobs, threads_per_worker=1, processes=True, host="127.0.0.1",
-                    dashboard_address=None, worker_dashboard_address=None, memory_limit=0,
-                    silence_logs=50,
+                    n_workers=jobs, threads_per_worker=1, processes=True, host="127.0.0.1", protocol="tls",
+                    security=credentials, dashboard_address=DASHBOARD_ADDRESS if dashboard else None,
+                    worker_dashboard_address=None, memory_limit=0, silence_logs=50,
+                    scheduler_kwargs=None if dashboard else {"dashboard_address": "127.0.0.1:0"},
                 )
                 self.client = Client(self.cluster, timeout=connect_timeout_s)
-                self.description = f"dask LocalCluster, {jobs} worker{'s' if jobs != 1 else ''} on 127.0.0.1"
+                if dashboard:
+                    self.dashboard_link = self.cluster.dashboard_link
+                self.description = (f"dask LocalCluster, {jobs} worker{'s' if jobs != 1 else ''} on 127.0.0.1 "
+                                    "(TLS, temporary credentials)")
             else:
                 kwargs = {"security": security} if security is not None else {}
                 self.client = Client(address, timeout=connect_timeout_s, **kwargs)
                 workers = len(self.client.scheduler_info().get("workers", {}))
                 self.description = f"dask scheduler {address}, {workers} worker{'s' if workers != 1 else ''}"
-        except (OSError, TimeoutError) as exc:
+        except UserError:
             self.close()
-            raise UserError(f"cannot reach the Dask scheduler {address or '(local)'}: {exc}") from None
+            raise
+        except Exception as exc:  # refused, timed out, a TLS handshake that failed, ...
+            self.close()
+            why = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+            raise UserError(f"cannot reach the Dask scheduler {address or '(local)'}: {why}") from None
         self.stop_name = f"uavbench-stop-{uuid.uuid4().hex}"
         self.stop_event = Event(self.stop_name, client=self.client)
 
@@ -203,3 +279,6 @@ class DaskExecutor(Executor):
                     closer.close()
                 except Exception:  # closing a broken cluster must not mask the real error
                     pass
+        if self._config is not None:
+            self._config.__exit__(None, None, None)
+            self._config = None

@@ -85,6 +85,8 @@ class RunOptions:
     executor: Executor | None = None
     #: refuse a matrix of more cells than this (None: cellcount.DEFAULT_MAX_CELLS)
     max_cells: int | None = None
+    #: with dask: serve Dask's dashboard (on loopback) for the local cluster
+    dashboard: bool = False
 
 
 @dataclass
@@ -501,7 +503,7 @@ def outcome_row(cell: Cell, ctx: _Context, outcome: dict[str, Any]) -> dict[str,
 
 def _make_executor(opts: RunOptions) -> Executor:
     if opts.scheduler or opts.dask:
-        return DaskExecutor(opts.jobs, address=opts.scheduler, security=opts.security)
+        return DaskExecutor(opts.jobs, address=opts.scheduler, security=opts.security, dashboard=opts.dashboard)
     return LocalExecutor(opts.jobs)
 
 
@@ -569,6 +571,8 @@ def run_matrix(config: MatrixConfig, db_path: str | Path, opts: RunOptions | Non
     revision = opts.revision or sysinfo.code_revision()
     run_id = time.strftime("%Y%m%dT%H%M%S", time.gmtime()) + "-" + uuid.uuid4().hex[:8]
     executor = opts.executor or _make_executor(opts)
+    if getattr(executor, "dashboard_link", None):
+        print(f"uavbench: Dask dashboard at {executor.dashboard_link}", file=stream)
     interrupted = failed = False
     stored = duplicates = 0
     notes: list[str] = []

@@ -36,9 +36,9 @@ def test_local_cluster_on_loopback_runs_the_matrix_like_the_local_pool(tmp_path)
     executor = DaskExecutor(jobs=2)
     try:
         assert executor.cluster is not None
-        assert executor.cluster.scheduler_address.startswith("tcp://127.0.0.1:")
+        assert executor.cluster.scheduler_address.startswith("tls://127.0.0.1:")
         workers = executor.client.scheduler_info()["workers"]
-        assert len(workers) == 2 and all(addr.startswith("tcp://127.0.0.1:") for addr in workers)
+        assert len(workers) == 2 and all(addr.startswith("tls://127.0.0.1:") for addr in workers)
         on_dask = run_matrix(cfg, tmp_path / "dask.sqlite",
                              RunOptions(progress=False, revision="dask-test", executor=executor))
     finally:
