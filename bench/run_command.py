@@ -12,6 +12,7 @@ Exit codes: 0 the matrix ran (whatever each cell's status); 4 some cell is a mis
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 
 from uavbench.errors import UserError
@@ -86,6 +87,9 @@ def run(args: argparse.Namespace) -> int:
         security=security, progress=not args.quiet, argv=sys.argv[1:], dry_run=args.dry_run,
     )
     report = run_matrix(config, args.db, opts)
+    if report.interrupted:  # the stop is done: a further Ctrl-C must not cut the exit short
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
     if args.dry_run:
         print(f"matrix {config.name!r}: {report.planned} cells, {report.skipped_stored} already stored in "
               f"{args.db}, {report.to_run} would run")

@@ -62,6 +62,7 @@ def _failed(tag: Any, exc: BaseException, host: str = "") -> tuple[Any, dict[str
     return tag, {
         "outcome": "crashed", "payload": None, "exit_code": None, "signal": None, "wall_time_s": 0.0,
         "peak_rss_mb": 0.0, "log_tail": f"{type(exc).__name__}: {exc}", "host": host, "worker_pid": None,
+        "harness": True,
     }
 
 
@@ -172,6 +173,10 @@ class DaskExecutor(Executor):
             raise UserError(f"cannot reach the Dask scheduler {address or '(local)'}: {exc}") from None
         self.stop_name = f"uavbench-stop-{uuid.uuid4().hex}"
         self.stop_event = Event(self.stop_name, client=self.client)
+        if self.cluster is not None:  # our own workers: the runner alone answers Ctrl-C, and stops them
+            from uavbench.matrix.dask_plugins import IgnoreInterrupt
+
+            self.client.register_plugin(IgnoreInterrupt(), name="uavbench-ignore-sigint")
 
     def submit(self, tag: Any, task: dict[str, Any], limits: Limits, priority: int = 0) -> None:
         future = self.client.submit(

@@ -206,6 +206,16 @@ def _kill_worker(pid: int) -> None:
         pass
 
 
+def _stopped(live: LiveProcesses | None, stop_check: Callable[[], bool] | None) -> bool:
+    """The run was stopped: a worker that died without an answer meanwhile was killed by the stop."""
+    if live is not None and live.stopping.is_set():
+        return True
+    try:
+        return bool(stop_check is not None and stop_check())
+    except Exception:  # a stop flag that cannot be read says nothing
+        return False
+
+
 def run_isolated(
     task: dict[str, Any],
     limits: Limits,
@@ -297,6 +307,8 @@ def run_isolated(
         except (OSError, ValueError):
             payload = None
     log_tail = _tail(log_path)
+    if payload is None and outcome == "ok" and _stopped(live, stop_check):
+        outcome = "interrupted"  # ended by the run's own stop (its SIGKILL), not by a fault of its own
     if payload is not None and outcome in ("killed", "memory"):
         outcome = "ok"  # the answer was complete before the kill landed
     if payload is None and outcome == "ok":

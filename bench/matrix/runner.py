@@ -23,11 +23,12 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from uavbench.errors import UserError
-from uavbench.matrix import sysinfo
+from uavbench.matrix import ownership, sysinfo
 from uavbench.matrix.config import MatrixConfig, Routes
 from uavbench.matrix.crosscheck import group_key
 from uavbench.matrix.executors import DaskExecutor, Executor, LocalExecutor
 from uavbench.matrix.isolation import Limits
+from uavbench.matrix.ownership import Heartbeat
 from uavbench.matrix.progress import Progress, summary_table
 from uavbench.matrix.store import FAILED_STATUSES, Store, now_iso
 
@@ -98,6 +99,8 @@ class RunReport:
     rows: list[dict[str, Any]]
     disagreements: list[dict[str, Any]]
     notes: list[str]
+    #: cells another runner on the same store ran meanwhile (this run left them to it)
+    by_others: int = 0
 
     @property
     def mismatches(self) -> int:
@@ -495,13 +498,16 @@ class _DeferInterrupt:
                 self.saved[sig] = signal.signal(sig, self._hold)
         return self
 
+    def __init__(self, deliver: bool = True) -> None:
+        self.deliver = deliver  # False: a stop is already under way, a further signal changes nothing
+
     def _hold(self, signum: int, frame: Any) -> None:
         self.pending = True
 
     def __exit__(self, *exc: object) -> None:
         for sig, handler in self.saved.items():
             signal.signal(sig, handler)
-        if self.pending and exc[0] is None:
+        if self.pending and self.deliver and exc[0] is None:
             raise KeyboardInterrupt
 
 
@@ -533,81 +539,128 @@ def run_matrix(config: MatrixConfig, db_path: str | Path, opts: RunOptions | Non
     store = Store(db_path, rtol=config.check_rtol)
     revision = opts.revision or sysinfo.code_revision()
     run_id = time.strftime("%Y%m%dT%H%M%S", time.gmtime()) + "-" + uuid.uuid4().hex[:8]
-    executor = opts.executor or _make_executor(opts)
+    executor: Executor | None = opts.executor
     interrupted = failed = False
-    stored = duplicates = 0
+    counts = _Counts()
     notes: list[str] = []
     plan: list[Cell] = []
     to_run: list[Cell] = []
     skipped_stored = 0
     ctx: _Context | None = None
+    heartbeat: Heartbeat | None = None
     try:
         with _SigTerm():
             try:
+                for dead in store.mark_dead_runs():
+                    print(f"uavbench: note: run {dead} was left 'running' by a runner that is gone; "
+                          "marked interrupted", file=stream)
+                executor = executor or _make_executor(opts)
                 probe = _probe(executor, config)
                 instances = expand_instances(config)
                 plan, notes = plan_cells(config, probe, instances, revision)
                 for note in notes:
                     print(f"uavbench: note: {note}", file=stream)
-                existing = store.stored_statuses([c.key for c in plan])
+                stored_rows = store.stored([c.key for c in plan])
+                existing = {k: status for k, (status, _) in stored_rows.items()}
                 to_run = [c for c in plan if should_run(existing.get(c.key), opts.rerun)]
                 skipped_stored = len(plan) - len(to_run)
                 ctx = _Context(config, run_id, revision, sysinfo.git_revision(), executor.description, probe)
                 if opts.dry_run:
-                    return _report(store, ctx, plan, to_run, 0, skipped_stored, 0, False, started, notes, executor)
+                    return _report(store, ctx, plan, to_run, counts, skipped_stored, False, started, notes, executor)
                 store.begin_run({
                     "run_id": run_id, "config_name": config.name, "config_source": config.source,
                     "config_text": config.text, "started_at": now_iso(), "state": "running",
                     "code_revision": revision, "git_revision": ctx.git, "executor": executor.description,
                     "jobs": opts.jobs, "argv": json.dumps(opts.argv), "machine": ctx.machine,
-                    "packages": ctx.packages, "cells_planned": len(plan),
+                    "packages": ctx.packages, "cells_planned": len(plan), **ownership.owner(),
                 })
+                heartbeat = Heartbeat(store.path, run_id)
                 store.put_instance_sets([(config.name, s, i.hash, i.name, i.spec) for s, i in instances])
                 print(f"uavbench: {len(plan)} cells in matrix {config.name!r}, {skipped_stored} already stored, "
                       f"{len(to_run)} to run ({executor.description})", file=stream)
-                stored, duplicates, interrupted = _execute(config, store, executor, ctx, to_run, existing, opts,
-                                                           stream)
+                expected = {k: run for k, (_, run) in stored_rows.items()}
+                interrupted = _execute(config, store, executor, ctx, to_run, existing, expected, opts, stream,
+                                       counts)
                 if interrupted:
                     print("\nuavbench: interrupted: stopped; every finished cell is stored", file=stream)
             except KeyboardInterrupt:
                 interrupted = True
-                executor.stop()
+                if executor is not None:
+                    executor.stop()
                 print("\nuavbench: interrupted: stopping; every finished cell is stored", file=stream)
     except BaseException:
         failed = True
+        if executor is not None:
+            executor.stop()  # a failure of the store (disk full, ...) must not wait for running cells
         raise
     finally:
-        if opts.executor is None:
-            executor.close()
-        if ctx is not None and not opts.dry_run:
-            state = "failed" if failed else "interrupted" if interrupted else "complete"
-            store.end_run(run_id, finished_at=now_iso(), state=state, cells_run=stored,
-                          wall_time_s=time.monotonic() - started)
+        with _DeferInterrupt(deliver=not (interrupted or failed)):  # closing is short: let it finish
+            if heartbeat is not None:
+                heartbeat.stop()
+            if executor is not None and opts.executor is None:
+                executor.close()
+            if ctx is not None and not opts.dry_run:
+                state = "failed" if failed else "interrupted" if interrupted else "complete"
+                try:
+                    store.end_run(run_id, finished_at=now_iso(), state=state, cells_run=counts.stored,
+                                  wall_time_s=time.monotonic() - started)
+                except UserError:
+                    if not failed:
+                        raise
+                    # the store's own fault is already being reported; the next command marks this run
     if ctx is None:  # stopped before the matrix was even planned
         raise KeyboardInterrupt
+    assert executor is not None
     if ctx.foreign_code:
         notes.append("some cells ran on workers whose uavbench source differs from this one (see worker_code_revision)")
-    return _report(store, ctx, plan, to_run, stored, skipped_stored, duplicates, interrupted, started, notes, executor)
+    return _report(store, ctx, plan, to_run, counts, skipped_stored, interrupted, started, notes, executor)
+
+
+@dataclass
+class _Counts:
+    stored: int = 0  # cells this run stored
+    duplicates: int = 0  # cells this run computed but another run stored first
+    by_others: int = 0  # cells this run left to another runner on the store, which stored them
 
 
 def _execute(config: MatrixConfig, store: Store, executor: Executor, ctx: _Context, to_run: list[Cell],
-             existing: dict[str, str], opts: RunOptions, stream: TextIO) -> tuple[int, int, bool]:
+             existing: dict[str, str], expected: dict[str, str | None], opts: RunOptions, stream: TextIO,
+             counts: _Counts) -> bool:
+    """Run the cells; True if interrupted. Each cell is leased before it is submitted, so a second
+    runner on the same store leaves it alone (see :mod:`uavbench.matrix.ownership`)."""
     progress = Progress(len(to_run), stream=stream, enabled=opts.progress)
     by_instance: dict[str, list[Cell]] = defaultdict(list)
     for c in to_run:
         by_instance[c.instance.hash].append(c)
     cells_by_key = {c.key: c for c in to_run}
     limits = Limits(config.time_limit_s, config.grace_s, config.memory_mb)
-    stored = duplicates = 0
+    ready: list[Cell] = []  # prepared, to be leased and submitted
+    waiting: dict[str, Cell] = {}  # leased by another live run
+    retry_at = 0.0
 
     def put(row: dict[str, Any], instant: bool = False) -> None:
-        nonlocal stored, duplicates
         with _DeferInterrupt():
             if store.put_cell(row, replace=row["cell_key"] in existing):
-                stored += 1
+                counts.stored += 1
             else:
-                duplicates += 1
+                counts.duplicates += 1
         progress.advance(row["status"], instant=instant)
+
+    def dispatch(cells: list[Cell]) -> None:
+        with _DeferInterrupt():
+            claimed, gone = store.claim(ctx.run_id, [c.key for c in cells], expected)
+        taken = set(claimed)
+        for key in gone:
+            waiting.pop(key, None)
+            counts.by_others += 1
+            progress.advance(store.stored_statuses([key]).get(key, "?"))
+        for c in cells:
+            if c.key in taken:
+                waiting.pop(c.key, None)
+                progress.started_work()
+                executor.submit(("cell", c.key), _cell_task(c, ctx, config), limits)
+            elif c.key not in gone:
+                waiting[c.key] = c
 
     for ihash, cells in by_instance.items():
         inst = cells[0].instance
@@ -643,6 +696,8 @@ def _execute(config: MatrixConfig, store: Store, executor: Executor, ctx: _Conte
             return
         if outcome.get("outcome") == "interrupted":
             return
+        if stopping and outcome.get("harness"):
+            return  # the stop itself broke the harness (a cancelled or lost future): run it on resume
         put(outcome_row(cells_by_key[tag[1]], ctx, outcome))
 
     def _prepared(ihash: str, outcome: dict[str, Any]) -> None:
@@ -667,14 +722,21 @@ def _execute(config: MatrixConfig, store: Store, executor: Executor, ctx: _Conte
                 put(instant_row(c, ctx, "error", "normalisation failed: " + ctx.norm_errors.get(ihash, "unknown")),
                     instant=True)
             else:
-                progress.started_work()
-                executor.submit(("cell", c.key), _cell_task(c, ctx, config), limits)
+                ready.append(c)
 
     interrupted = False
     try:
-        while executor.pending:
+        while executor.pending or ready or waiting:
             for tag, outcome in executor.done(timeout=0.5):
                 handle(tag, outcome)
+            if ready:
+                batch, ready[:] = list(ready), []
+                dispatch(batch)
+            if waiting and time.monotonic() >= retry_at:  # leased elsewhere: stored meanwhile, or free again?
+                retry_at = time.monotonic() + min(2.0, ownership.heartbeat_s())
+                with _DeferInterrupt():
+                    store.mark_dead_runs()
+                dispatch(list(waiting.values()))
             progress.draw()
     except KeyboardInterrupt:
         interrupted = True
@@ -684,7 +746,7 @@ def _execute(config: MatrixConfig, store: Store, executor: Executor, ctx: _Conte
             for tag, outcome in executor.done(timeout=0.2):
                 handle(tag, outcome, stopping=True)
     progress.finish()
-    return stored, duplicates, interrupted
+    return interrupted
 
 
 def _not_applicable(cell: Cell, ctx: _Context, applicability: dict[str, str | None]) -> str | None:
@@ -725,8 +787,8 @@ def _cell_task(cell: Cell, ctx: _Context, config: MatrixConfig) -> dict[str, Any
     }
 
 
-def _report(store: Store, ctx: _Context, plan: list[Cell], to_run: list[Cell], stored: int, skipped: int,
-            duplicates: int, interrupted: bool, started: float, notes: list[str], executor: Executor) -> RunReport:
+def _report(store: Store, ctx: _Context, plan: list[Cell], to_run: list[Cell], counts: _Counts, skipped: int,
+            interrupted: bool, started: float, notes: list[str], executor: Executor) -> RunReport:
     keys = [c.key for c in plan]
     rows: list[dict[str, Any]] = []
     for i in range(0, len(keys), 500):
@@ -735,9 +797,10 @@ def _report(store: Store, ctx: _Context, plan: list[Cell], to_run: list[Cell], s
     groups = {r["group_key"] for r in rows if r.get("group_key")}
     disagreements = [d for d in store.disagreements(ctx.revision) if d["group_key"] in groups]
     return RunReport(
-        run_id=ctx.run_id, planned=len(plan), to_run=len(to_run), stored=stored, skipped_stored=skipped,
-        duplicates=duplicates, interrupted=interrupted, wall_time_s=time.monotonic() - started,
-        executor=executor.description, rows=rows, disagreements=disagreements, notes=notes,
+        run_id=ctx.run_id, planned=len(plan), to_run=len(to_run), stored=counts.stored, skipped_stored=skipped,
+        duplicates=counts.duplicates, by_others=counts.by_others, interrupted=interrupted,
+        wall_time_s=time.monotonic() - started, executor=executor.description, rows=rows,
+        disagreements=disagreements, notes=notes,
     )
 
 
@@ -752,6 +815,8 @@ def format_report(report: RunReport, cells_by_key: dict[str, dict[str, Any]] | N
     )
     if report.duplicates:
         lines.append(f"{report.duplicates} cells were stored meanwhile by another run and kept as stored")
+    if report.by_others:
+        lines.append(f"{report.by_others} cells were run by another runner on this store (they held the lease)")
     if report.disagreements:
         lines.append(f"cross-route disagreements ({len(report.disagreements)}):")
         for d in report.disagreements[:20]:

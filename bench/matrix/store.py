@@ -16,18 +16,30 @@ Tables:
 * ``runs``: each invocation of the runner, its config text, executor and outcome.
 * ``normalisations``: the lexicographic extremes of each instance, per code revision.
 * ``instance_sets``: which instances (hash, name, how made) belong to which set of which config.
+* ``leases``: which run has claimed which cell, until when (see :mod:`uavbench.matrix.ownership`).
+
+Faults of the store itself (disk full, locked by another process, read-only, corrupt, another
+program's SQLite file) end the command with one line naming the fault (a :class:`UserError`); every
+cell committed before stays stored. A file that holds tables but no uavbench ``meta`` table is another
+program's and is never written to.
 """
 
 from __future__ import annotations
 
+import functools
 import json
+import os
 import sqlite3
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from uavbench.errors import UserError
+from uavbench.matrix import ownership
 from uavbench.matrix.crosscheck import check_group
+
+F = TypeVar("F", bound=Callable[..., Any])
 
 SCHEMA_VERSION = 1
 
@@ -119,7 +131,8 @@ CREATE TABLE IF NOT EXISTS runs (
     run_id TEXT PRIMARY KEY, config_name TEXT, config_source TEXT, config_text TEXT,
     started_at TEXT, finished_at TEXT, state TEXT, code_revision TEXT, git_revision TEXT,
     executor TEXT, jobs INTEGER, argv TEXT, machine TEXT, packages TEXT,
-    cells_planned INTEGER, cells_run INTEGER, wall_time_s REAL
+    cells_planned INTEGER, cells_run INTEGER, wall_time_s REAL,
+    owner_host TEXT, owner_node TEXT, owner_pid INTEGER, owner_started REAL, heartbeat_at REAL
 );
 CREATE TABLE IF NOT EXISTS normalisations (
     instance_hash TEXT, code_revision TEXT, data TEXT, PRIMARY KEY (instance_hash, code_revision)
@@ -128,7 +141,7 @@ CREATE TABLE IF NOT EXISTS instance_sets (
     config_name TEXT, set_name TEXT, instance_hash TEXT, instance_name TEXT, spec TEXT,
     PRIMARY KEY (config_name, set_name, instance_hash)
 );
-"""
+""" + ownership.LEASES_SCHEMA + ";\n"
 
 
 def now_iso() -> str:
@@ -143,49 +156,149 @@ def _encode(column: str, value: Any) -> Any:
     return value
 
 
+def lock_timeout_s() -> float:
+    """How long a command waits for another process's write lock (UAVBENCH_LOCK_TIMEOUT_S, default 60)."""
+    try:
+        value = float(os.environ.get("UAVBENCH_LOCK_TIMEOUT_S", "60"))
+    except ValueError:
+        return 60.0
+    return value if value >= 0 else 60.0
+
+
+def describe_error(path: str, exc: BaseException) -> str:
+    """One line for a failure of the SQLite file at ``path``."""
+    text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    low = text.lower()
+    where = f"results store {path!r}"
+    if "disk is full" in low or "database or disk is full" in low:
+        return f"{where}: disk full ({text}); every cell stored before is kept, free space and run again to resume"
+    if "locked" in low or "busy" in low:
+        return (f"{where} is locked by another process (waited {lock_timeout_s():g} s; "
+                "UAVBENCH_LOCK_TIMEOUT_S waits longer)")
+    if "readonly" in low or "read-only" in low:
+        return f"{where} is read-only ({text}): give --db a writable file"
+    if "malformed" in low or "not a database" in low or "corrupt" in low:
+        return f"{where} is corrupt ({text}): restore it from a copy, or give --db a new file"
+    if "unable to open" in low:
+        return f"cannot open {where} ({text})"
+    if "disk i/o" in low:
+        return f"{where}: disk I/O error ({text}); every cell stored before is kept"
+    return f"{where}: {text}"
+
+
+def _guarded(method: F) -> F:
+    """Turn SQLite's failures (and undecodable JSON) in a store method into one-line UserErrors."""
+
+    @functools.wraps(method)
+    def wrapper(self: Store, *args: Any, **kwargs: Any) -> Any:
+        try:
+            return method(self, *args, **kwargs)
+        except sqlite3.Error as exc:
+            raise UserError(describe_error(self.path, exc)) from None
+
+    return wrapper  # type: ignore[return-value]
+
+
+def foreign_reason(db: sqlite3.Connection) -> str | None:
+    """Why the open SQLite file is not a uavbench results store (None: it is one, or it is empty)."""
+    tables = {r[0] for r in db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+    if not tables:
+        return None
+    if "meta" not in tables:
+        return f"it holds another program's tables ({', '.join(sorted(tables)[:5])}) and no uavbench 'meta' table"
+    row = db.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()
+    if row is None:
+        return "its 'meta' table records no uavbench schema version"
+    if "cells" in tables:
+        cols = {r[1]: r for r in db.execute("PRAGMA table_info(cells)")}
+        if "cell_key" not in cols or not cols["cell_key"][5]:
+            return "its 'cells' table is not uavbench's (no primary key cell_key)"
+    return None
+
+
 class Store:
     """The one writer of a results file (readers may open it concurrently)."""
 
     def __init__(self, path: str | Path, rtol: float = 1e-6) -> None:
         self.path = str(path)
         self.rtol = rtol
+        if os.path.isdir(self.path):
+            raise UserError(f"results store {self.path!r} is a directory")
         try:
-            self.db = sqlite3.connect(self.path, timeout=60.0, isolation_level=None)
+            self.db = sqlite3.connect(self.path, timeout=lock_timeout_s(), isolation_level=None)
+        except sqlite3.Error as exc:
+            raise UserError(describe_error(self.path, exc)) from None
+        try:
             self.db.row_factory = sqlite3.Row
+            self.db.execute(f"PRAGMA busy_timeout={int(lock_timeout_s() * 1000)}")
+            why = foreign_reason(self.db)
+            if why is not None:
+                raise UserError(f"{self.path!r} is not a uavbench results store: {why}; "
+                                "give --db a new file (this one is left untouched)")
             mode = self.db.execute("PRAGMA journal_mode=WAL").fetchone()[0]
             self.db.execute("PRAGMA synchronous=FULL")
-            self.db.execute("PRAGMA busy_timeout=60000")
+            if str(mode).lower() != "wal":
+                raise UserError(f"results store {self.path!r} cannot use WAL mode (journal mode {mode})")
             self.db.executescript(_SCHEMA)
-        except sqlite3.DatabaseError as exc:
-            raise UserError(f"cannot open results store {self.path!r}: {exc}") from None
-        if str(mode).lower() != "wal":
-            raise UserError(f"results store {self.path!r} cannot use WAL mode (journal mode {mode})")
-        self._migrate()
+            self._migrate()
+        except sqlite3.Error as exc:
+            self.db.close()
+            raise UserError(describe_error(self.path, exc)) from None
+        except UserError:
+            self.db.close()
+            raise
 
     def _migrate(self) -> None:
         row = self.db.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()
         if row is None:
             self.db.execute("INSERT OR IGNORE INTO meta VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),))
+        elif not str(row[0]).isdigit():
+            raise UserError(f"results store {self.path!r} is corrupt: schema version {row[0]!r}")
         elif int(row[0]) > SCHEMA_VERSION:
             raise UserError(f"results store {self.path!r} has schema {row[0]}, newer than this uavbench's")
-        have = {r[1] for r in self.db.execute("PRAGMA table_info(cells)")}
-        for column, sql_type in CELL_COLUMNS.items():
-            if column not in have:
-                self.db.execute(f'ALTER TABLE cells ADD COLUMN "{column}" {sql_type.replace(" PRIMARY KEY", "")}')
+        for table, columns in (("cells", CELL_COLUMNS), ("runs", ownership.OWNER_COLUMNS)):
+            have = {r[1] for r in self.db.execute(f"PRAGMA table_info({table})")}
+            for column, sql_type in columns.items():
+                if column not in have:
+                    self.db.execute(
+                        f'ALTER TABLE {table} ADD COLUMN "{column}" {sql_type.replace(" PRIMARY KEY", "")}')
+
+    def _write(self, work: Callable[[], Any]) -> Any:
+        """Run ``work`` in one write transaction. A failed COMMIT may already have rolled back
+        (SQLITE_FULL does): roll back only what is still open, so the cause is what gets reported."""
+        self.db.execute("BEGIN IMMEDIATE")
+        try:
+            out = work()
+            self.db.execute("COMMIT")
+            return out
+        except BaseException:
+            if self.db.in_transaction:
+                try:
+                    self.db.execute("ROLLBACK")
+                except sqlite3.Error:
+                    pass
+            raise
 
     def close(self) -> None:
         self.db.close()
 
     # ------------------------------------------------------------------ reads
 
+    @_guarded
     def stored_statuses(self, keys: list[str]) -> dict[str, str]:
-        out: dict[str, str] = {}
+        return {k: v[0] for k, v in self.stored(keys).items()}
+
+    @_guarded
+    def stored(self, keys: list[str]) -> dict[str, tuple[str, str | None]]:
+        """Stored cells among ``keys``: key -> (status, run_id)."""
+        out: dict[str, tuple[str, str | None]] = {}
         for i in range(0, len(keys), 500):
             chunk = keys[i: i + 500]
-            q = f"SELECT cell_key, status FROM cells WHERE cell_key IN ({','.join('?' * len(chunk))})"
-            out.update({r[0]: r[1] for r in self.db.execute(q, chunk)})
+            q = f"SELECT cell_key, status, run_id FROM cells WHERE cell_key IN ({','.join('?' * len(chunk))})"
+            out.update({r[0]: (r[1], r[2]) for r in self.db.execute(q, chunk)})
         return out
 
+    @_guarded
     def cells(self, where: str = "", params: tuple[Any, ...] = ()) -> list[dict[str, Any]]:
         rows = self.db.execute(f"SELECT * FROM cells {where}", params).fetchall()
         out = []
@@ -193,10 +306,15 @@ class Store:
             d = dict(r)
             for c in JSON_COLUMNS:
                 if d.get(c) is not None:
-                    d[c] = json.loads(d[c])
+                    try:
+                        d[c] = json.loads(d[c])
+                    except (TypeError, ValueError):
+                        raise UserError(f"results store {self.path!r} is corrupt: cell {d.get('cell_key')!r} "
+                                        f"holds no valid JSON in column {c!r}") from None
             out.append(d)
         return out
 
+    @_guarded
     def disagreements(self, code_revision: str | None = None) -> list[dict[str, Any]]:
         if code_revision is None:
             rows = self.db.execute("SELECT * FROM disagreements ORDER BY id").fetchall()
@@ -206,47 +324,68 @@ class Store:
             ).fetchall()
         return [dict(r) for r in rows]
 
+    @_guarded
     def normalisation(self, instance_hash: str, code_revision: str) -> dict[str, Any] | None:
         row = self.db.execute(
             "SELECT data FROM normalisations WHERE instance_hash = ? AND code_revision = ?",
             (instance_hash, code_revision),
         ).fetchone()
-        return None if row is None else json.loads(row[0])
+        if row is None:
+            return None
+        try:
+            return dict(json.loads(row[0]))
+        except (TypeError, ValueError):
+            return None  # computed again (and replaced) rather than trusted
 
     # ------------------------------------------------------------------ writes
 
+    @_guarded
     def put_normalisation(self, instance_hash: str, code_revision: str, data: dict[str, Any]) -> None:
-        self.db.execute(
+        self._write(lambda: self.db.execute(
             "INSERT OR REPLACE INTO normalisations VALUES (?, ?, ?)",
             (instance_hash, code_revision, json.dumps(data, sort_keys=True)),
-        )
+        ))
 
+    @_guarded
     def put_instance_sets(self, rows: list[tuple[str, str, str, str, dict[str, Any]]]) -> None:
-        self.db.execute("BEGIN IMMEDIATE")
-        try:
-            self.db.executemany(
-                "INSERT OR REPLACE INTO instance_sets VALUES (?, ?, ?, ?, ?)",
-                [(c, s, h, n, json.dumps(spec, sort_keys=True)) for c, s, h, n, spec in rows],
-            )
-            self.db.execute("COMMIT")
-        except BaseException:
-            self.db.execute("ROLLBACK")
-            raise
+        self._write(lambda: self.db.executemany(
+            "INSERT OR REPLACE INTO instance_sets VALUES (?, ?, ?, ?, ?)",
+            [(c, s, h, n, json.dumps(spec, sort_keys=True)) for c, s, h, n, spec in rows],
+        ))
 
+    @_guarded
     def begin_run(self, run: dict[str, Any]) -> None:
         cols = list(run)
-        self.db.execute(
+        self._write(lambda: self.db.execute(
             f"INSERT INTO runs ({', '.join(cols)}) VALUES ({', '.join('?' * len(cols))})",
             [json.dumps(v, sort_keys=True) if isinstance(v, (dict, list)) else v for v in run.values()],
-        )
+        ))
 
+    @_guarded
     def end_run(self, run_id: str, **fields: Any) -> None:
+        """Record how the run ended and free whatever leases it still holds."""
         sets = ", ".join(f"{k} = ?" for k in fields)
-        self.db.execute(f"UPDATE runs SET {sets} WHERE run_id = ?", [*fields.values(), run_id])
 
+        def work() -> None:
+            self.db.execute(f"UPDATE runs SET {sets} WHERE run_id = ?", [*fields.values(), run_id])
+            self.db.execute("DELETE FROM leases WHERE run_id = ?", (run_id,))
+
+        self._write(work)
+
+    @_guarded
+    def mark_dead_runs(self) -> list[str]:
+        """Mark the runs whose runner is gone interrupted (see :mod:`uavbench.matrix.ownership`)."""
+        return ownership.mark_dead(self.db)
+
+    @_guarded
+    def claim(self, run_id: str, keys: list[str], expected: dict[str, str | None]) -> tuple[list[str], list[str]]:
+        """Lease cells for ``run_id``: (claimed, stored meanwhile by another run)."""
+        return ownership.claim(self.db, run_id, keys, expected)
+
+    @_guarded
     def put_cell(self, row: dict[str, Any], replace: bool = False) -> bool:
-        """Store one cell and re-check its group, in one transaction. Returns False when the cell was
-        already stored and ``replace`` is off (another run got there first)."""
+        """Store one cell, release its lease and re-check its group, in one transaction. Returns False
+        when the cell was already stored and ``replace`` is off (another run got there first)."""
         cols = [c for c in CELL_COLUMNS if c in row]
         values = [_encode(c, row[c]) for c in cols]
         quoted = ", ".join(f'"{c}"' for c in cols)
@@ -256,16 +395,15 @@ class Store:
             sql = f"INSERT INTO cells ({quoted}) VALUES ({marks}) ON CONFLICT(cell_key) DO UPDATE SET {updates}"
         else:
             sql = f"INSERT INTO cells ({quoted}) VALUES ({marks}) ON CONFLICT(cell_key) DO NOTHING"
-        self.db.execute("BEGIN IMMEDIATE")
-        try:
+
+        def work() -> bool:
             changed = self.db.execute(sql, values).rowcount > 0
+            self.db.execute("DELETE FROM leases WHERE cell_key = ?", (row["cell_key"],))
             if changed and row.get("group_key"):
                 self._check_group(row["group_key"], row["code_revision"])
-            self.db.execute("COMMIT")
-        except BaseException:
-            self.db.execute("ROLLBACK")
-            raise
-        return changed
+            return changed
+
+        return bool(self._write(work))
 
     def _check_group(self, group: str, revision: str) -> None:
         rows = [dict(r) for r in self.db.execute(

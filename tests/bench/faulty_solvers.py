@@ -73,3 +73,21 @@ class LyingAdapter(_Faulty):
         worst = HighsAdapter().solve(replace(model, objective=-model.objective), options, separator)
         value = model.objective_value(worst.x)
         return replace(worst, status=Status.OPTIMAL, objective=value, bound=value)
+
+
+class SlowAdapter(_Faulty):
+    """HiGHS, after a pause: a real, checked answer that takes long enough for a stop to land while
+    the cell runs (the stop tests need cells in flight, whatever the machine's speed)."""
+
+    name = "slow"
+    pause_s = 2.0
+
+    def solve(self, model, options, separator=None):  # type: ignore[no-untyped-def]
+        from uavbench.formulations.solvers.highs import HighsAdapter
+
+        mark = os.environ.get("UAVBENCH_TEST_SLOW_MARK")
+        if mark:  # tells the test that a cell is in flight now
+            with open(os.path.join(mark, f"slow-{os.getpid()}"), "w"):
+                pass
+        time.sleep(self.pause_s)
+        return HighsAdapter().solve(model, options, separator)
