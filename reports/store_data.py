@@ -17,9 +17,15 @@ from typing import Any
 import pandas as pd
 
 from uavbench.errors import UserError
-from uavbench.matrix.store import CELL_COLUMNS, JSON_COLUMNS
+from uavbench.matrix import ownership
+from uavbench.matrix.store import (
+    CELL_COLUMNS,
+    JSON_COLUMNS,
+    describe_error,
+    mark_dead_runs_if_writable,
+    open_for_reading,
+)
 
-SQLITE_MAGIC = b"SQLite format 3\x00"
 TABLES = ("cells", "disagreements", "runs", "normalisations", "instance_sets")
 RUN_JSON_COLUMNS = ("argv", "machine", "packages")
 #: statuses that count as a failure of the cell itself (not of a claim)
@@ -58,35 +64,15 @@ def _decode(value: Any) -> Any:
     return value
 
 
-def _check_file(path: Path) -> None:
-    if not path.exists():
-        raise UserError(f"results store {str(path)!r} not found")
-    if not path.is_file():
-        raise UserError(f"results store {str(path)!r} is not a file")
-    try:
-        with path.open("rb") as fh:
-            head = fh.read(len(SQLITE_MAGIC))
-    except OSError as exc:
-        raise UserError(f"cannot read results store {str(path)!r}: {exc.strerror or exc}") from None
-    if head != SQLITE_MAGIC:
-        raise UserError(f"{str(path)!r} is not an SQLite file, so not a uavbench results store")
-
-
 def read_store(path: str | Path, revision: str | None = None) -> StoreData:
     """All tables of the store. ``cells`` holds one code revision: ``revision`` if given, else the
     revision of the latest run (or, without runs, the one with most cells); the others are counted
     in ``other_revisions``."""
     p = Path(path)
-    _check_file(p)
-    uri = f"file:{p.resolve()}?mode=ro"
+    mark_dead_runs_if_writable(p)  # a run whose runner is gone is interrupted, not running
+    db = open_for_reading(p)  # one line for a missing, foreign, locked or corrupt file
     try:
-        db = sqlite3.connect(uri, uri=True, timeout=60.0)
         names = {r[0] for r in db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
-    except sqlite3.Error as exc:
-        raise UserError(f"cannot open results store {str(p)!r}: {exc}") from None
-    try:
-        if "cells" not in names:
-            raise UserError(f"{str(p)!r} is an SQLite file but not a uavbench results store (no 'cells' table)")
         frames: dict[str, pd.DataFrame] = {}
         for table in TABLES:
             if table in names:
@@ -94,7 +80,7 @@ def read_store(path: str | Path, revision: str | None = None) -> StoreData:
             else:
                 frames[table] = pd.DataFrame()
     except (sqlite3.Error, pd.errors.DatabaseError) as exc:
-        raise UserError(f"cannot read results store {str(p)!r}: {exc}") from None
+        raise UserError(describe_error(str(p), exc)) from None
     finally:
         db.close()
     cells = frames["cells"]
@@ -107,6 +93,9 @@ def read_store(path: str | Path, revision: str | None = None) -> StoreData:
     for column in RUN_JSON_COLUMNS:
         if column in runs.columns:
             runs[column] = runs[column].map(_decode).astype(object)
+    if not runs.empty and "state" in runs.columns:  # a store that could not be written: judge here
+        dead = set(ownership.dead_runs(runs.to_dict("records")))
+        runs.loc[runs["run_id"].isin(dead), "state"] = "interrupted"
     chosen = revision or _default_revision(cells, runs)
     others: dict[str, int] = {}
     if chosen is not None and not cells.empty:
@@ -159,11 +148,15 @@ def completeness(data: StoreData) -> Completeness:
             state = run.get("state")
             name = run.get("config_name")
             if state != "complete":
-                how = {"running": "still running, or stopped without a word (killed)",
+                judged = not pd.isna(run.get("heartbeat_at", None))
+                how = {"running": "still running" if judged else "still running, or stopped without a word (killed)",
                        "interrupted": "interrupted", "failed": "failed"}.get(str(state), str(state))
-                lines.append(f"Run {run.get('run_id')} of matrix {name!r} is {how}: "
-                             f"{_int(run.get('cells_run'))} cell(s) stored by it of {_int(run.get('cells_planned'))} "
-                             "planned.")
+                line = (f"Run {run.get('run_id')} of matrix {name!r} is {how}: {_int(run.get('cells_run'))} cell(s) "
+                        f"stored by it of {_int(run.get('cells_planned'))} planned")
+                if state != "running" and _completed_later(runs, run):
+                    lines.append(line + "; a later run of the same matrix and code completed it.")
+                    continue
+                lines.append(line + ".")
                 partial = True
         latest = runs[runs["code_revision"] == revision] if "code_revision" in runs.columns else runs
         for name, group in latest.groupby("config_name", dropna=False):
@@ -182,6 +175,16 @@ def completeness(data: StoreData) -> Completeness:
         return Completeness("partial", lines)
     lines.insert(0, f"The store holds {len(data.cells)} cells; every recorded run completed.")
     return Completeness("complete", lines)
+
+
+def _completed_later(runs: pd.DataFrame, run: pd.Series) -> bool:
+    """A complete run of the same matrix and code revision started after ``run``."""
+    if "code_revision" not in runs.columns or "started_at" not in runs.columns:
+        return False
+    later = runs[(runs["config_name"] == run.get("config_name")) & (runs["code_revision"] == run.get("code_revision"))
+                 & (runs["state"] == "complete") & (runs["started_at"].astype(str) >= str(run.get("started_at")))
+                 & (runs["run_id"] != run.get("run_id"))]
+    return not later.empty
 
 
 def _int(value: Any) -> int | None:

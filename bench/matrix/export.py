@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from uavbench.errors import UserError
-from uavbench.matrix.store import CELL_COLUMNS
+from uavbench.matrix.store import CELL_COLUMNS, describe_error, mark_dead_runs_if_writable, open_for_reading
 
 FORMATS = {".csv": "csv", ".parquet": "parquet", ".pq": "parquet"}
 
@@ -18,13 +18,8 @@ def read_cells(db_path: str | Path, config_name: str | None = None) -> Any:
     """The ``cells`` table as a pandas DataFrame (JSON columns left as text)."""
     import pandas as pd
 
-    if not Path(db_path).is_file():
-        raise UserError(f"results store {str(db_path)!r} not found")
-    uri = f"file:{Path(db_path).resolve()}?mode=ro"
-    try:
-        db = sqlite3.connect(uri, uri=True, timeout=60.0)
-    except sqlite3.Error as exc:
-        raise UserError(f"cannot open results store {str(db_path)!r}: {exc}") from None
+    mark_dead_runs_if_writable(db_path)
+    db = open_for_reading(db_path)  # one line for a missing, foreign, locked or corrupt file
     try:
         query = "SELECT * FROM cells"
         params: tuple[Any, ...] = ()
@@ -33,7 +28,7 @@ def read_cells(db_path: str | Path, config_name: str | None = None) -> Any:
             params = (config_name,)
         frame = pd.read_sql_query(query + " ORDER BY finished_at, cell_key", db, params=params)
     except (sqlite3.Error, pd.errors.DatabaseError) as exc:
-        raise UserError(f"{str(db_path)!r} is not a uavbench results store: {exc}") from None
+        raise UserError(describe_error(str(db_path), exc)) from None
     finally:
         db.close()
     return frame[[c for c in CELL_COLUMNS if c in frame.columns]]

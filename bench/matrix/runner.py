@@ -642,6 +642,8 @@ def _execute(config: MatrixConfig, store: Store, executor: Executor, ctx: _Conte
         with _DeferInterrupt():
             if store.put_cell(row, replace=row["cell_key"] in existing):
                 counts.stored += 1
+            elif instant:  # nothing was computed: another runner wrote the same verdict first
+                counts.by_others += 1
             else:
                 counts.duplicates += 1
         progress.advance(row["status"], instant=instant)
@@ -735,7 +737,10 @@ def _execute(config: MatrixConfig, store: Store, executor: Executor, ctx: _Conte
             if waiting and time.monotonic() >= retry_at:  # leased elsewhere: stored meanwhile, or free again?
                 retry_at = time.monotonic() + min(2.0, ownership.heartbeat_s())
                 with _DeferInterrupt():
-                    store.mark_dead_runs()
+                    for dead in store.mark_dead_runs():
+                        print(f"\nuavbench: note: the runner of run {dead} is gone (its process ended, or no "
+                              f"heartbeat for {ownership.stale_after_s():g} s); marked interrupted, its cells "
+                              "taken over", file=stream)
                 dispatch(list(waiting.values()))
             progress.draw()
     except KeyboardInterrupt:

@@ -239,8 +239,13 @@ class Store:
             self.db.execute("PRAGMA synchronous=FULL")
             if str(mode).lower() != "wal":
                 raise UserError(f"results store {self.path!r} cannot use WAL mode (journal mode {mode})")
-            self.db.executescript(_SCHEMA)
-            self._migrate()
+            # one transaction: a second runner opening the file meanwhile sees no half-made store
+            self.db.executescript(f"BEGIN IMMEDIATE;\n{_SCHEMA}\nINSERT OR IGNORE INTO meta VALUES "
+                                  f"('schema_version', '{SCHEMA_VERSION}');\nCOMMIT;")
+            self._write(self._migrate)
+            problem = read_problem(self.db, decode_json=False)  # before hours of work go into it
+            if problem is not None:
+                raise UserError(f"results store {self.path!r} is corrupt: {problem}")
         except sqlite3.Error as exc:
             self.db.close()
             raise UserError(describe_error(self.path, exc)) from None
@@ -250,9 +255,7 @@ class Store:
 
     def _migrate(self) -> None:
         row = self.db.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()
-        if row is None:
-            self.db.execute("INSERT OR IGNORE INTO meta VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),))
-        elif not str(row[0]).isdigit():
+        if not str(row[0]).isdigit():
             raise UserError(f"results store {self.path!r} is corrupt: schema version {row[0]!r}")
         elif int(row[0]) > SCHEMA_VERSION:
             raise UserError(f"results store {self.path!r} has schema {row[0]}, newer than this uavbench's")
@@ -426,3 +429,121 @@ class Store:
             "other_value, detail) VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
             [(group, revision, d.cell_key, d.other_cell_key, d.kind, d.value, d.other_value, d.detail) for d in found],
         )
+
+
+# --------------------------------------------------------------------------- readers (report, export)
+
+SQLITE_MAGIC = b"SQLite format 3\x00"
+NUMERIC_COLUMNS = tuple(c for c, t in CELL_COLUMNS.items() if t in ("REAL", "INTEGER"))
+
+
+def _check_file(path: Path) -> None:
+    if not path.exists():
+        raise UserError(f"results store {str(path)!r} not found")
+    if not path.is_file():
+        raise UserError(f"results store {str(path)!r} is not a file")
+    try:
+        with path.open("rb") as fh:
+            head = fh.read(len(SQLITE_MAGIC))
+    except OSError as exc:
+        raise UserError(f"cannot read results store {str(path)!r}: {exc.strerror or exc}") from None
+    if head != SQLITE_MAGIC:
+        raise UserError(f"{str(path)!r} is not an SQLite file, so not a uavbench results store")
+
+
+def _uri(path: Path, query: str) -> str:
+    from urllib.parse import quote
+
+    return f"file:{quote(str(path.resolve()))}?{query}"
+
+
+def mark_dead_runs_if_writable(path: str | Path) -> list[str]:
+    """For ``report`` and ``export``: mark the runs whose runner is gone interrupted, if the store
+    can be written at once (a locked, read-only or foreign file is left as it is)."""
+    p = Path(path)
+    if not (os.access(p, os.W_OK) and os.access(p.parent, os.W_OK)):
+        return []
+    try:
+        db = sqlite3.connect(_uri(p, "mode=rw"), uri=True, timeout=1.0, isolation_level=None)
+    except sqlite3.Error:
+        return []
+    try:
+        if foreign_reason(db) is not None:
+            return []
+        tables = {r[0] for r in db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+        if not {"runs", "leases", "cells"} <= tables:
+            return []
+        return ownership.mark_dead(db)
+    except sqlite3.Error:
+        return []
+    finally:
+        db.close()
+
+
+def open_for_reading(path: str | Path) -> sqlite3.Connection:
+    """Open a results store read-only, for a report or an export (a run may be writing meanwhile).
+
+    A store on a read-only mount or a read-only file: SQLite needs the WAL's ``-shm`` file, which
+    it may not create there, so the file is opened ``immutable`` instead, which is exact as long as
+    no ``-wal`` file holds cells (else one line says to copy the store with its ``-wal`` file).
+    Checks that it is a uavbench store and not corrupt (``PRAGMA quick_check``, undecodable types);
+    every problem is a one-line :class:`UserError`."""
+    p = Path(path)
+    _check_file(p)
+    try:
+        db = sqlite3.connect(_uri(p, "mode=ro"), uri=True, timeout=lock_timeout_s())
+        db.execute("SELECT count(*) FROM sqlite_master").fetchone()
+    except sqlite3.Error as exc:
+        if "malformed" in str(exc) or "not a database" in str(exc):
+            raise UserError(describe_error(str(p), exc)) from None
+        wal = Path(str(p) + "-wal")
+        if wal.exists() and wal.stat().st_size > 0:
+            raise UserError(f"cannot read results store {str(p)!r} here ({exc}): its {wal.name} file holds cells "
+                            "that only a writable copy can read; copy the store with its -wal file elsewhere") from None
+        try:
+            db = sqlite3.connect(_uri(p, "immutable=1"), uri=True)
+            db.execute("SELECT count(*) FROM sqlite_master").fetchone()
+        except sqlite3.Error as exc2:
+            raise UserError(describe_error(str(p), exc2)) from None
+    try:
+        why = foreign_reason(db)
+        if why is None and "cells" not in {r[0] for r in db.execute("SELECT name FROM sqlite_master")}:
+            why = "it has no 'cells' table"
+        if why is not None:
+            raise UserError(f"{str(p)!r} is an SQLite file but not a uavbench results store: {why}")
+        problem = read_problem(db)
+        if problem is not None:
+            raise UserError(f"results store {str(p)!r} is corrupt: {problem}")
+    except sqlite3.Error as exc:
+        db.close()
+        raise UserError(describe_error(str(p), exc)) from None
+    except UserError:
+        db.close()
+        raise
+    return db
+
+
+def read_problem(db: sqlite3.Connection, decode_json: bool = True) -> str | None:
+    """What makes the store unreadable as a store: damaged pages, text where a number belongs, a JSON
+    column that holds no JSON. None if it reads cleanly."""
+    check = [r[0] for r in db.execute("PRAGMA quick_check(3)")]
+    if check != ["ok"]:
+        return f"SQLite's quick_check says: {check[0]}"
+    have = {r[1] for r in db.execute("PRAGMA table_info(cells)")}
+    numeric = [c for c in NUMERIC_COLUMNS if c in have]
+    if numeric:
+        where = " OR ".join(f"typeof(\"{c}\") IN ('text', 'blob')" for c in numeric)
+        row = db.execute(f"SELECT * FROM cells WHERE {where} LIMIT 1").fetchone()
+        if row is not None:
+            names = [d[0] for d in db.execute("SELECT * FROM cells LIMIT 0").description]
+            values = dict(zip(names, row, strict=True))
+            column = next(c for c in numeric if isinstance(values[c], (str, bytes)))
+            text = str(values[column])[:40]
+            return f"cell {values.get('cell_key')!r} holds {text!r} in the numeric column {column!r}"
+    for column in (c for c in JSON_COLUMNS if c in have and decode_json):
+        for key, text in db.execute(f'SELECT cell_key, "{column}" FROM cells WHERE "{column}" IS NOT NULL'):
+            try:
+                json.loads(text)
+            except (TypeError, ValueError):
+                return f"cell {key!r} holds no valid JSON in column {column!r}"
+    return None

@@ -91,7 +91,9 @@ def test_partial_store(small: Path, tmp_path: Path, capsys: pytest.CaptureFixtur
     db = copy_store(small, tmp_path / "partial.db")
     con = sqlite3.connect(db)
     con.execute("DELETE FROM cells WHERE formulation NOT IN ('dp', 'star')")
-    con.execute("UPDATE runs SET state = 'running', finished_at = NULL")
+    # a run left 'running' by an older uavbench, which recorded no owner: it cannot be judged dead
+    con.execute("UPDATE runs SET state = 'running', finished_at = NULL, owner_node = NULL, owner_pid = NULL, "
+                "heartbeat_at = NULL")
     con.commit()
     con.close()
     assert main(["report", "--db", str(db), "-o", str(tmp_path / "out"), "-q", "--fronts", "--trajectories"]) == 0

@@ -1,0 +1,123 @@
+"""Run owners and cell leases with real runner processes: a SIGKILLed run is recognised as dead
+and marked interrupted (so a complete resume reports a complete store), two runners on one store
+share the matrix without computing a cell twice, and a runner that stops answering (SIGSTOP) loses
+its leases once they expire."""
+
+from __future__ import annotations
+
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from tests.bench.test_matrix_stop import CELLS, HONEST, STOP_CONFIG
+
+REPORT_COMPLETE = "store complete"
+
+
+def _query(db: Path, sql: str) -> list[tuple]:
+    con = sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=30)
+    try:
+        return con.execute(sql).fetchall()
+    except sqlite3.OperationalError:
+        return []
+    finally:
+        con.close()
+
+
+def _uavbench(*args: str, env: dict[str, str] | None = None) -> subprocess.Popen[str]:
+    return subprocess.Popen([sys.executable, "-m", "uavbench", *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env=env)
+
+
+def _setup(tmp_path: Path, **env: str) -> tuple[Path, Path, Path, dict[str, str]]:
+    config = tmp_path / "stop.toml"
+    config.write_text(STOP_CONFIG)
+    marks = tmp_path / "marks"
+    marks.mkdir()
+    return config, tmp_path / "shared.sqlite", marks, dict(os.environ, UAVBENCH_TEST_SLOW_MARK=str(marks), **env)
+
+
+def _run(config: Path, db: Path, env: dict[str, str]) -> subprocess.Popen[str]:
+    return _uavbench("run", str(config), "--db", str(db), "--jobs", "2", "-q", "--revision", "owner-test", env=env)
+
+
+def _until(proc: subprocess.Popen[str], ready, timeout: float = 120) -> None:  # type: ignore[no-untyped-def]
+    end = time.monotonic() + timeout
+    while not ready():
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < end, "timed out"
+        time.sleep(0.05)
+
+
+def _stored_once(db: Path) -> None:
+    final = _query(db, "SELECT cell_key, status FROM cells")
+    assert len(final) == CELLS and len({k for k, _ in final}) == CELLS
+    assert {s for _, s in final} <= HONEST
+
+
+def test_a_killed_run_is_marked_interrupted_and_a_complete_resume_reports_complete(tmp_path):
+    config, db, marks, env = _setup(tmp_path)
+    first = _run(config, db, env)
+    _until(first, lambda: any(marks.iterdir()))
+    first.send_signal(signal.SIGKILL)
+    first.wait(10)
+    assert _query(db, "SELECT state FROM runs") == [("running",)]  # what the killed runner left
+    export = _uavbench("run", "--db", str(db), "--export-only", "--export", str(tmp_path / "cells.csv"))
+    assert export.wait(120) == 0, export.communicate()
+    (state, cells_run), = _query(db, "SELECT state, cells_run FROM runs")
+    assert state == "interrupted" and cells_run == _query(db, "SELECT count(*) FROM cells")[0][0]
+    resume = _run(config, db, env)
+    out, err = resume.communicate(timeout=180)
+    assert resume.returncode == 0, err
+    _stored_once(db)
+    report = _uavbench("report", "--db", str(db), "-o", str(tmp_path / "report"), "-q")
+    out, err = report.communicate(timeout=300)
+    assert report.returncode == 0, err
+    assert REPORT_COMPLETE in out and "partial" not in out + err, out + err
+    assert "a later run of the same matrix and code completed it" in (tmp_path / "report" / "report.md").read_text()
+
+
+def test_two_runners_on_one_store_share_the_matrix(tmp_path):
+    config, db, marks, env = _setup(tmp_path)
+    a = _run(config, db, env)
+    b = _run(config, db, env)
+    out_a, err_a = a.communicate(timeout=240)
+    out_b, err_b = b.communicate(timeout=240)
+    assert a.returncode == 0 and b.returncode == 0, err_a + err_b
+    _stored_once(db)
+    assert len(list(marks.iterdir())) == 4  # each slow cell computed by one runner, once
+    assert "stored meanwhile by another run" not in out_a + out_b  # no cell computed twice
+    stored = [int(o.split(" cells stored this run")[0].rsplit(" ", 1)[-1]) for o in (out_a, out_b)]
+    others = [int(o.split(" cells were run by another runner")[0].rsplit("\n", 1)[-1]) if "another runner" in o
+              else 0 for o in (out_a, out_b)]
+    assert sum(stored) == CELLS and stored[0] + others[0] == stored[1] + others[1] == CELLS, (out_a, out_b)
+    assert _query(db, "SELECT count(*) FROM leases") == [(0,)]
+    assert {s for s, in _query(db, "SELECT state FROM runs")} == {"complete"}
+
+
+def test_a_silent_runner_loses_its_leases_when_they_expire(tmp_path):
+    config, db, marks, env = _setup(tmp_path, UAVBENCH_LEASE_S="3")
+    stuck = _run(config, db, env)
+    _until(stuck, lambda: any(marks.iterdir()))
+    held = _query(db, "SELECT cell_key FROM leases")
+    assert held
+    stuck.send_signal(signal.SIGSTOP)  # alive, but no heartbeat: like a hung runner or a lost machine
+    try:
+        taker = _run(config, db, env)
+        out, err = taker.communicate(timeout=240)
+        assert taker.returncode == 0, err
+        export = _uavbench("run", "--db", str(db), "--export-only", "--export", str(db.with_suffix(".csv")), env=env)
+        assert export.wait(120) == 0, export.communicate()
+        states = dict(_query(db, "SELECT state, count(*) FROM runs GROUP BY state"))
+        assert states == {"interrupted": 1, "complete": 1}  # no heartbeat for 3 s: the stuck run is dead
+        _stored_once(db)
+        took = _query(db, "SELECT cell_key FROM cells WHERE run_id = (SELECT run_id FROM runs ORDER BY started_at "
+                          "DESC LIMIT 1)")
+        assert {k for k, in held} <= {k for k, in took}  # the stuck runner's cells were taken over
+    finally:
+        stuck.send_signal(signal.SIGKILL)
+        stuck.wait(10)
