@@ -224,6 +224,8 @@ class Store:
         self.rtol = rtol
         if os.path.isdir(self.path):
             raise UserError(f"results store {self.path!r} is a directory")
+        if os.path.isfile(self.path) and os.path.getsize(self.path) > 0:
+            _check_file(Path(self.path))  # another program's file is left untouched
         try:
             self.db = sqlite3.connect(self.path, timeout=lock_timeout_s(), isolation_level=None)
         except sqlite3.Error as exc:
@@ -494,7 +496,7 @@ def open_for_reading(path: str | Path) -> sqlite3.Connection:
         db = sqlite3.connect(_uri(p, "mode=ro"), uri=True, timeout=lock_timeout_s())
         db.execute("SELECT count(*) FROM sqlite_master").fetchone()
     except sqlite3.Error as exc:
-        if "malformed" in str(exc) or "not a database" in str(exc):
+        if "unable to open" not in str(exc) and "readonly" not in str(exc):  # locked, malformed, ...
             raise UserError(describe_error(str(p), exc)) from None
         wal = Path(str(p) + "-wal")
         if wal.exists() and wal.stat().st_size > 0:
@@ -523,6 +525,14 @@ def open_for_reading(path: str | Path) -> sqlite3.Connection:
     return db
 
 
+def _has_json_valid(db: sqlite3.Connection) -> bool:
+    try:
+        db.execute("SELECT json_valid('1')").fetchone()
+        return True
+    except sqlite3.Error:
+        return False
+
+
 def read_problem(db: sqlite3.Connection, decode_json: bool = True) -> str | None:
     """What makes the store unreadable as a store: damaged pages, text where a number belongs, a JSON
     column that holds no JSON. None if it reads cleanly."""
@@ -540,8 +550,13 @@ def read_problem(db: sqlite3.Connection, decode_json: bool = True) -> str | None
             column = next(c for c in numeric if isinstance(values[c], (str, bytes)))
             text = str(values[column])[:40]
             return f"cell {values.get('cell_key')!r} holds {text!r} in the numeric column {column!r}"
-    for column in (c for c in JSON_COLUMNS if c in have and decode_json):
-        for key, text in db.execute(f'SELECT cell_key, "{column}" FROM cells WHERE "{column}" IS NOT NULL'):
+    for column in (c for c in JSON_COLUMNS if c in have):
+        where = f'"{column}" IS NOT NULL'
+        if _has_json_valid(db):  # SQLite checks in C; Python judges only what it rejects (NaN is Python's)
+            where += f' AND NOT json_valid("{column}")'
+        elif not decode_json:
+            continue
+        for key, text in db.execute(f'SELECT cell_key, "{column}" FROM cells WHERE {where}'):
             try:
                 json.loads(text)
             except (TypeError, ValueError):
