@@ -154,7 +154,7 @@ def completeness(data: StoreData) -> Completeness:
                 line = (f"Run {run.get('run_id')} of matrix {name!r} is {how}: {_int(run.get('cells_run'))} cell(s) "
                         f"stored by it of {_int(run.get('cells_planned'))} planned")
                 if state != "running" and _completed_later(runs, run):
-                    lines.append(line + "; a later run of the same matrix and code completed it.")
+                    lines.append(line + "; another run of the same matrix and code completed it.")
                     continue
                 lines.append(line + ".")
                 partial = True
@@ -178,13 +178,14 @@ def completeness(data: StoreData) -> Completeness:
 
 
 def _completed_later(runs: pd.DataFrame, run: pd.Series) -> bool:
-    """A complete run of the same matrix and code revision started after ``run``."""
-    if "code_revision" not in runs.columns or "started_at" not in runs.columns:
+    """Another run of the same matrix (name and text) and code revision completed: every cell it
+    planned, which are this run's cells too, is stored (cells are never removed)."""
+    if "code_revision" not in runs.columns:
         return False
-    later = runs[(runs["config_name"] == run.get("config_name")) & (runs["code_revision"] == run.get("code_revision"))
-                 & (runs["state"] == "complete") & (runs["started_at"].astype(str) >= str(run.get("started_at")))
-                 & (runs["run_id"] != run.get("run_id"))]
-    return not later.empty
+    same = (runs["config_name"] == run.get("config_name")) & (runs["code_revision"] == run.get("code_revision"))
+    if "config_text" in runs.columns:
+        same &= runs["config_text"] == run.get("config_text")
+    return not runs[same & (runs["state"] == "complete") & (runs["run_id"] != run.get("run_id"))].empty
 
 
 def _int(value: Any) -> int | None:

@@ -78,7 +78,7 @@ def test_a_killed_run_is_marked_interrupted_and_a_complete_resume_reports_comple
     out, err = report.communicate(timeout=300)
     assert report.returncode == 0, err
     assert REPORT_COMPLETE in out and "partial" not in out + err, out + err
-    assert "a later run of the same matrix and code completed it" in (tmp_path / "report" / "report.md").read_text()
+    assert "another run of the same matrix and code completed it" in (tmp_path / "report" / "report.md").read_text()
 
 
 def test_two_runners_on_one_store_share_the_matrix(tmp_path):
