@@ -29,6 +29,11 @@ class Executor:
     def pending(self) -> int:
         return len(self._pending)
 
+    @property
+    def capacity(self) -> int:
+        """Tasks it runs at once (the runner leases about twice as many cells)."""
+        return int(getattr(self, "jobs", 1))
+
     def submit(self, tag: Any, task: dict[str, Any], limits: Limits, priority: int = 0) -> None:
         raise NotImplementedError
 
@@ -149,6 +154,7 @@ class DaskExecutor(Executor):
     def __init__(self, jobs: int, address: str | None = None, security: Any = None,
                  connect_timeout_s: float = 30.0) -> None:
         super().__init__()
+        self.jobs = jobs
         try:
             from distributed import Client, Event, LocalCluster
         except ImportError as exc:
@@ -177,6 +183,14 @@ class DaskExecutor(Executor):
             from uavbench.matrix.dask_plugins import IgnoreInterrupt
 
             self.client.register_plugin(IgnoreInterrupt(), name="uavbench-ignore-sigint")
+
+    @property
+    def capacity(self) -> int:
+        try:
+            workers = self.client.scheduler_info().get("workers", {})
+            return max(1, sum(int(w.get("nthreads", 1)) for w in workers.values()))
+        except Exception:  # a scheduler that cannot be asked: a guess is enough here
+            return max(1, self.jobs)
 
     def submit(self, tag: Any, task: dict[str, Any], limits: Limits, priority: int = 0) -> None:
         future = self.client.submit(

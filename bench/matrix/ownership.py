@@ -162,13 +162,16 @@ def mark_dead(db: sqlite3.Connection) -> list[str]:
 
 
 def claim(db: sqlite3.Connection, run_id: str, keys: list[str], expected: dict[str, str | None],
-          ttl: float | None = None) -> tuple[list[str], list[str]]:
-    """Lease the cells ``keys`` for ``run_id``. A cell is taken unless a live run holds an unexpired
-    lease on it, or it has been stored since it was planned (its stored ``run_id`` differs from
-    ``expected``, None meaning "not stored"). Returns (claimed, stored by someone else)."""
+          limit: int | None = None, ttl: float | None = None) -> tuple[list[str], list[str], list[str]]:
+    """Lease up to ``limit`` of the cells ``keys`` for ``run_id``, in their order. A cell is taken
+    unless a live run holds an unexpired lease on it, or it has been stored since it was planned (its
+    stored ``run_id`` differs from ``expected``, None meaning "not stored"). Returns (claimed, stored
+    by someone else, leased by another live run); the rest were left for want of room."""
     ttl = lease_s() if ttl is None else ttl
+    limit = len(keys) if limit is None else limit
     claimed: list[str] = []
     gone: list[str] = []
+    taken_by_others: list[str] = []
     now = time.time()
     db.execute("BEGIN IMMEDIATE")
     try:
@@ -184,7 +187,9 @@ def claim(db: sqlite3.Connection, run_id: str, keys: list[str], expected: dict[s
             for key in chunk:
                 if key in stored and stored[key] != expected.get(key):
                     gone.append(key)
-                elif key not in held:
+                elif key in held:
+                    taken_by_others.append(key)
+                elif len(claimed) + len(take) < limit:
                     take.append(key)
             db.executemany("INSERT OR REPLACE INTO leases VALUES (?, ?, ?)", [(k, run_id, now + ttl) for k in take])
             claimed += take
@@ -193,7 +198,7 @@ def claim(db: sqlite3.Connection, run_id: str, keys: list[str], expected: dict[s
         if db.in_transaction:
             db.execute("ROLLBACK")
         raise
-    return claimed, gone
+    return claimed, gone, taken_by_others
 
 
 class Heartbeat:

@@ -17,7 +17,7 @@ import sys
 import threading
 import time
 import uuid
-from collections import defaultdict
+from collections import defaultdict, deque
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
@@ -634,8 +634,12 @@ def _execute(config: MatrixConfig, store: Store, executor: Executor, ctx: _Conte
         by_instance[c.instance.hash].append(c)
     cells_by_key = {c.key: c for c in to_run}
     limits = Limits(config.time_limit_s, config.grace_s, config.memory_mb)
-    ready: list[Cell] = []  # prepared, to be leased and submitted
-    waiting: dict[str, Cell] = {}  # leased by another live run
+    queue: deque[Cell] = deque()  # prepared, not yet leased
+    waiting: dict[str, Cell] = {}  # leased by another live run when last looked at
+    running: set[str] = set()  # leased by this run and submitted
+    #: cells leased at once: what the executor can run plus as many queued, so that runners sharing
+    #: the store split the matrix instead of one leasing it all
+    in_flight_max = 2 * max(1, executor.capacity)
     retry_at = 0.0
 
     def put(row: dict[str, Any], instant: bool = False) -> None:
@@ -648,21 +652,30 @@ def _execute(config: MatrixConfig, store: Store, executor: Executor, ctx: _Conte
                 counts.duplicates += 1
         progress.advance(row["status"], instant=instant)
 
-    def dispatch(cells: list[Cell]) -> None:
-        with _DeferInterrupt():
-            claimed, gone = store.claim(ctx.run_id, [c.key for c in cells], expected)
-        taken = set(claimed)
-        for key in gone:
-            waiting.pop(key, None)
-            counts.by_others += 1
-            progress.advance(store.stored_statuses([key]).get(key, "?"))
-        for c in cells:
-            if c.key in taken:
-                waiting.pop(c.key, None)
-                progress.started_work()
-                executor.submit(("cell", c.key), _cell_task(c, ctx, config), limits)
-            elif c.key not in gone:
-                waiting[c.key] = c
+    def fill() -> None:
+        """Lease and submit queued cells while there is room."""
+        while queue and len(running) < in_flight_max:
+            room = in_flight_max - len(running)
+            batch = [queue.popleft() for _ in range(min(len(queue), max(room, 32)))]
+            with _DeferInterrupt():
+                claimed, gone, held = store.claim(ctx.run_id, [c.key for c in batch], expected, room)
+            taken, done_elsewhere, leased = set(claimed), set(gone), set(held)
+            back: list[Cell] = []
+            for c in batch:
+                if c.key in taken:
+                    running.add(c.key)
+                    progress.started_work()
+                    executor.submit(("cell", c.key), _cell_task(c, ctx, config), limits)
+                elif c.key in done_elsewhere:
+                    counts.by_others += 1
+                    progress.advance(store.stored_statuses([c.key]).get(c.key, "?"))
+                elif c.key in leased:
+                    waiting[c.key] = c
+                else:
+                    back.append(c)  # no room left in this round
+            queue.extendleft(reversed(back))
+            if back and not taken:  # no room after all: wait for a cell to finish
+                break
 
     for ihash, cells in by_instance.items():
         inst = cells[0].instance
@@ -696,6 +709,7 @@ def _execute(config: MatrixConfig, store: Store, executor: Executor, ctx: _Conte
             if not stopping:
                 _prepared(tag[1], outcome)
             return
+        running.discard(tag[1])
         if outcome.get("outcome") == "interrupted":
             return
         if stopping and outcome.get("harness"):
@@ -724,16 +738,14 @@ def _execute(config: MatrixConfig, store: Store, executor: Executor, ctx: _Conte
                 put(instant_row(c, ctx, "error", "normalisation failed: " + ctx.norm_errors.get(ihash, "unknown")),
                     instant=True)
             else:
-                ready.append(c)
+                queue.append(c)
 
     interrupted = False
     try:
-        while executor.pending or ready or waiting:
+        while executor.pending or queue or waiting:
             for tag, outcome in executor.done(timeout=0.5):
                 handle(tag, outcome)
-            if ready:
-                batch, ready[:] = list(ready), []
-                dispatch(batch)
+            fill()
             if waiting and time.monotonic() >= retry_at:  # leased elsewhere: stored meanwhile, or free again?
                 retry_at = time.monotonic() + min(2.0, ownership.heartbeat_s())
                 with _DeferInterrupt():
@@ -741,7 +753,9 @@ def _execute(config: MatrixConfig, store: Store, executor: Executor, ctx: _Conte
                         print(f"\nuavbench: note: the runner of run {dead} is gone (its process ended, or no "
                               f"heartbeat for {ownership.stale_after_s():g} s); marked interrupted, its cells "
                               "taken over", file=stream)
-                dispatch(list(waiting.values()))
+                queue.extendleft(reversed(list(waiting.values())))
+                waiting.clear()
+                fill()
             progress.draw()
     except KeyboardInterrupt:
         interrupted = True

@@ -383,9 +383,11 @@ class Store:
         return ownership.mark_dead(self.db)
 
     @_guarded
-    def claim(self, run_id: str, keys: list[str], expected: dict[str, str | None]) -> tuple[list[str], list[str]]:
-        """Lease cells for ``run_id``: (claimed, stored meanwhile by another run)."""
-        return ownership.claim(self.db, run_id, keys, expected)
+    def claim(self, run_id: str, keys: list[str], expected: dict[str, str | None],
+              limit: int | None = None) -> tuple[list[str], list[str], list[str]]:
+        """Lease up to ``limit`` cells for ``run_id``: (claimed, stored meanwhile by another run, leased
+        by another live run)."""
+        return ownership.claim(self.db, run_id, keys, expected, limit)
 
     @_guarded
     def put_cell(self, row: dict[str, Any], replace: bool = False) -> bool:

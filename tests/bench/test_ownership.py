@@ -33,9 +33,14 @@ def _uavbench(*args: str, env: dict[str, str] | None = None) -> subprocess.Popen
                             text=True, env=env)
 
 
-def _setup(tmp_path: Path, **env: str) -> tuple[Path, Path, Path, dict[str, str]]:
+#: twice the slow cells of the stop matrix, so that two runners started together overlap for long
+SHARED_CONFIG = STOP_CONFIG.replace("lambdas = [0.25, 0.75]", "lambdas = [0.2, 0.4, 0.6, 0.8]")
+SHARED_CELLS = 2 * CELLS
+
+
+def _setup(tmp_path: Path, text: str = STOP_CONFIG, **env: str) -> tuple[Path, Path, Path, dict[str, str]]:
     config = tmp_path / "stop.toml"
-    config.write_text(STOP_CONFIG)
+    config.write_text(text)
     marks = tmp_path / "marks"
     marks.mkdir()
     return config, tmp_path / "shared.sqlite", marks, dict(os.environ, UAVBENCH_TEST_SLOW_MARK=str(marks), **env)
@@ -53,9 +58,9 @@ def _until(proc: subprocess.Popen[str], ready, timeout: float = 120) -> None:  #
         time.sleep(0.05)
 
 
-def _stored_once(db: Path) -> None:
+def _stored_once(db: Path, cells: int = CELLS) -> None:
     final = _query(db, "SELECT cell_key, status FROM cells")
-    assert len(final) == CELLS and len({k for k, _ in final}) == CELLS
+    assert len(final) == cells and len({k for k, _ in final}) == cells
     assert {s for _, s in final} <= HONEST
 
 
@@ -82,19 +87,23 @@ def test_a_killed_run_is_marked_interrupted_and_a_complete_resume_reports_comple
 
 
 def test_two_runners_on_one_store_share_the_matrix(tmp_path):
-    config, db, marks, env = _setup(tmp_path)
+    config, db, marks, env = _setup(tmp_path, SHARED_CONFIG)
     a = _run(config, db, env)
     b = _run(config, db, env)
     out_a, err_a = a.communicate(timeout=240)
     out_b, err_b = b.communicate(timeout=240)
     assert a.returncode == 0 and b.returncode == 0, err_a + err_b
-    _stored_once(db)
-    assert len(list(marks.iterdir())) == 4  # each slow cell computed by one runner, once
+    _stored_once(db, SHARED_CELLS)
+    assert len(list(marks.iterdir())) == 8  # each slow cell computed by one runner, once
     assert "stored meanwhile by another run" not in out_a + out_b  # no cell computed twice
     stored = [int(o.split(" cells stored this run")[0].rsplit(" ", 1)[-1]) for o in (out_a, out_b)]
     others = [int(o.split(" cells were run by another runner")[0].rsplit("\n", 1)[-1]) if "another runner" in o
               else 0 for o in (out_a, out_b)]
-    assert sum(stored) == CELLS and stored[0] + others[0] == stored[1] + others[1] == CELLS, (out_a, out_b)
+    before = [int(o.split(" already stored, ")[0].rsplit(" ", 1)[-1]) for o in (out_a, out_b)]  # at its start
+    total = SHARED_CELLS
+    assert sum(stored) == total, (out_a, out_b)
+    assert all(stored[i] + others[i] + before[i] == total for i in (0, 1)), (out_a, out_b)
+    assert min(stored) >= 1, stored  # shared: neither runner leased the whole matrix at once
     assert _query(db, "SELECT count(*) FROM leases") == [(0,)]
     assert {s for s, in _query(db, "SELECT state FROM runs")} == {"complete"}
 
