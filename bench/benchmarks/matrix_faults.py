@@ -8,7 +8,8 @@ Each trial checks, against a clean reference run of the same matrix:
   reference solved it: a failure the stop made up;
 * lost: after the resume, a cell missing, stored twice, or a cell stored before the fault run again
   (its row replaced);
-* report: ``uavbench report`` on the resumed store must say "store complete".
+* report: the report's reading of the resumed store (``reports.store_data.completeness``) must say
+  "complete".
 
 Faults: SIGINT to the process group (a terminal's Ctrl-C), SIGINT twice, SIGTERM to the runner,
 SIGKILL of the runner; the same stops with ``--dask``; and, with two runners on one store, SIGKILL of
@@ -59,9 +60,10 @@ def _rows(db: Path) -> dict[str, tuple[str, str]]:
 
 
 def _complete(db: Path, folder: Path) -> bool:
-    rep = _uavbench(["report", "--db", str(db), "-o", str(folder / "report"), "-q"])
-    out, _ = rep.communicate(timeout=600)
-    return rep.returncode == 0 and "store complete" in out
+    """What ``uavbench report`` would say of the store (its own reading, without drawing figures)."""
+    from uavbench.reports.store_data import completeness, read_store
+
+    return completeness(read_store(db)).state == "complete"
 
 
 def _trial(kind: str, dask: bool, delay: float, folder: Path, reference: dict[str, str]) -> dict[str, Any]:

@@ -4,8 +4,10 @@ as it finishes, cross-check, summarise.
 Order of work: one *probe* task (which solvers are installed, what each formulation is); then one
 *prepare* task per instance (its normalisation, computed once and shared by all its lambda cells, and
 which routes cannot take it: those cells are stored as ``not_applicable`` with the reason and never
-run); then the cells, each submitted as soon as its instance is prepared. The runner's main thread is
-the only writer of the store.
+run); then the cells, each leased in the store and submitted as soon as its instance is prepared
+(about twice as many leased at once as the executor runs, so that runners sharing a store split the
+matrix: :mod:`uavbench.matrix.ownership`). The runner's main thread is the only writer of the store
+(apart from the heartbeat, which renews the run's leases).
 """
 
 from __future__ import annotations
@@ -14,7 +16,6 @@ import hashlib
 import json
 import signal
 import sys
-import threading
 import time
 import uuid
 from collections import defaultdict, deque
@@ -30,6 +31,8 @@ from uavbench.matrix.executors import DaskExecutor, Executor, LocalExecutor
 from uavbench.matrix.isolation import Limits
 from uavbench.matrix.ownership import Heartbeat
 from uavbench.matrix.progress import Progress, summary_table
+from uavbench.matrix.stopping import DeferInterrupt as _DeferInterrupt
+from uavbench.matrix.stopping import SigTerm as _SigTerm
 from uavbench.matrix.store import FAILED_STATUSES, Store, now_iso
 
 RERUN_CHOICES = ("none", "failed", "all")
@@ -484,48 +487,6 @@ def _probe(executor: Executor, config: MatrixConfig) -> dict[str, Any]:
                 why = payload.get("message") or _last_line(outcome.get("log_tail") or "") or outcome.get("outcome")
                 raise UserError(f"probing the installed solvers failed: {why}")
             return payload
-
-
-class _DeferInterrupt:
-    """Hold Ctrl-C (and SIGTERM) back while a cell is being written, then deliver it: a stop never
-    costs the cell that was just finishing."""
-
-    def __enter__(self) -> _DeferInterrupt:
-        self.pending = False
-        self.saved: dict[int, Any] = {}
-        if threading.current_thread() is threading.main_thread():
-            for sig in (signal.SIGINT, signal.SIGTERM):
-                self.saved[sig] = signal.signal(sig, self._hold)
-        return self
-
-    def __init__(self, deliver: bool = True) -> None:
-        self.deliver = deliver  # False: a stop is already under way, a further signal changes nothing
-
-    def _hold(self, signum: int, frame: Any) -> None:
-        self.pending = True
-
-    def __exit__(self, *exc: object) -> None:
-        for sig, handler in self.saved.items():
-            signal.signal(sig, handler)
-        if self.pending and self.deliver and exc[0] is None:
-            raise KeyboardInterrupt
-
-
-class _SigTerm:
-    """Turn SIGTERM into KeyboardInterrupt in the main thread while the runner runs."""
-
-    def __enter__(self) -> _SigTerm:
-        self.old = None
-        if threading.current_thread() is threading.main_thread():
-            def handler(signum: int, frame: Any) -> None:
-                raise KeyboardInterrupt
-
-            self.old = signal.signal(signal.SIGTERM, handler)
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        if self.old is not None:
-            signal.signal(signal.SIGTERM, self.old)
 
 
 def run_matrix(config: MatrixConfig, db_path: str | Path, opts: RunOptions | None = None) -> RunReport:
