@@ -30,6 +30,11 @@ class Executor:
     def pending(self) -> int:
         return len(self._pending)
 
+    @property
+    def capacity(self) -> int:
+        """Tasks it runs at once (the runner leases about twice as many cells)."""
+        return int(getattr(self, "jobs", 1))
+
     def submit(self, tag: Any, task: dict[str, Any], limits: Limits, priority: int = 0) -> None:
         raise NotImplementedError
 
@@ -63,6 +68,7 @@ def _failed(tag: Any, exc: BaseException, host: str = "") -> tuple[Any, dict[str
     return tag, {
         "outcome": "crashed", "payload": None, "exit_code": None, "signal": None, "wall_time_s": 0.0,
         "peak_rss_mb": 0.0, "log_tail": f"{type(exc).__name__}: {exc}", "host": host, "worker_pid": None,
+        "harness": True,
     }
 
 
@@ -208,6 +214,7 @@ class DaskExecutor(Executor):
     def __init__(self, jobs: int, address: str | None = None, security: Any = None,
                  connect_timeout_s: float = 30.0, dashboard: bool = False) -> None:
         super().__init__()
+        self.jobs = jobs
         try:
             import dask
             from distributed import Client, Event, LocalCluster
@@ -248,6 +255,18 @@ class DaskExecutor(Executor):
             raise UserError(f"cannot reach the Dask scheduler {address or '(local)'}: {why}") from None
         self.stop_name = f"uavbench-stop-{uuid.uuid4().hex}"
         self.stop_event = Event(self.stop_name, client=self.client)
+        if self.cluster is not None:  # our own workers: the runner alone answers Ctrl-C, and stops them
+            from uavbench.matrix.dask_plugins import IgnoreInterrupt
+
+            self.client.register_plugin(IgnoreInterrupt(), name="uavbench-ignore-sigint")
+
+    @property
+    def capacity(self) -> int:
+        try:
+            workers = self.client.scheduler_info().get("workers", {})
+            return max(1, sum(int(w.get("nthreads", 1)) for w in workers.values()))
+        except Exception:  # a scheduler that cannot be asked: a guess is enough here
+            return max(1, self.jobs)
 
     def submit(self, tag: Any, task: dict[str, Any], limits: Limits, priority: int = 0) -> None:
         future = self.client.submit(
