@@ -40,6 +40,8 @@ KICK_SPAN = 30
 GAIN_RTOL = 1e-12
 #: a kicked tour worse by up to this share of an average arc (times a uniform draw) is accepted
 ACCEPT_WORSE = 0.0
+#: share of kicks whose cut points are a node and three of its neighbours
+GEOMETRIC_KICKS = 0.5
 
 
 def symmetrise(cost: np.ndarray) -> tuple[np.ndarray, float]:
@@ -107,12 +109,22 @@ class TourSearch:
         if 2 * length > n:
             i, j = (j + 1) % n, (i - 1) % n
             length = n - length
-        for _ in range(length // 2):
-            a, b = t[i], t[j]
-            t[i], t[j] = b, a
-            pos[b], pos[a] = i, j
-            i = i + 1 if i + 1 < n else 0
-            j = j - 1 if j > 0 else n - 1
+        if length < 2:
+            return
+        if i <= j:
+            t[i : j + 1] = t[i : j + 1][::-1]
+            for k in range(i, j + 1):
+                pos[t[k]] = k
+            return
+        # the path wraps around the end of the array
+        piece = (t[i:] + t[: j + 1])[::-1]
+        head = n - i
+        t[i:] = piece[:head]
+        t[: j + 1] = piece[head:]
+        for k in range(i, n):
+            pos[t[k]] = k
+        for k in range(j + 1):
+            pos[t[k]] = k
 
     def _move_segment(self, seg: list[int], after: int, reverse: bool) -> None:
         """Take the tour-consecutive nodes ``seg`` out and put them (reversed if asked) right after
@@ -348,14 +360,28 @@ class TourSearch:
     # -- iterated local search ----------------------------------------------------------------------
 
     def kick(self, rng: random.Random) -> None:
-        """A local double bridge: segments B, C after a random position exchanged (A B C D -> A C B D)."""
-        n, t = self.n, self.tour
-        span = max(1, min(KICK_SPAN, (n - 2) // 3))
-        p = rng.randrange(n)
-        l1 = rng.randint(1, span)
-        l2 = rng.randint(1, span)
-        u = t[p + 1 :] + t[: p + 1]  # u[-1] = t[p] is the node before B
-        b_seg, c_seg, rest = u[:l1], u[l1 : l1 + l2], u[l1 + l2 :]
+        """A double bridge A B C D -> A C B D. Half the time its four cut points follow a random node
+        and three of its nearest neighbours (the bridge then joins parts of the tour that are near
+        in space, whatever their distance along the tour); otherwise the segments B and C follow a
+        random position, each at most ``KICK_SPAN`` nodes."""
+        n, t, pos = self.n, self.tour, self.pos
+        cuts: list[int] = []
+        if rng.random() < GEOMETRIC_KICKS and n >= 8:
+            v = rng.randrange(n)
+            near = self.neigh[v]
+            cuts = sorted({pos[v], *(pos[c] for c in rng.sample(near, min(3, len(near))))})
+        if len(cuts) < 4:
+            span = max(1, min(KICK_SPAN, (n - 2) // 3))
+            p = rng.randrange(n)
+            l1, l2 = rng.randint(1, span), rng.randint(1, span)
+            cuts = [p, (p + l1) % n, (p + l1 + l2) % n, (p + l1 + l2) % n]
+            first = p
+        else:
+            first = cuts[0]
+        # rotate so that B starts at index 0: u = B C D A, the last node of A being t[first]
+        u = t[first + 1 :] + t[: first + 1]
+        o1, o2, o3 = ((c - first) % n for c in cuts[1:])
+        b_seg, c_seg, rest = u[:o1], u[o1:o2], u[o2:]
         d = self.d
         x, y = u[-1], rest[0]
         delta = (
@@ -368,9 +394,10 @@ class TourSearch:
         )
         self.tour = c_seg + b_seg + rest
         for i, v in enumerate(self.tour):
-            self.pos[v] = i
+            pos[v] = i
         self.cost += delta
         self.push(x, y, b_seg[0], b_seg[-1], c_seg[0], c_seg[-1])
+        del o3
 
 
 def improve_tour(
