@@ -160,6 +160,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
             threads=args.threads,
             verbose=args.verbose,
             subproblem_solver=args.subproblem_solver,
+            iterations=args.iterations,
+            seed=args.seed,
         )
     if args.json:
         _print_json(result.to_dict())
@@ -330,6 +332,15 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="NAME",
         help="Benders routes: LP adapter for the subproblem (highs, clarabel, osqp, ...); default closed-form",
     )
+    p.add_argument(
+        "--iterations",
+        type=_positive_int,
+        default=None,
+        metavar="N",
+        help="heuristic: search budget in iterations; the answer is then the same under any load (the clock "
+        "does not stop the search)",
+    )
+    p.add_argument("--seed", type=int, default=None, help="heuristic: random seed (default 0)")
     p.set_defaults(func=cmd_solve)
 
     p = sub.add_parser("check", help="recompute energy and AoI of given trips (the independent checker)")

@@ -137,6 +137,8 @@ def _check(
     if bound_cost is not None and optimises_request:
         result.bound = requested.constant + bound_cost
         result.gap = max(0.0, own_cost - bound_cost) / max(abs(own_cost), 1e-10)
+    elif bound_cost is not None:
+        _energy_only_bound(result, requested, optimised, ev.energy_j, ev.aoi_sum_s, bound_cost, proven)
     if claimed_cost is not None and diff > CHECK_RTOL:
         result.status = "mismatch"
         result.message = (
@@ -153,6 +155,30 @@ def _check(
         return result
     result.status = "optimal"
     return result
+
+
+def _energy_only_bound(
+    result: RunResult,
+    requested: Weights,
+    optimised: Weights,
+    energy_j: float,
+    aoi_sum_s: float,
+    bound_cost: float,
+    proven: bool,
+) -> None:
+    """The bound of a route that optimises energy alone (``tsp-mtz``, ``dp-tsp``), in the requested
+    objective's terms, over that route's own solutions (its mode): with no AoI weight requested the
+    energy bound scales (requested = constant + a E); otherwise only a proven optimum of the route's
+    own problem bounds it, by its value (bound = objective, gap 0)."""
+    own = requested.cost(energy_j, aoi_sum_s)
+    if requested.aoi_sum == 0 and optimised.aoi_sum == 0 and optimised.energy > 0:
+        bound = requested.energy * bound_cost / optimised.energy
+    elif proven:
+        bound = own
+    else:
+        return
+    result.bound = requested.constant + bound
+    result.gap = max(0.0, own - bound) / max(abs(own), 1e-10)
 
 
 def solve_with_weights(
@@ -297,11 +323,14 @@ def run_solve(
     normalisation: Normalisation | None = None,
     verbose: bool = False,
     subproblem_solver: str | None = None,
+    iterations: int | None = None,
+    seed: int | None = None,
 ) -> RunResult:
     """The library entry point behind ``uavbench solve``: give raw weights (a, b) or lambda.
 
     ``subproblem_solver`` names the LP adapter of a decomposition's subproblems (Benders); None
-    lets the method choose (Benders: its closed form)."""
+    lets the method choose (Benders: its closed form). ``iterations`` and ``seed`` set the
+    heuristic's search budget and seed (given iterations, the clock no longer ends its search)."""
     from uavbench.normalisation import compute_normalisation
 
     if (weights is None) == (lam is None):
@@ -311,6 +340,17 @@ def run_solve(
     if time_limit_s is not None and not time_limit_s > 0:
         raise UserError(f"--time-limit must be positive, got {time_limit_s}")
     form = resolve_formulation(formulation)
+    if iterations is not None or seed is not None:
+        from uavbench.formulations.heuristic import HeuristicFormulation
+
+        if not isinstance(form, HeuristicFormulation):
+            raise UserError(f"--iterations and --seed apply to the heuristic only, not {formulation!r}")
+        if iterations is not None:
+            if iterations < 1:
+                raise UserError(f"--iterations must be >= 1, got {iterations}")
+            form.iterations = int(iterations)
+        if seed is not None:
+            form.seed = int(seed)
     needs_solver = isinstance(form, (MilpFormulation, DecompositionFormulation))
     adapter = resolve_solver(solver) if (needs_solver and solver not in (None, NO_SOLVER)) else None
     if needs_solver and adapter is None:

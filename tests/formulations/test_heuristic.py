@@ -176,3 +176,67 @@ def test_arc_reduced_costs_match_enumeration():
     for (a, b, p), rc in best.items():
         mine = departing[b - 1] if a == 0 else closing[p - 1][a - 1] if b == 0 else sensor_arcs[p - 1][a - 1, b - 1]
         assert mine == pytest.approx(rc, abs=1e-12)
+
+
+# -- issue 14: the whole range of weights, reproducibility, long trips -------------------------------
+
+SWEEP = [
+    Weights(1.0, 0.0),
+    Weights(1.0, 1e-3),
+    Weights(1.0, 0.05),
+    Weights(1.0, 1.0),
+    Weights(1e-3, 1.0),
+    Weights(0.0, 1.0),
+]
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_bound_le_dp_le_heuristic_across_the_weights_and_answers_checked(seed):
+    inst = generate(8, seed=100 + seed, layout=("uniform", "clustered")[seed % 2])
+    for weights in SWEEP:
+        result = HeuristicFormulation(iterations=60, seed=seed).solve(inst, weights, time_limit_s=30)
+        found = cost(inst, weights, result.trips)
+        optimum = cost(inst, weights, solve_dp(inst, weights))
+        assert result.objective == pytest.approx(found, rel=1e-9)
+        tol = 1e-9 * max(1.0, abs(optimum))
+        assert result.bound is not None
+        assert result.bound <= optimum + tol <= found + 2 * tol, weights
+
+
+def test_bound_valid_on_a_non_metric_matrix_at_both_ends():
+    rng = np.random.default_rng(8)
+    inst = make_instance(rng.uniform(1, 10, (9, 9)), rng.uniform(1, 10, (9, 9)), warn_triangle=False)
+    for weights in (Weights(1.0, 0.0), Weights(0.0, 1.0), Weights(1.0, 0.2)):
+        result = HeuristicFormulation(iterations=100).solve(inst, weights, time_limit_s=30)
+        optimum = cost(inst, weights, solve_dp(inst, weights))
+        assert result.bound <= optimum * (1 + 1e-9) <= cost(inst, weights, result.trips) * (1 + 2e-9)
+
+
+@pytest.mark.parametrize("weights", [Weights(1.0, 0.0), LAMBDA_LIKE])
+def test_an_iteration_budget_fixes_the_answer_whatever_the_clock(weights):
+    """Given iterations, a tiny time limit (standing in for a loaded machine) gives the same answer as
+    a generous one: the clock does not stop the search."""
+    inst = generate(40, seed=9)
+    tight = HeuristicFormulation(iterations=60, seed=5).solve(inst, weights, time_limit_s=0.01)
+    loose = HeuristicFormulation(iterations=60, seed=5).solve(inst, weights, time_limit_s=60)
+    assert tight.trips == loose.trips and tight.objective == loose.objective
+    assert tight.extra["reproducible"] and tight.extra["stopped_by"] == "iterations"
+
+
+def test_energy_end_uses_the_tour_engine_and_reports_a_tight_bound():
+    inst = generate(60, seed=12)
+    result = run_solve(inst, "heuristic", None, weights=(1.0, 0.0), time_limit_s=30, iterations=300, seed=1)
+    assert result.checker["agrees"] and result.extra["tour_exact"]
+    assert result.extra["bound_from"] == "tour"
+    assert result.gap is not None and result.gap < 0.01  # hover makes the total gap small; flight about 1 %
+
+
+def test_long_trip_granular_moves_keep_the_state_consistent():
+    inst = generate(90, seed=13)
+    weights = Weights(1e-5, 1e-6)  # near the energy end: one long trip
+    arcs = Arcs(inst, weights)
+    search = Search(arcs, [list(range(1, 91))])
+    search.local_search(np.random.default_rng(0))
+    assert search.total == pytest.approx(arcs.solution_cost(search.solution()), rel=1e-9)
+    assert search.total < arcs.trip_cost(list(range(1, 91)))
+    assert sorted(s for t in search.trips for s in t) == list(range(1, 91))

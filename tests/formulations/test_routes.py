@@ -142,3 +142,15 @@ def test_strong_flow_root_bound_on_reference_instance():
     assert plain == pytest.approx(647.02, abs=0.01)  # as measured on the authors' case
     assert strong >= 761.18
     assert strong < REFERENCE_OPTIMUM
+
+
+@pytest.mark.parametrize(("formulation", "solver"), [("dp-tsp", None), ("tsp-mtz", "highs")])
+def test_energy_only_routes_report_their_bound(formulation, solver):
+    """An energy-only route solved to optimality reports a bound: the scaled energy bound when the
+    request has no AoI weight, its own value otherwise (issue 14)."""
+    inst = generate(6, seed=3)
+    for weights in ((1.0, 0.0), (2.5, 0.0), (1.0, 30.0)):
+        result = run_solve(inst, formulation, solver, weights=weights)
+        assert result.status == "optimal" and result.checker["agrees"]
+        assert result.bound == pytest.approx(result.objective, rel=1e-9)
+        assert result.gap == pytest.approx(0.0, abs=1e-9)
