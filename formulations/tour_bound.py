@@ -43,6 +43,8 @@ from uavbench.instances.instance import Instance
 #: subgradient iterations of one Held-Karp bound, and its step-size rule
 HK_ITERATIONS = 400
 HK_PATIENCE = 15
+#: iterations done even past the deadline (a bound cut at a few iterations is far too weak)
+HK_MIN_ITERATIONS = 60
 
 
 @dataclass
@@ -128,7 +130,7 @@ def held_karp(
     best = -math.inf
     mu, since, done = 2.0, 0, 0
     for _ in range(iterations):
-        if deadline is not None and time.perf_counter() > deadline:
+        if deadline is not None and done >= HK_MIN_ITERATIONS and time.perf_counter() > deadline:
             break
         tree, deg = one_tree(w + pi[:, None] + pi[None, :])
         value = tree - 2.0 * float(pi.sum())
