@@ -4,8 +4,8 @@ The cost of one trip ``0 -> s_1 -> ... -> s_m -> 0`` under weights (a, b) is
 ``a * E(trip) + b * sum_p p * T(s_p, s_{p+1})`` (the checker's recursive AoI). The parts:
 
 * **Giant tours** (:mod:`heuristic_tour`): a closed tour through the depot and the sensors improved
-  by 2-opt, Or-opt, Or-3opt and Lin-Kernighan chains on neighbour lists, iterated by local double
-  bridges; the nearest-neighbour tour and (with a layout) the angular sweep; each in both
+  by 2-opt, Or-opt and Or-3opt (a depth-3 Lin-Kernighan step) on neighbour lists, iterated by
+  double bridges; the nearest-neighbour tour and (with a layout) the angular sweep; each in both
   directions.
 * **Split** (:mod:`heuristic_split`): each giant tour is cut into consecutive trips optimally by
   dynamic programming over cut points (Beasley 1983, Prins 2004); the best split is the start.

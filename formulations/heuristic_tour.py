@@ -9,14 +9,17 @@ symmetric matrix is priced exactly.
   and each of its ``NEIGHBOURS`` nearest c (both tour directions, pruned by the gain criterion
   d(a, succ a) > d(a, c)); Or-opt: a segment of 1-3 nodes that starts or ends at a, moved in
   either orientation next to a neighbour of one of its ends (both sides of that neighbour); and
-  Or-3opt, the "or2opt" sequential 3-opt move a -> c, (succ c) -> (succ b'), found from the
-  neighbour lists of both new arcs' tails (depth-3 Lin-Kernighan step without reversal of the
-  segment). Don't-look bits: only nodes next to a changed arc are examined again.
-* **Iteration**: a local double bridge (three consecutive segments of at most ``KICK_SPAN`` nodes,
-  the middle two exchanged) then the local search from the eight touched nodes; the kicked tour
-  replaces the current one when it is not worse (ties accepted, which lets the search walk along
-  plateaus). A run of ``iterations`` kicks from a seed is deterministic whatever the machine's
-  load; a ``deadline`` (``time.perf_counter()`` value) can stop it earlier.
+  Or-3opt, a sequential 3-opt move (a depth-3 Lin-Kernighan step): remove (a, succ a), (c, e) and
+  (f, g) with e a neighbour of a, and move the path succ a .. c, in either orientation, between f
+  and g (f a neighbour of the path's end that it joins). Optionally (``USE_LK``; off by default,
+  slower per second here) Lin-Kernighan chains of 2-opt flips of depth ``LK_DEPTH``. Don't-look
+  bits: only nodes next to a changed arc are examined again.
+* **Iteration**: a double bridge (A B C D -> A C B D; half the time its cut points are a random
+  node and three of its nearest neighbours, otherwise two consecutive segments of at most
+  ``KICK_SPAN`` nodes), then the local search from the touched nodes; the kicked tour replaces the
+  current one when it is not worse (ties accepted, which lets the search walk along plateaus). A run
+  of ``iterations`` kicks from a seed is deterministic whatever the machine's load; a ``deadline``
+  (``time.perf_counter()`` value) can stop it earlier.
 """
 
 from __future__ import annotations
@@ -32,6 +35,11 @@ NEIGHBOURS = 10
 #: depth of a Lin-Kernighan chain, and the choices tried at its first level
 LK_DEPTH = 6
 LK_BREADTH = 3
+#: whether the local search tries the Lin-Kernighan chains after 2-opt, Or-opt and Or-3opt. Off by
+#: default: measured at K = 200 (6 instances, 1500 kicks) they cost 2.6x the time for no better tours
+#: (0.28% vs 0.20% above LKH-3 on flight energy), and with the time given back as kicks (4000) the
+#: search without them ends 0.10% above; the tentative flips of the array representation are the cost
+USE_LK = False
 #: longest segment moved by Or-opt
 MAX_OR_SEGMENT = 3
 #: most nodes in each of the two exchanged segments of a kick
@@ -70,7 +78,10 @@ def tour_cost(d: Sequence[Sequence[float]] | np.ndarray, tour: Sequence[int]) ->
 class TourSearch:
     """A closed tour with positions, neighbour lists and don't-look bits (module docstring)."""
 
-    def __init__(self, dist: np.ndarray, tour: Sequence[int], neighbours: int = NEIGHBOURS) -> None:
+    def __init__(
+        self, dist: np.ndarray, tour: Sequence[int], neighbours: int = NEIGHBOURS, lin_kernighan: bool = USE_LK
+    ) -> None:
+        self.lin_kernighan = lin_kernighan
         d = np.asarray(dist, dtype=float)
         self.n = len(tour)
         self.d: list[list[float]] = d.tolist()
@@ -347,7 +358,12 @@ class TourSearch:
         while queue:
             a = queue.pop()
             queued[a] = False
-            if self._try_two_opt(a) or self._try_or_opt(a) or self._try_or3(a) or self._try_lk(a):
+            if (
+                self._try_two_opt(a)
+                or self._try_or_opt(a)
+                or self._try_or3(a)
+                or (self.lin_kernighan and self._try_lk(a))
+            ):
                 self.push(a)
             steps += 1
             if deadline is not None and steps & 255 == 0 and time.perf_counter() > deadline:

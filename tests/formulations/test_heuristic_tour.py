@@ -26,10 +26,11 @@ def test_symmetrise_is_exact_on_physical_energy_and_flags_other_matrices():
     assert err > 1e-3
 
 
-def test_incremental_cost_and_positions_stay_consistent_over_kicks():
+@pytest.mark.parametrize("lin_kernighan", [False, True])
+def test_incremental_cost_and_positions_stay_consistent_over_kicks(lin_kernighan):
     inst = generate(50, seed=5)
     sym, _ = symmetrise(np.asarray(inst.energy_j, dtype=float))
-    search = TourSearch(sym, list(range(51)))
+    search = TourSearch(sym, list(range(51)), lin_kernighan=lin_kernighan)
     search.optimise()
     rng = random.Random(1)
     for _ in range(150):
