@@ -34,6 +34,8 @@ FORMULATION_PATHS: dict[str, str] = {
     "heuristic": "uavbench.formulations.heuristic:HeuristicFormulation",
     "position-rcf": "uavbench.formulations.position_rcf:PositionRcfFormulation",
     "auto": "uavbench.formulations.auto:AutoFormulation",
+    "tsp-bc": "uavbench.formulations.energy_route:TspBcFormulation",
+    "energy-bc": "uavbench.formulations.energy_route:EnergyBcFormulation",
 }
 
 

@@ -1,0 +1,246 @@
+"""Minimum-energy routes from branch-and-cut tours, and the exact energy end of the front.
+
+:func:`min_energy_route` solves the TSP of :func:`~uavbench.formulations.tour_cuts.tour_problem` by
+:func:`~uavbench.formulations.tsp_bc.solve_tour` and turns the tour into trips: in the multi-return
+mode a leg cheaper through the depot starts a new trip, and where both ways cost the same energy
+the split that minimises the AoI is taken (an exact dynamic program over those legs); of a
+symmetric tour's two orientations (same energy, different AoI) the one of least AoI is returned.
+
+:func:`energy_extreme` is the lexicographic extreme (E_min, A_max) of P2: minimum energy, then
+minimum AoI among all minimum-energy routes. The energy is proven by branch-and-cut; every other
+tour of the same energy is then searched for with a no-good row that excludes the tours found so
+far and a cutoff row at E_min (reduced-cost fixing by the root duals makes that search small); the
+AoI minimum over all of them (both orientations, best split) is A_max. Usually the second search is
+infeasible at once, which proves the optimal tour unique up to orientation.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from uavbench.formulations.base import DecompositionFormulation, DirectResult, FormulationInfo
+from uavbench.formulations.model import Cut
+from uavbench.formulations.tour_cuts import TourProblem, tour_problem
+from uavbench.formulations.tsp_bc import TourBranchAndCut, nearest_neighbour, solve_tour, two_opt
+from uavbench.instances.evaluation import Trips, Weights, evaluate
+from uavbench.instances.instance import Instance
+
+#: at most this many distinct minimum-energy tours are enumerated for the AoI tie-break
+MAX_TIED_TOURS = 20
+#: share of the time limit for the heuristic incumbent, and its cap in seconds
+HEURISTIC_SHARE = 0.1
+HEURISTIC_MAX_S = 2.0
+
+
+def _aoi_sum(instance: Instance, trip: list[int]) -> float:
+    t = instance.time_s
+    stops = [*trip, 0]
+    legs = np.array([t[a, b] for a, b in zip(stops[:-1], stops[1:], strict=True)])
+    return float(np.cumsum(legs[::-1]).sum())
+
+
+def split_order(instance: Instance, problem: TourProblem, order: list[int]) -> Trips:
+    """Trips of a tour: split where the depot is cheaper, and at tied legs where the AoI gains."""
+    if problem.mode == "single" or not order:
+        return [list(order)]
+    legs = list(zip(order[:-1], order[1:], strict=True))
+    forced = [k + 1 for k, (a, b) in enumerate(legs) if problem.via_depot[a, b]]
+    free = [k + 1 for k, (a, b) in enumerate(legs) if problem.tie[a, b]]
+    points = sorted({0, len(order), *forced, *free})
+    must = {0, len(order), *forced}
+    best = {0: (0.0, [])}
+    for j in points[1:]:
+        options = []
+        for i in points:
+            if i >= j or i not in best:
+                continue
+            if any(f in must for f in points if i < f < j):
+                continue
+            options.append((best[i][0] + _aoi_sum(instance, order[i:j]), best[i][1] + [order[i:j]]))
+        best[j] = min(options, key=lambda o: o[0])
+    return [list(t) for t in best[len(order)][1]]
+
+
+def route_of_tour(instance: Instance, problem: TourProblem, order: list[int]) -> Trips:
+    """The trips of a tour in its orientation of least AoI (both orientations if symmetric)."""
+    candidates = [split_order(instance, problem, order)]
+    if problem.symmetric:
+        candidates.append(split_order(instance, problem, order[::-1]))
+    return min(candidates, key=lambda trips: evaluate(instance, trips).aoi_sum_s)
+
+
+def incumbent_order(instance: Instance, problem: TourProblem, budget_s: float) -> list[int]:
+    """A good tour: the heuristic's minimum-energy trips chained, or nearest neighbour, + 2-opt."""
+    from uavbench.formulations.heuristic import Arcs, chain_trips, solve_heuristic
+
+    orders = [nearest_neighbour(problem.cost)]
+    if problem.mode == "multi" and instance.num_sensors >= 2:
+        weights = Weights(1.0, 0.0)
+        iterations = min(2000, 20 * instance.num_sensors)
+        trips, _, _ = solve_heuristic(instance, weights, deadline=time.perf_counter() + budget_s, iterations=iterations)
+        orders.append(chain_trips(Arcs(instance, weights), trips))
+    if problem.symmetric:
+        orders = [two_opt(problem.cost, o) for o in orders]
+    return min(orders, key=problem.tour_cost)
+
+
+def _budget(options: object) -> float:
+    limit = getattr(options, "time_limit_s", None)
+    return HEURISTIC_MAX_S if limit is None else min(HEURISTIC_MAX_S, HEURISTIC_SHARE * limit)
+
+
+def min_energy_route(
+    instance: Instance, mode: str, adapter: object, options: object
+) -> tuple[str, Trips | None, float | None, float | None, dict[str, object]]:
+    """(status, trips, energy, energy bound, stats) of the minimum-energy route of the mode."""
+    start = time.perf_counter()
+    problem = tour_problem(instance, mode)
+    order = incumbent_order(instance, problem, _budget(options))
+    incumbent_s = time.perf_counter() - start
+    limit = getattr(options, "time_limit_s", None)
+    rest = replace(options, time_limit_s=None if limit is None else max(1e-3, limit - incumbent_s))  # type: ignore[type-var]
+    res = solve_tour(problem, adapter, rest, incumbent=order)
+    stats = dict(res.stats)
+    stats.update(incumbent_time_s=incumbent_s, incumbent_energy=problem.tour_cost(order) + problem.offset)
+    if not res.order:
+        return res.status, None, None, None, stats
+    trips = route_of_tour(instance, problem, res.order)
+    energy = evaluate(instance, trips).energy_j
+    bound = None if res.bound is None else res.bound + problem.offset
+    return res.status, trips, energy, bound, stats
+
+
+def _no_good(bc: TourBranchAndCut, order: list[int]) -> Cut:
+    x = bc.edge_vector(order)
+    idx = np.nonzero(x > 0.5)[0]
+    return Cut(tuple(int(i) for i in idx), (1.0,) * len(idx), upper=float(len(idx) - 1), kind="nogood")
+
+
+def energy_extreme(
+    instance: Instance, adapter: object, options: object, mode: str = "multi"
+) -> tuple[Trips, dict[str, object]]:
+    """The exact (E_min, A_max) route and its certificate (see the module docstring).
+
+    Raises :class:`TimeoutError` when the time limit ends either stage."""
+    start = time.perf_counter()
+    limit = getattr(options, "time_limit_s", None)
+    deadline = None if limit is None else start + limit
+    problem = tour_problem(instance, mode)
+    order = incumbent_order(instance, problem, _budget(options))
+    if problem.n <= 3:
+        res = solve_tour(problem, adapter, options, incumbent=order)
+        orders = [res.order] + ([[2, 1]] if problem.n == 3 and abs(problem.tour_cost([2, 1]) - res.cost) <= problem.tolerance else [])
+        routes = [route_of_tour(instance, problem, o) for o in orders]
+        return min(routes, key=lambda t: evaluate(instance, t).aoi_sum_s), {"tied_tours": len(orders), "unique": len(orders) == 1}
+    bc = TourBranchAndCut(problem, adapter, options, deadline)
+    res = solve_tour(problem, adapter, _rest(options, deadline), incumbent=order, run=None)
+    if res.status != "optimal":
+        raise TimeoutError("minimising energy")
+    # the first run's cuts and candidate set carry over (all rows stay valid)
+    bc = _reuse(problem, adapter, options, deadline, res, order)
+    best = res.cost
+    tied = [res.order]
+    cutoff_rhs = best + problem.tolerance * max(1.0, problem.n)
+    stats: dict[str, object] = {"energy_stage": res.stats}
+    while len(tied) < MAX_TIED_TOURS:
+        rows = [_no_good(bc, o) for o in tied]
+        idx = tuple(range(len(bc.all_tails)))
+        rows.append(Cut(idx, tuple(float(c) for c in bc.all_cost), upper=cutoff_rhs, kind="cutoff"))
+        nxt = solve_tour(problem, adapter, _rest(options, deadline), incumbent=None, extra_rows=rows, run=bc)
+        if nxt.status != "optimal":
+            raise TimeoutError("proving the minimum-energy tour unique")
+        if not nxt.order or nxt.cost > cutoff_rhs:
+            break
+        tied.append(nxt.order)
+    else:
+        raise TimeoutError(f"more than {MAX_TIED_TOURS} tours of minimum energy")
+    routes = [route_of_tour(instance, problem, o) for o in tied]
+    trips = min(routes, key=lambda t: evaluate(instance, t).aoi_sum_s)
+    stats.update(tied_tours=len(tied), unique=len(tied) == 1, time_s=time.perf_counter() - start)
+    return trips, stats
+
+
+def _rest(options: object, deadline: float | None) -> object:
+    if deadline is None:
+        return options
+    left = deadline - time.perf_counter()
+    if left <= 0:
+        raise TimeoutError("time limit")
+    return replace(options, time_limit_s=left)  # type: ignore[type-var]
+
+
+def _reuse(
+    problem: TourProblem, adapter: object, options: object, deadline: float | None, res: object, order: list[int]
+) -> TourBranchAndCut:
+    bc = TourBranchAndCut(problem, adapter, options, deadline)
+    bc.seed_candidates(bc.edge_vector(res.order))  # type: ignore[attr-defined]
+    for s in res.stats.get("cut_sets", []):  # type: ignore[attr-defined]
+        bc.add_sets([s], "fractional_cuts")
+    return bc
+
+
+# -- the formulations -----------------------------------------------------------------------------------
+
+
+def _direct(instance: Instance, mode: str, adapter: object, options: object) -> DirectResult:
+    start = time.perf_counter()
+    status, trips, energy, bound, stats = min_energy_route(instance, mode, adapter, options)
+    extra: dict[str, object] = {
+        "bc_status": status,
+        "bc_objective": energy,
+        "bc_bound": bound,
+        "bc_gap": None if energy is None or bound is None else max(0.0, energy - bound) / max(abs(energy), 1e-10),
+        "cuts": {
+            "subtour_fractional": stats.get("fractional_cuts", 0),
+            "subtour_integral": stats.get("integral_cuts", 0),
+            "blossom": stats.get("blossom_cuts", 0),
+        },
+        "branch_and_cut": {k: v for k, v in stats.items() if k != "mip_log"},
+    }
+    if isinstance(stats.get("nodes"), int):
+        extra["nodes"] = stats["nodes"]
+    message = "" if status == "optimal" else "time limit reached"
+    return DirectResult(status, trips, energy, bound, time.perf_counter() - start, message, extra)
+
+
+class _BranchAndCutRoute(DecompositionFormulation):
+    mode = "single"
+
+    def can_use(self, adapter: object) -> str | None:
+        from uavbench.formulations.solvers import Capability
+
+        if Capability.MIP not in getattr(adapter, "capabilities", frozenset()):
+            return f"{getattr(adapter, 'name', adapter)} solves no integer programs"
+        return None
+
+    def solve(self, instance: Instance, weights: Weights, adapter: object, options: object) -> DirectResult:
+        return _direct(instance, self.mode, adapter, options)
+
+
+class TspBcFormulation(_BranchAndCutRoute):
+    """Minimum-energy single tour by DFJ branch-and-cut (the TSP baseline, like tsp-mtz and dp-tsp)."""
+
+    mode = "single"
+    info = FormulationInfo(
+        "tsp-bc",
+        "decomposition",
+        "single",
+        True,
+        "minimum-energy single tour: DFJ branch-and-cut (min-cut + blossom rows, pricing, reduced-cost fixing)",
+    )
+
+
+class EnergyBcFormulation(_BranchAndCutRoute):
+    """Minimum-energy multi-return route (the E_min end): DFJ branch-and-cut over min(E_ij, E_i0 + E_0j)."""
+
+    mode = "multi"
+    info = FormulationInfo(
+        "energy-bc",
+        "decomposition",
+        "multi",
+        True,
+        "minimum-energy multi-return route: tour over min(E_ij, E_i0+E_0j) by DFJ branch-and-cut",
+    )
