@@ -136,7 +136,8 @@ def _format_result(r: Any) -> str:
     if r.normalisation:
         n = r.normalisation
         lines.append(
-            f"  normalisation ({n['method']}): E in [{n['e_min']:.6g}, {n['e_max']:.6g}] J, "
+            f"  normalisation ({'' if n.get('exact', True) else 'APPROXIMATE, '}{n['method']}): "
+            f"E in [{n['e_min']:.6g}, {n['e_max']:.6g}] J, "
             f"avg AoI in [{n['a_min']:.6g}, {n['a_max']:.6g}] s"
         )
     if r.message and r.status not in ("optimal",):
@@ -160,6 +161,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
             threads=args.threads,
             verbose=args.verbose,
             subproblem_solver=args.subproblem_solver,
+            normalisation_method=args.normalisation,
         )
     if args.json:
         _print_json(result.to_dict())
@@ -320,6 +322,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--formulation", "-f", required=True)
     p.add_argument("--solver", "-s", default=None, help="MILP solver (not needed for dp, star)")
     _add_objective(p)
+    p.add_argument(
+        "--normalisation",
+        choices=["exact", "approx"],
+        default="exact",
+        help="how --lambda finds the P2 extremes: exact (dp, or branch-and-cut at larger K; default) or approx "
+        "(heuristic energy end, reported as approximate)",
+    )
     p.add_argument("--time-limit", type=float, default=None, metavar="SEC")
     p.add_argument("--threads", type=_positive_int, default=1)
     p.add_argument("--json", action="store_true")

@@ -6,11 +6,22 @@ min-energy solutions can exist, and matrices that break the triangle inequality 
 the single tour no longer extreme. The well-defined version is lexicographic: (A_min, E_max) =
 minimise AoI, then energy among AoI-optimal solutions; (E_min, A_max) = minimise energy, then AoI.
 These two points are the ends of the Pareto front, so P2's terms both lie in [0, 1] on it.
+
+How they are obtained (``Normalisation.method``, and ``exact``):
+
+* K <= 14: the exact lexicographic dynamic program;
+* larger K, ``exact`` (the default): the AoI end in closed form (star, or a matching over tight arcs;
+  :func:`uavbench.formulations.extremes.aoi_extreme`) and the energy end by DFJ branch-and-cut with
+  a no-good re-solve proving the tour unique up to orientation
+  (:func:`uavbench.formulations.extremes.energy_extreme`), on the given MILP adapter;
+* ``approx`` (``--normalisation approx``): the heuristic's minimum-energy route, no proof; every
+  output then carries ``exact: false`` and a method starting with ``approx``.
 """
 
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -59,35 +70,98 @@ def _lexicographic_milp(
     return built.decode(stage2.x)
 
 
-def compute_normalisation(
-    instance: Instance, formulation: Formulation | None, adapter: SolverAdapter | None, options: SolveOptions
-) -> Normalisation:
-    """Exact extremes: by dynamic programming for small K, else by two lexicographic MILP solves each
-    (with the requested formulation if it is a multi-return MILP, otherwise ``position``)."""
+NORMALISATION_METHODS = ("exact", "approx")
+
+
+def _time_limit_error(stage: str) -> UserError:
+    return UserError(
+        f"normalisation (the exact lexicographic extremes) hit the time limit while {stage}: raise --time-limit, "
+        "use --weights, or --normalisation approx"
+    )
+
+
+def _exact_at_scale(
+    instance: Instance, formulation: Formulation | None, adapter: SolverAdapter, options: SolveOptions
+) -> tuple[Trips, Trips, str, dict[str, object]]:
+    """Both extremes at any K: AoI end in closed form (or a lexicographic MILP when the time matrix
+    breaks ``T_ij + T_j0 >= T_i0``), energy end by DFJ branch-and-cut with a uniqueness proof."""
+    from uavbench.formulations.extremes import ExtremeTimeLimit, aoi_extreme, energy_extreme
+
+    details: dict[str, object] = {}
     start = time.perf_counter()
-    if instance.num_sensors <= DP_NORMALISATION_MAX_K:
-        a_trips = solve_dp(instance, AOI, ENERGY, "multi")
-        e_trips = solve_dp(instance, ENERGY, AOI, "multi")
-        method = "dp"
+    closed = aoi_extreme(instance)
+    if closed is not None:
+        a_trips, details["aoi_end"] = closed
+        aoi_method = "tight-arc matching" if not closed[1]["star"] else "star"
     else:
-        if adapter is None:
-            raise UserError(
-                f"K = {instance.num_sensors} is too large for exact normalisation by dynamic programming "
-                f"(K <= {DP_NORMALISATION_MAX_K}): give a MILP --solver"
-            )
         milp = formulation
         if not (isinstance(milp, MilpFormulation) and milp.info.mode == "multi" and not milp.info.energy_only):
             milp = get_formulation("position")
         assert isinstance(milp, MilpFormulation)
         a_trips = _lexicographic_milp(instance, milp, adapter, "aoi", options)
-        e_trips = _lexicographic_milp(instance, milp, adapter, "energy", options)
-        method = f"lexicographic {milp.info.name}/{adapter.name}"
+        aoi_method = f"lexicographic {milp.info.name}"
+    limit = options.time_limit_s
+    rest = options if limit is None else replace(options, time_limit_s=max(1e-3, limit - (time.perf_counter() - start)))
+    try:
+        e_trips, details["energy_end"] = energy_extreme(instance, adapter, rest)
+    except ExtremeTimeLimit as exc:
+        raise _time_limit_error(str(exc)) from None
+    method = f"exact: AoI end by {aoi_method}, energy end by tsp-bc branch-and-cut/{adapter.name}"
+    return a_trips, e_trips, method, details
+
+
+def _approximate(instance: Instance, options: SolveOptions) -> tuple[Trips, Trips, str]:
+    """Heuristic energy end (no proof), closed-form AoI end when available, else the star."""
+    from uavbench.formulations.extremes import aoi_extreme
+    from uavbench.formulations.heuristic import solve_heuristic
+
+    closed = aoi_extreme(instance)
+    a_trips = closed[0] if closed is not None else [[s] for s in instance.sensors]
+    budget = 10.0 if options.time_limit_s is None else min(10.0, 0.25 * options.time_limit_s)
+    e_trips, _, _ = solve_heuristic(instance, ENERGY, deadline=time.perf_counter() + budget, seed=0)
+    aoi_note = "closed form" if closed is not None else "star (not proven extreme: T breaks the triangle inequality)"
+    return a_trips, e_trips, f"approx: energy end by the heuristic (not proven), AoI end by {aoi_note}"
+
+
+def compute_normalisation(
+    instance: Instance,
+    formulation: Formulation | None,
+    adapter: SolverAdapter | None,
+    options: SolveOptions,
+    method: str = "exact",
+) -> Normalisation:
+    """The lexicographic extremes that fix P2 (module docstring).
+
+    ``exact``: by dynamic programming for K <= DP_NORMALISATION_MAX_K, else the AoI end in closed
+    form and the energy end by DFJ branch-and-cut on ``adapter`` (any MILP adapter). ``approx``: the
+    heuristic's minimum-energy route and the closed-form AoI end, flagged ``exact: False``."""
+    if method not in NORMALISATION_METHODS:
+        raise UserError(f"unknown normalisation {method!r}: choose one of {', '.join(NORMALISATION_METHODS)}")
+    start = time.perf_counter()
+    details: dict[str, object] = {}
+    exact = True
+    if method == "approx":
+        a_trips, e_trips, how = _approximate(instance, options)
+        exact = False
+    elif instance.num_sensors <= DP_NORMALISATION_MAX_K:
+        a_trips = solve_dp(instance, AOI, ENERGY, "multi")
+        e_trips = solve_dp(instance, ENERGY, AOI, "multi")
+        how = "dp"
+    else:
+        if adapter is None:
+            raise UserError(
+                f"K = {instance.num_sensors} is too large for exact normalisation by dynamic programming "
+                f"(K <= {DP_NORMALISATION_MAX_K}): give a MILP --solver, or --normalisation approx"
+            )
+        a_trips, e_trips, how, details = _exact_at_scale(instance, formulation, adapter, options)
     a_ev, e_ev = evaluate(instance, a_trips), evaluate(instance, e_trips)
     return Normalisation(
         e_min=e_ev.energy_j,
         e_max=a_ev.energy_j,
         a_min=a_ev.avg_aoi_s,
         a_max=e_ev.avg_aoi_s,
-        method=method,
+        method=how,
         time_s=time.perf_counter() - start,
+        exact=exact,
+        details=details,
     )

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -48,6 +48,10 @@ class Normalisation:
     a_max: float
     method: str = ""
     time_s: float = 0.0
+    #: False for ``--normalisation approx`` (extremes not proven)
+    exact: bool = True
+    #: how the extremes were proven (certificates of the stages), for the JSON output
+    details: dict[str, object] = field(default_factory=dict)
 
     def weights(self, lam: float, num_sensors: int) -> Weights:
         if not 0.0 <= lam <= 1.0 or math.isnan(lam):
@@ -60,7 +64,7 @@ class Normalisation:
             constant=-lam * self.a_min / a_range - (1.0 - lam) * self.e_min / e_range,
         )
 
-    def to_dict(self) -> dict[str, float | str]:
+    def to_dict(self) -> dict[str, object]:
         return {
             "e_min": self.e_min,
             "e_max": self.e_max,
@@ -68,6 +72,8 @@ class Normalisation:
             "a_max": self.a_max,
             "method": self.method,
             "time_s": self.time_s,
+            "exact": self.exact,
+            "details": self.details,
         }
 
 
@@ -297,11 +303,14 @@ def run_solve(
     normalisation: Normalisation | None = None,
     verbose: bool = False,
     subproblem_solver: str | None = None,
+    normalisation_method: str = "exact",
 ) -> RunResult:
     """The library entry point behind ``uavbench solve``: give raw weights (a, b) or lambda.
 
     ``subproblem_solver`` names the LP adapter of a decomposition's subproblems (Benders); None
-    lets the method choose (Benders: its closed form)."""
+    lets the method choose (Benders: its closed form). ``normalisation_method`` (``exact`` or
+    ``approx``) says how the P2 extremes are found for ``lam``; the solver given normalises even when
+    the formulation itself needs none (heuristic, dp)."""
     from uavbench.normalisation import compute_normalisation
 
     if (weights is None) == (lam is None):
@@ -325,7 +334,10 @@ def run_solve(
     )
     if lam is not None:
         if normalisation is None:
-            normalisation = compute_normalisation(instance, form, adapter, options)
+            norm_adapter = adapter
+            if norm_adapter is None and solver not in (None, NO_SOLVER):
+                norm_adapter = resolve_solver(solver)
+            normalisation = compute_normalisation(instance, form, norm_adapter, options, normalisation_method)
         w = normalisation.weights(lam, instance.num_sensors)
     else:
         assert weights is not None

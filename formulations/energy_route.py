@@ -1,17 +1,10 @@
-"""Minimum-energy routes from branch-and-cut tours, and the exact energy end of the front.
+"""Minimum-energy routes from branch-and-cut tours: the ``tsp-bc`` and ``energy-bc`` formulations.
 
 :func:`min_energy_route` solves the TSP of :func:`~uavbench.formulations.tour_cuts.tour_problem` by
 :func:`~uavbench.formulations.tsp_bc.solve_tour` and turns the tour into trips: in the multi-return
 mode a leg cheaper through the depot starts a new trip, and where both ways cost the same energy
 the split that minimises the AoI is taken (an exact dynamic program over those legs); of a
 symmetric tour's two orientations (same energy, different AoI) the one of least AoI is returned.
-
-:func:`energy_extreme` is the lexicographic extreme (E_min, A_max) of P2: minimum energy, then
-minimum AoI among all minimum-energy routes. The energy is proven by branch-and-cut; every other
-tour of the same energy is then searched for with a no-good row that excludes the tours found so
-far and a cutoff row at E_min (reduced-cost fixing by the root duals makes that search small); the
-AoI minimum over all of them (both orientations, best split) is A_max. Usually the second search is
-infeasible at once, which proves the optimal tour unique up to orientation.
 """
 
 from __future__ import annotations
@@ -22,14 +15,11 @@ from dataclasses import replace
 import numpy as np
 
 from uavbench.formulations.base import DecompositionFormulation, DirectResult, FormulationInfo
-from uavbench.formulations.model import Cut
 from uavbench.formulations.tour_cuts import TourProblem, tour_problem
-from uavbench.formulations.tsp_bc import TourBranchAndCut, nearest_neighbour, solve_tour, two_opt
+from uavbench.formulations.tsp_bc import nearest_neighbour, solve_tour, two_opt
 from uavbench.instances.evaluation import Trips, Weights, evaluate
 from uavbench.instances.instance import Instance
 
-#: at most this many distinct minimum-energy tours are enumerated for the AoI tie-break
-MAX_TIED_TOURS = 20
 #: share of the time limit for the heuristic incumbent, and its cap in seconds
 HEURISTIC_SHARE = 0.1
 HEURISTIC_MAX_S = 2.0
@@ -111,75 +101,6 @@ def min_energy_route(
     energy = evaluate(instance, trips).energy_j
     bound = None if res.bound is None else res.bound + problem.offset
     return res.status, trips, energy, bound, stats
-
-
-def _no_good(bc: TourBranchAndCut, order: list[int]) -> Cut:
-    x = bc.edge_vector(order)
-    idx = np.nonzero(x > 0.5)[0]
-    return Cut(tuple(int(i) for i in idx), (1.0,) * len(idx), upper=float(len(idx) - 1), kind="nogood")
-
-
-def energy_extreme(
-    instance: Instance, adapter: object, options: object, mode: str = "multi"
-) -> tuple[Trips, dict[str, object]]:
-    """The exact (E_min, A_max) route and its certificate (see the module docstring).
-
-    Raises :class:`TimeoutError` when the time limit ends either stage."""
-    start = time.perf_counter()
-    limit = getattr(options, "time_limit_s", None)
-    deadline = None if limit is None else start + limit
-    problem = tour_problem(instance, mode)
-    order = incumbent_order(instance, problem, _budget(options))
-    if problem.n <= 3:
-        res = solve_tour(problem, adapter, options, incumbent=order)
-        orders = [res.order] + ([[2, 1]] if problem.n == 3 and abs(problem.tour_cost([2, 1]) - res.cost) <= problem.tolerance else [])
-        routes = [route_of_tour(instance, problem, o) for o in orders]
-        return min(routes, key=lambda t: evaluate(instance, t).aoi_sum_s), {"tied_tours": len(orders), "unique": len(orders) == 1}
-    bc = TourBranchAndCut(problem, adapter, options, deadline)
-    res = solve_tour(problem, adapter, _rest(options, deadline), incumbent=order, run=None)
-    if res.status != "optimal":
-        raise TimeoutError("minimising energy")
-    # the first run's cuts and candidate set carry over (all rows stay valid)
-    bc = _reuse(problem, adapter, options, deadline, res, order)
-    best = res.cost
-    tied = [res.order]
-    cutoff_rhs = best + problem.tolerance * max(1.0, problem.n)
-    stats: dict[str, object] = {"energy_stage": res.stats}
-    while len(tied) < MAX_TIED_TOURS:
-        rows = [_no_good(bc, o) for o in tied]
-        idx = tuple(range(len(bc.all_tails)))
-        rows.append(Cut(idx, tuple(float(c) for c in bc.all_cost), upper=cutoff_rhs, kind="cutoff"))
-        nxt = solve_tour(problem, adapter, _rest(options, deadline), incumbent=None, extra_rows=rows, run=bc)
-        if nxt.status != "optimal":
-            raise TimeoutError("proving the minimum-energy tour unique")
-        if not nxt.order or nxt.cost > cutoff_rhs:
-            break
-        tied.append(nxt.order)
-    else:
-        raise TimeoutError(f"more than {MAX_TIED_TOURS} tours of minimum energy")
-    routes = [route_of_tour(instance, problem, o) for o in tied]
-    trips = min(routes, key=lambda t: evaluate(instance, t).aoi_sum_s)
-    stats.update(tied_tours=len(tied), unique=len(tied) == 1, time_s=time.perf_counter() - start)
-    return trips, stats
-
-
-def _rest(options: object, deadline: float | None) -> object:
-    if deadline is None:
-        return options
-    left = deadline - time.perf_counter()
-    if left <= 0:
-        raise TimeoutError("time limit")
-    return replace(options, time_limit_s=left)  # type: ignore[type-var]
-
-
-def _reuse(
-    problem: TourProblem, adapter: object, options: object, deadline: float | None, res: object, order: list[int]
-) -> TourBranchAndCut:
-    bc = TourBranchAndCut(problem, adapter, options, deadline)
-    bc.seed_candidates(bc.edge_vector(res.order))  # type: ignore[attr-defined]
-    for s in res.stats.get("cut_sets", []):  # type: ignore[attr-defined]
-        bc.add_sets([s], "fractional_cuts")
-    return bc
 
 
 # -- the formulations -----------------------------------------------------------------------------------

@@ -130,6 +130,7 @@ def or_opt(cost: np.ndarray, order: list[int], max_moves: int = 5000) -> list[in
 
 def improve_tour(cost: np.ndarray, order: list[int], rounds: int = 20) -> list[int]:
     """2-opt and Or-opt in turn until neither improves."""
+
     def length(o: list[int]) -> float:
         stops = [0, *o, 0]
         return float(cost[stops[:-1], stops[1:]].sum())
@@ -239,7 +240,9 @@ class TourBranchAndCut:
             cross = np.nonzero(crossing(handle[None, :], self.all_tails, self.all_heads, False)[0])[0]
             coefs = np.ones(len(cross))
             coefs[np.isin(cross, cols[teeth])] = -1.0
-            self.comb_rows.append(Cut(tuple(cross.tolist()), tuple(coefs.tolist()), lower=1.0 - len(teeth), kind="blossom"))
+            self.comb_rows.append(
+                Cut(tuple(cross.tolist()), tuple(coefs.tolist()), lower=1.0 - len(teeth), kind="blossom")
+            )
         self.stats["blossom_cuts"] = int(self.stats["blossom_cuts"]) + len(found)  # type: ignore[call-overload]
         return len(found)
 
@@ -457,7 +460,9 @@ class TourBranchAndCut:
                     for s in sets:
                         side = s if not s[0] else ~s
                         idx = np.nonzero(crossing(side[None, :], tails, heads, self.directed)[0])[0]
-                        rows.append(Cut(tuple(int(i) for i in idx), (1.0,) * len(idx), lower=1.0 if self.directed else 2.0))
+                        rows.append(
+                            Cut(tuple(int(i) for i in idx), (1.0,) * len(idx), lower=1.0 if self.directed else 2.0)
+                        )
                     self.stats["integral_cuts"] = int(self.stats["integral_cuts"]) + len(rows)  # type: ignore[call-overload]
                     return rows
 

@@ -17,6 +17,7 @@ Conventions (as in Mittelmann's benchmarks and MIPLIB's):
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Iterable
 from typing import Any
@@ -59,10 +60,21 @@ def problem_class(mode: Any, energy_only: Any) -> str:
     return {"multi": "multi-return", "single": "single tour"}.get(str(mode), str(mode))
 
 
+def approximate_normalisation(row: pd.Series | dict[str, Any]) -> bool:
+    """True when the cell's lambda was scaled by ``--normalisation approx`` extremes (not proven)."""
+    norm = row.get("normalisation")
+    if isinstance(norm, str) and norm:
+        try:
+            norm = json.loads(norm)
+        except ValueError:
+            return False
+    return isinstance(norm, dict) and norm.get("exact") is False
+
+
 def objective_label(row: pd.Series | dict[str, Any]) -> str:
     lam = row.get("lam")
     if lam is not None and not pd.isna(lam):
-        return f"λ={float(lam):g}"
+        return f"λ={float(lam):g}" + (" (approx. normalisation)" if approximate_normalisation(row) else "")
     a, b = row.get("weight_a"), row.get("weight_b")
     if a is not None and not pd.isna(a):
         return f"w=({float(a):g}, {float(b or 0.0):g})"

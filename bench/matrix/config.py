@@ -63,9 +63,16 @@ else:  # Python 3.10
 #: configurations shipped with the package (bench/NAME.toml)
 EMBEDDED = ("default", "smoke", "paper")
 
+def _normalisation_method(where: str, value: object) -> str:
+    if value not in ("exact", "approx"):
+        raise UserError(f"{where}: normalisation_method must be 'exact' or 'approx', not {value!r}")
+    return str(value)
+
+
 TOP_KEYS = {
     "name", "description", "time_limit_s", "grace_s", "memory_mb", "threads", "repeats", "lambdas",
     "weights", "formulations", "solvers", "normalisation_solver", "normalisation_time_limit_s",
+    "normalisation_method",
     "check_rtol", "instances", "skip", "refine", "extra_solvers", "jobs", "routes",
 }
 #: what an instance set may override for its own cells
@@ -187,6 +194,8 @@ class MatrixConfig:
     repeats: int = 1
     normalisation_solver: str = "highs"
     normalisation_time_limit_s: float = 300.0
+    #: "exact" (dp, or branch-and-cut at larger K) or "approx" (heuristic energy end, flagged)
+    normalisation_method: str = "exact"
     check_rtol: float = 1e-6
     description: str = ""
     skip: tuple[SkipRule, ...] = ()
@@ -489,6 +498,7 @@ def parse_config(text: str, source: str, base: Path) -> MatrixConfig:
         normalisation_time_limit_s=_number(
             where, "normalisation_time_limit_s", raw.get("normalisation_time_limit_s", 300.0), positive=True
         ),
+        normalisation_method=_normalisation_method(where, raw.get("normalisation_method", "exact")),
         check_rtol=_number(where, "check_rtol", raw.get("check_rtol", 1e-6), positive=True),
         description=str(raw.get("description", "")),
         skip=tuple(_skip(i, s) for i, s in enumerate(_as_list(raw.get("skip", [])))),

@@ -628,6 +628,7 @@ def _execute(config: MatrixConfig, store: Store, executor: Executor, ctx: _Conte
         task = {
             "kind": "prepare", "instance": inst.data, "instance_hash": ihash, "instance_name": inst.name,
             "need_normalisation": need_norm, "normalisation_solver": config.normalisation_solver,
+            "normalisation_method": config.normalisation_method,
             "time_limit_s": config.normalisation_time_limit_s, "threads": config.threads,
             "routes": dict(routes), "solvers": sorted(solvers), "extra_solvers": config.extra_solvers,
         }

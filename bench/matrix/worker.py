@@ -204,7 +204,7 @@ def prepare(task: dict[str, Any]) -> dict[str, Any]:
             name = task.get("normalisation_solver")
             adapter = get_solver(name) if (name and instance.num_sensors > 12) else None
             options = SolveOptions(time_limit_s=task.get("time_limit_s"), threads=task.get("threads", 1))
-            norm = compute_normalisation(instance, None, adapter, options)
+            norm = compute_normalisation(instance, None, adapter, options, task.get("normalisation_method", "exact"))
             out["normalisation"] = norm.to_dict()
         except Exception as exc:  # recorded with every lambda cell of this instance
             out["normalisation_error"] = f"{type(exc).__name__}: {exc}".splitlines()[0]
