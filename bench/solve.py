@@ -174,7 +174,8 @@ def solve_with_weights(
     result.threads = options.threads
     result.time_limit_s = options.time_limit_s
     optimised = optimised_weights(formulation.info, weights)
-    optimises_request = not formulation.info.energy_only
+    # an energy-only route answers the request itself when the request is energy alone
+    optimises_request = not formulation.info.energy_only or (weights.energy == 1.0 and weights.aoi_sum == 0.0)
     if adapter is not None:
         result.solver_version = adapter.version()
     try:

@@ -36,6 +36,7 @@ FORMULATION_PATHS: dict[str, str] = {
     "auto": "uavbench.formulations.auto:AutoFormulation",
     "tsp-bc": "uavbench.formulations.energy_route:TspBcFormulation",
     "energy-bc": "uavbench.formulations.energy_route:EnergyBcFormulation",
+    "position-bc": "uavbench.formulations.position_bc:PositionBcFormulation",
 }
 
 

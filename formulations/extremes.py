@@ -94,7 +94,7 @@ def energy_extreme(
                 raise ExtremeTimeLimit(stage)
             tied.append(nxt.order)
     else:
-        others = [[2, 1]] if problem.n == 3 else []
+        others = [[2, 1]] if problem.n == 3 and not problem.symmetric else []  # the reverse is the same tour
         tied += [o for o in others if o != res.order and problem.tour_cost(o) <= cutoff]
     routes = [route_of_tour(instance, problem, o) for o in tied]
     trips = min(routes, key=lambda t: evaluate(instance, t).aoi_sum_s)

@@ -1,0 +1,53 @@
+"""position-bc agrees with dp and enumeration at many weights, both ends of the range included."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tests.enumeration import enumerate_optimum
+from uavbench.formulations.position_bc import _aggregate
+from uavbench.instances.evaluation import Weights
+from uavbench.instances.generate import generate
+from uavbench.instances.instance import make_instance
+from uavbench.solve import run_solve
+
+WEIGHTS = [(1.0, 0.0), (0.0, 1.0), (1.0, 0.01), (1.0, 0.3), (1.0, 3.0), (1.0, 30.0), (1e-6, 1.0)]
+
+
+@pytest.mark.parametrize("weights", WEIGHTS)
+@pytest.mark.parametrize(("k", "seed", "layout"), [(6, 1, "uniform"), (10, 2, "clustered")])
+def test_agrees_with_dp(k, seed, layout, weights):
+    inst = generate(k, seed=seed, layout=layout)
+    res = run_solve(inst, "position-bc", "highs", weights=weights, time_limit_s=60)
+    dp = run_solve(inst, "dp", None, weights=weights)
+    assert res.status == "optimal", res.message
+    assert res.checker["agrees"]
+    assert res.objective == pytest.approx(dp.objective, rel=1e-7, abs=1e-9)
+    assert res.bound <= dp.objective + 1e-7 * max(1.0, abs(dp.objective))
+
+
+@pytest.mark.parametrize("weights", [(1.0, 0.0), (1.0, 0.05), (0.0, 1.0), (1.0, 5.0)])
+def test_agrees_with_enumeration_off_the_triangle_inequality(weights):
+    rng = np.random.default_rng(7)
+    e = rng.uniform(1.0, 100.0, (6, 6))
+    t = rng.uniform(1.0, 10.0, (6, 6))
+    inst = make_instance(t, e, warn_triangle=False)
+    res = run_solve(inst, "position-bc", "highs", weights=weights, time_limit_s=60)
+    assert res.status == "optimal" and res.checker["agrees"]
+    assert res.objective == pytest.approx(enumerate_optimum(inst, Weights(*weights)), rel=1e-7, abs=1e-9)
+
+
+def test_root_cuts_are_used_near_the_energy_end():
+    inst = generate(13, seed=3)
+    res = run_solve(inst, "position-bc", "highs", weights=(1.0, 0.05), time_limit_s=120)
+    dp = run_solve(inst, "dp", None, weights=(1.0, 0.05))
+    assert res.status == "optimal"
+    assert res.objective == pytest.approx(dp.objective, rel=1e-7)
+    assert res.extra.get("qroute_bound") is not None
+
+
+def test_aggregation_sums_positions():
+    tails, heads, x = np.array([0, 0, 1]), np.array([1, 1, 0]), np.array([0.25, 0.5, 1.0])
+    t, h, v = _aggregate(2, tails, heads, x)
+    assert dict(zip(zip(t.tolist(), h.tolist(), strict=True), v.tolist(), strict=True)) == {(0, 1): 0.75, (1, 0): 1.0}
