@@ -1,4 +1,4 @@
-"""``--formulation auto``: the fastest exact route for the instance's size, chosen by K alone.
+"""``--formulation auto``: the fastest exact route for the instance's size and weights.
 
 The rule, from measurements on one thread at lambda = 0.5 on uniform instances (medians of 5
 seeds, build + solve; ``bench/benchmarks/scale_figures.py`` for the larger K):
@@ -10,6 +10,12 @@ seeds, build + solve; ``bench/benchmarks/scale_figures.py`` for the larger K):
   1-3 s at K = 30, tens of seconds at K = 50), where plain ``position`` takes 20-35 s at K = 30 and
   does not finish K = 50 in a minute.
 
+Above the dp range the weights decide too (issue 14; uniform K = 25, 1 thread, under load):
+weights with no AoI part are the minimum-energy route (``energy-bc``, DFJ branch-and-cut); where
+the *equivalent lambda* (:func:`equivalent_lambda`) is at most ``BC_MAX_LAMBDA``, ``position-bc``
+(position-rcf plus root subtour cuts and LP fixing) proves lambda = 0.1 and 0.2 in about 20 s where
+``position-rcf`` hits 60 s; above it ``position-rcf`` is used.
+
 The result says which route answered (``extra['auto_route']``). The adapter must solve MILPs even
 when ``dp`` ends up answering, so that one (auto, solver) cell means the same thing at every K.
 """
@@ -17,15 +23,48 @@ when ``dp`` ends up answering, so that one (auto, solver) cell means the same th
 from __future__ import annotations
 
 from uavbench.formulations.base import DecompositionFormulation, DirectResult, FormulationInfo
-from uavbench.instances.evaluation import Weights
+from uavbench.instances.evaluation import Weights, evaluate
 from uavbench.instances.instance import Instance
 
 DP_MAX_K = 12
+#: above DP_MAX_K, weights whose energy-end share (lambda_eq below) is at most this go to position-bc
+BC_MAX_LAMBDA = 1.0
 
 
-def auto_route(num_sensors: int) -> str:
-    """The exact route ``auto`` delegates to for K sensors."""
-    return "dp" if num_sensors <= DP_MAX_K else "position-rcf"
+def equivalent_lambda(instance: Instance, weights: Weights) -> float:
+    """The P2 lambda that the raw weights (a, b) correspond to, with the front's ranges estimated
+    cheaply: b dA / (b dA + a dE), dE = E(star) - E(a short tour), dA = AoI sum(tour) - AoI sum(star)
+    (the tour: nearest neighbour and 2-opt over the multi-return tour costs, better orientation)."""
+    from uavbench.formulations.energy_route import route_of_tour
+    from uavbench.formulations.tour_cuts import tour_problem
+    from uavbench.formulations.tsp_bc import improve_tour, nearest_neighbour
+
+    if weights.aoi_sum <= 0.0:
+        return 0.0
+    if weights.energy <= 0.0:
+        return 1.0
+    problem = tour_problem(instance, "multi")
+    order = nearest_neighbour(problem.cost)
+    if problem.symmetric:
+        order = improve_tour(problem.cost, order, rounds=2)
+    tour = evaluate(instance, route_of_tour(instance, problem, order))
+    star = evaluate(instance, [[s] for s in instance.sensors])
+    d_e = max(star.energy_j - tour.energy_j, 1e-12)
+    d_a = max(tour.aoi_sum_s - star.aoi_sum_s, 1e-12)
+    return weights.aoi_sum * d_a / (weights.aoi_sum * d_a + weights.energy * d_e)
+
+
+def auto_route(num_sensors: int, weights: Weights | None = None, instance: Instance | None = None) -> str:
+    """The exact route ``auto`` delegates to for K sensors (and, above the dp range, the weights)."""
+    if num_sensors <= DP_MAX_K:
+        return "dp"
+    if weights is None or instance is None:
+        return "position-rcf"
+    if weights.aoi_sum == 0.0 and weights.energy > 0.0:
+        return "energy-bc"
+    if BC_MAX_LAMBDA >= 1.0:
+        return "position-bc"
+    return "position-bc" if equivalent_lambda(instance, weights) <= BC_MAX_LAMBDA else "position-rcf"
 
 
 class AutoFormulation(DecompositionFormulation):
@@ -36,7 +75,8 @@ class AutoFormulation(DecompositionFormulation):
         "decomposition",
         "multi",
         False,
-        f"fastest exact route by size: dp for K <= {DP_MAX_K}, position-rcf above",
+        f"fastest exact route by size and weights: dp for K <= {DP_MAX_K}; above, energy-bc at b = 0, "
+        "position-bc near the energy end, position-rcf elsewhere",
     )
 
     def can_use(self, adapter: object) -> str | None:
@@ -52,9 +92,13 @@ class AutoFormulation(DecompositionFormulation):
         from uavbench.formulations.solvers import SolveOptions
 
         assert isinstance(options, SolveOptions)
-        route = auto_route(instance.num_sensors)
+        route = auto_route(instance.num_sensors, weights, instance)
         if route == "dp":
             result = DPFormulation().solve(instance, weights, options.time_limit_s)
+        elif route in ("energy-bc", "position-bc"):
+            from uavbench.formulations.position_bc import solve_position_bc
+
+            result = solve_position_bc(instance, weights, adapter, options)
         else:
             result = solve_exact(instance, weights, adapter, options)
         result.extra["auto_route"] = route

@@ -128,8 +128,9 @@ def solve_position_bc(instance: Instance, weights: Weights, adapter: object, opt
     trips, ub, stats = solve_heuristic(instance, weights, deadline=start + heuristic_s, iterations=iterations)
     extra["heuristic_cost"] = ub
     extra["heuristic_time_s"] = time.perf_counter() - start
+    pool = sorted(stats.pool)
     lb = lower_bound(
-        instance, weights, time_limit_s=None if limit is None else BOUND_SHARE * limit, incumbent=sorted(stats.pool)
+        instance, weights, time_limit_s=None if limit is None else BOUND_SHARE * limit, incumbent=pool
     )
     extra["qroute_bound"] = lb.value
     extra["qroute_time_s"] = lb.time_s

@@ -22,6 +22,19 @@ def cost(inst, weights, trips) -> float:
 def test_rule():
     assert auto_route(1) == "dp" and auto_route(DP_MAX_K) == "dp"
     assert auto_route(DP_MAX_K + 1) == "position-rcf" and auto_route(200) == "position-rcf"
+    inst = generate(20, seed=1)
+    assert auto_route(20, Weights(1.0, 0.0), inst) == "energy-bc"
+    assert auto_route(20, Weights(1.0, 1e-4), inst) == "position-bc"
+    assert auto_route(20, Weights(1e-6, 1.0), inst) in ("position-bc", "position-rcf")
+
+
+@pytest.mark.parametrize("weights", [(1.0, 0.0), (1.0, 0.02)])
+def test_auto_at_the_energy_end_agrees_with_dp(weights):
+    inst = generate(13, seed=8)
+    auto = run_solve(inst, "auto", "highs", weights=weights, time_limit_s=120)
+    dp = run_solve(inst, "dp", None, weights=weights)
+    assert auto.status == "optimal" and auto.extra["auto_route"] in ("energy-bc", "position-bc")
+    assert auto.objective == pytest.approx(dp.objective, rel=1e-7)
 
 
 @pytest.mark.parametrize(
@@ -42,7 +55,10 @@ def test_auto_agrees_with_dp(k, seed, objective):
     dp = run_solve(inst, "dp", None, **objective)
     assert auto.status == "optimal", auto.message
     assert auto.checker["agrees"]
-    assert auto.extra["auto_route"] == auto_route(k)
+    if k <= DP_MAX_K:
+        assert auto.extra["auto_route"] == "dp"
+    else:
+        assert auto.extra["auto_route"] == auto_route(k, Weights(*objective["weights"]), inst)
     assert auto.objective == pytest.approx(dp.objective, rel=1e-6, abs=1e-9)
     assert auto.bound <= dp.objective + 1e-6 * max(1.0, abs(dp.objective))
 

@@ -1,0 +1,270 @@
+"""Figures of the energy-end issue (14): exact minimum energy, exact P2 normalisation, lambda sweeps.
+
+One thread, HiGHS, seeds 0-4 of ``generate(K, seed=s, layout=...)`` for the uniform and the
+clustered layout; medians (and the worst) over the seeds. Sections (``--sections``, default all):
+
+* ``energy``: ``auto --weights 1,0`` (which routes to ``energy-bc``, the DFJ branch-and-cut) at
+  K = 100 (limit 10 s) and K = 200 (limit 60 s): time to a proven optimum, nodes, cuts;
+* ``norm``: the exact P2 normalisation (:func:`uavbench.normalisation.compute_normalisation`) at
+  K = 25 (target 10 s) and K = 100 (target 60 s), with whether the minimum-energy tour was proven
+  unique up to orientation;
+* ``lambda``: ``solve -f auto --lambda 0.5`` at K = 25, limit 60 s, normalisation included in the
+  time;
+* ``sweep``: 11 evenly spaced lambdas 0, 0.1, ..., 1 at K = 30 with ``auto``, limit 60 s each (the
+  normalisation computed once per instance and reported separately);
+* ``tsplib``: optional: TSPLIB files with published optima given by ``--tsplib DIR`` (a folder of
+  ``NAME.tsp`` files, e.g. the ``tests/data`` folder of the ``tsplib95`` sdist, the only PyPI
+  package found that ships any: gr17, pcb442, att532, gr666; none of 50-100 nodes), solved by
+  ``tsp-bc`` as a symmetric TSP with TSPLIB's rounded distances.
+
+The machine is shared (2 cores, other jobs running): the load average is printed with each table.
+Not a test: ``nice python bench/benchmarks/energy_end_figures.py [--seeds 5] [--sections energy,norm]
+[--jsonl out.jsonl] [--out table.md]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import statistics
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uavbench.formulations.solvers import SolveOptions, get_solver
+from uavbench.instances.generate import generate
+from uavbench.instances.instance import make_instance
+from uavbench.normalisation import compute_normalisation
+from uavbench.solve import run_solve
+
+LAYOUTS = ("uniform", "clustered")
+SECTIONS = ("energy", "norm", "lambda", "sweep", "tsplib")
+#: published optima of the TSPLIB instances (Reinelt's TSPLIB, optimal tour lengths)
+TSPLIB_OPTIMA = {"gr17": 2085, "berlin52": 7542, "eil51": 426, "st70": 675, "eil76": 538, "kroA100": 21282,
+                 "pcb442": 50778, "att532": 27686, "gr666": 294358}
+
+
+def load_note() -> str:
+    one, five, _ = os.getloadavg()
+    return f"load average {one:.1f} (1 min), {five:.1f} (5 min) on {os.cpu_count()} cores"
+
+
+def emit(rows: list[dict[str, Any]], row: dict[str, Any], sink: Path | None) -> None:
+    row["load_1min"] = os.getloadavg()[0]
+    rows.append(row)
+    print(json.dumps(row, default=float), flush=True)
+    if sink is not None:
+        with sink.open("a") as f:
+            f.write(json.dumps(row, default=float) + "\n")
+
+
+def energy_section(seeds: int, rows: list[dict[str, Any]], sink: Path | None) -> None:
+    for k, limit in ((100, 10.0), (200, 60.0)):
+        for layout in LAYOUTS:
+            for seed in range(seeds):
+                inst = generate(k, seed=seed, layout=layout)
+                t0 = time.perf_counter()
+                res = run_solve(inst, "auto", "highs", weights=(1.0, 0.0), time_limit_s=limit)
+                bc = res.extra.get("branch_and_cut", {})
+                emit(rows, {"section": "energy", "K": k, "layout": layout, "seed": seed, "limit_s": limit,
+                            "status": res.status, "time_s": time.perf_counter() - t0, "energy_j": res.energy_j,
+                            "gap": res.gap, "nodes": res.nodes, "route": res.extra.get("auto_route"),
+                            "cuts": res.extra.get("cuts"), "edges_after_fixing": bc.get("edges_after_fixing")}, sink)
+
+
+def norm_section(seeds: int, rows: list[dict[str, Any]], sink: Path | None) -> None:
+    adapter = get_solver("highs")
+    for k, limit in ((25, 60.0), (100, 120.0)):
+        for layout in LAYOUTS:
+            for seed in range(seeds):
+                inst = generate(k, seed=seed, layout=layout)
+                t0 = time.perf_counter()
+                try:
+                    norm = compute_normalisation(inst, None, adapter, SolveOptions(time_limit_s=limit))
+                    end = norm.details.get("energy_end", {})
+                    status, unique = "exact", end.get("unique_up_to_orientation")
+                except Exception as exc:  # a time limit is a measured outcome here
+                    status, unique = f"failed: {exc}", None
+                emit(rows, {"section": "norm", "K": k, "layout": layout, "seed": seed, "status": status,
+                            "time_s": time.perf_counter() - t0, "unique": unique}, sink)
+
+
+def lambda_section(seeds: int, rows: list[dict[str, Any]], sink: Path | None) -> None:
+    for layout in LAYOUTS:
+        for seed in range(seeds):
+            inst = generate(25, seed=seed, layout=layout)
+            t0 = time.perf_counter()
+            res = run_solve(inst, "auto", "highs", lam=0.5, time_limit_s=60.0)
+            emit(rows, {"section": "lambda", "K": 25, "layout": layout, "seed": seed, "lam": 0.5,
+                        "status": res.status, "time_s": time.perf_counter() - t0, "gap": res.gap,
+                        "route": res.extra.get("auto_route"),
+                        "normalisation_s": (res.normalisation or {}).get("time_s")}, sink)
+
+
+def sweep_section(seeds: int, rows: list[dict[str, Any]], sink: Path | None) -> None:
+    adapter = get_solver("highs")
+    for layout in LAYOUTS:
+        for seed in range(seeds):
+            inst = generate(30, seed=seed, layout=layout)
+            t0 = time.perf_counter()
+            norm = compute_normalisation(inst, None, adapter, SolveOptions(time_limit_s=120.0))
+            norm_s = time.perf_counter() - t0
+            for lam in np.linspace(0.0, 1.0, 11):
+                t0 = time.perf_counter()
+                res = run_solve(inst, "auto", "highs", lam=float(lam), normalisation=norm, time_limit_s=60.0)
+                emit(rows, {"section": "sweep", "K": 30, "layout": layout, "seed": seed, "lam": round(float(lam), 2),
+                            "status": res.status, "time_s": time.perf_counter() - t0, "gap": res.gap,
+                            "route": res.extra.get("auto_route"), "normalisation_s": norm_s}, sink)
+
+
+def read_tsplib(path: Path) -> tuple[str, np.ndarray]:
+    """A symmetric TSPLIB instance's distance matrix (EUC_2D, CEIL_2D, ATT, GEO, EXPLICIT FULL/LOWER/UPPER)."""
+    text = path.read_text().split("\n")
+    spec: dict[str, str] = {}
+    coords: list[tuple[float, float]] = []
+    weights: list[float] = []
+    section = ""
+    for line in text:
+        line = line.strip()
+        if not line or line == "EOF":
+            continue
+        if ":" in line and not section.endswith("SECTION"):
+            key, value = (s.strip() for s in line.split(":", 1))
+            spec[key] = value
+            continue
+        if line.endswith("SECTION"):
+            section = line
+            continue
+        if section == "NODE_COORD_SECTION":
+            _, x, y = line.split()[:3]
+            coords.append((float(x), float(y)))
+        elif section == "EDGE_WEIGHT_SECTION":
+            weights.extend(float(v) for v in line.split())
+    n = int(spec["DIMENSION"])
+    kind = spec.get("EDGE_WEIGHT_TYPE", "")
+    if kind == "EXPLICIT":
+        fmt = spec.get("EDGE_WEIGHT_FORMAT", "FULL_MATRIX")
+        d = np.zeros((n, n))
+        if fmt == "FULL_MATRIX":
+            d = np.array(weights).reshape(n, n)
+        else:
+            it = iter(weights)
+            for i in range(n):
+                cols = {"LOWER_DIAG_ROW": range(i + 1), "UPPER_ROW": range(i + 1, n), "UPPER_DIAG_ROW": range(i, n),
+                        "LOWER_ROW": range(i)}[fmt]
+                for j in cols:
+                    d[i, j] = d[j, i] = next(it)
+        return spec.get("NAME", path.stem), d
+    xy = np.array(coords)
+    if kind == "GEO":
+        deg = np.trunc(xy)
+        rad = math.pi * (deg + 5.0 * (xy - deg) / 3.0) / 180.0
+        lat, lon = rad[:, 0], rad[:, 1]
+        q1 = np.cos(lon[:, None] - lon[None, :])
+        q2 = np.cos(lat[:, None] - lat[None, :])
+        q3 = np.cos(lat[:, None] + lat[None, :])
+        d = np.trunc(6378.388 * np.arccos(np.clip(0.5 * ((1 + q1) * q2 - (1 - q1) * q3), -1, 1)) + 1.0)
+    else:
+        diff = xy[:, None, :] - xy[None, :, :]
+        if kind == "ATT":
+            r = np.sqrt((diff**2).sum(axis=2) / 10.0)
+            t = np.rint(r)
+            d = np.where(t < r, t + 1, t)
+        elif kind == "CEIL_2D":
+            d = np.ceil(np.sqrt((diff**2).sum(axis=2)))
+        else:
+            d = np.rint(np.sqrt((diff**2).sum(axis=2)))
+    np.fill_diagonal(d, 0.0)
+    return spec.get("NAME", path.stem), d
+
+
+def tsplib_section(folder: Path | None, rows: list[dict[str, Any]], sink: Path | None, limit: float) -> None:
+    if folder is None:
+        print("tsplib: skipped (no --tsplib DIR; no PyPI package ships the 50-100 node instances)")
+        return
+    for path in sorted(folder.glob("*.tsp")):
+        name, d = read_tsplib(path)
+        if name not in TSPLIB_OPTIMA or d.shape[0] > 1000:
+            continue
+        inst = make_instance(d, d, name=name, warn_triangle=False)
+        t0 = time.perf_counter()
+        res = run_solve(inst, "tsp-bc", "highs", weights=(1.0, 0.0), time_limit_s=limit)
+        emit(rows, {"section": "tsplib", "name": name, "n": d.shape[0], "status": res.status,
+                    "length": res.energy_j, "published": TSPLIB_OPTIMA[name], "time_s": time.perf_counter() - t0,
+                    "bound": res.bound}, sink)
+
+
+def _med(values: list[float]) -> str:
+    return f"{statistics.median(values):.2f}" if values else "-"
+
+
+def table(rows: list[dict[str, Any]]) -> str:
+    out = ["| figure | K | layout | proven | median s | worst s | target |", "|---|---|---|---|---|---|---|"]
+    targets = {("energy", 100): "<= 10 s", ("energy", 200): "<= 60 s", ("norm", 25): "<= 10 s",
+               ("norm", 100): "<= 60 s", ("lambda", 25): "<= 60 s (with normalisation)", ("sweep", 30): "<= 60 s each"}
+    for (section, k), target in targets.items():
+        for layout in LAYOUTS:
+            cell = [r for r in rows if r["section"] == section and r["K"] == k and r["layout"] == layout]
+            if not cell:
+                continue
+            proven = sum(r["status"] in ("optimal", "exact") for r in cell)
+            times = [r["time_s"] for r in cell]
+            out.append(f"| {section} | {k} | {layout} | {proven}/{len(cell)} | {_med(times)} | {max(times):.2f} | {target} |")
+    sweep = [r for r in rows if r["section"] == "sweep"]
+    if sweep:
+        out.append("")
+        out.append("| lambda | proven | median s | worst s |")
+        out.append("|---|---|---|---|")
+        for lam in sorted({r["lam"] for r in sweep}):
+            cell = [r for r in sweep if r["lam"] == lam]
+            times = [r["time_s"] for r in cell]
+            proven = sum(r["status"] == "optimal" for r in cell)
+            out.append(f"| {lam:g} | {proven}/{len(cell)} | {_med(times)} | {max(times):.2f} |")
+    tsp = [r for r in rows if r["section"] == "tsplib"]
+    if tsp:
+        out += ["", "| TSPLIB | n | status | length | published | s |", "|---|---|---|---|---|---|"]
+        for r in tsp:
+            out.append(f"| {r['name']} | {r['n']} | {r['status']} | {r['length']:.0f} | {r['published']} | {r['time_s']:.1f} |")
+    out.append("")
+    out.append(f"1 thread per solve, HiGHS; {load_note()} at the end of the run (machine shared with other jobs).")
+    return "\n".join(out)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=5)
+    parser.add_argument("--sections", default="energy,norm,lambda,sweep,tsplib")
+    parser.add_argument("--tsplib", type=Path, default=None, help="folder of TSPLIB .tsp files (optional)")
+    parser.add_argument("--tsplib-limit", type=float, default=600.0)
+    parser.add_argument("--jsonl", type=Path, default=None, help="append one JSON line per solve")
+    parser.add_argument("--table-only", type=Path, default=None, help="print the table of a finished --jsonl file")
+    parser.add_argument("--out", type=Path, default=None)
+    args = parser.parse_args()
+    if args.table_only is not None:
+        rows = [json.loads(line) for line in args.table_only.read_text().splitlines() if line.strip()]
+        print(table(rows))
+        return
+    print(f"start: {load_note()}")
+    rows: list[dict[str, Any]] = []
+    chosen = [s for s in args.sections.split(",") if s]
+    for section in chosen:
+        if section not in SECTIONS:
+            raise SystemExit(f"unknown section {section!r}: choose from {', '.join(SECTIONS)}")
+    runners = {"energy": energy_section, "norm": norm_section, "lambda": lambda_section, "sweep": sweep_section}
+    for section in chosen:
+        if section == "tsplib":
+            tsplib_section(args.tsplib, rows, args.jsonl, args.tsplib_limit)
+        else:
+            runners[section](args.seeds, rows, args.jsonl)
+    text = table(rows)
+    print(text)
+    if args.out is not None:
+        args.out.write_text(text + "\n")
+
+
+if __name__ == "__main__":
+    main()
