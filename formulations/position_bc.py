@@ -129,9 +129,7 @@ def solve_position_bc(instance: Instance, weights: Weights, adapter: object, opt
     extra["heuristic_cost"] = ub
     extra["heuristic_time_s"] = time.perf_counter() - start
     pool = sorted(stats.pool)
-    lb = lower_bound(
-        instance, weights, time_limit_s=None if limit is None else BOUND_SHARE * limit, incumbent=pool
-    )
+    lb = lower_bound(instance, weights, time_limit_s=None if limit is None else BOUND_SHARE * limit, incumbent=pool)
     extra["qroute_bound"] = lb.value
     extra["qroute_time_s"] = lb.time_s
     tol = max(options.mip_abs_gap, options.mip_rel_gap * abs(ub))

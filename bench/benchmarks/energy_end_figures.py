@@ -44,8 +44,17 @@ from uavbench.solve import run_solve
 LAYOUTS = ("uniform", "clustered")
 SECTIONS = ("energy", "norm", "lambda", "sweep", "tsplib")
 #: published optima of the TSPLIB instances (Reinelt's TSPLIB, optimal tour lengths)
-TSPLIB_OPTIMA = {"gr17": 2085, "berlin52": 7542, "eil51": 426, "st70": 675, "eil76": 538, "kroA100": 21282,
-                 "pcb442": 50778, "att532": 27686, "gr666": 294358}
+TSPLIB_OPTIMA = {
+    "gr17": 2085,
+    "berlin52": 7542,
+    "eil51": 426,
+    "st70": 675,
+    "eil76": 538,
+    "kroA100": 21282,
+    "pcb442": 50778,
+    "att532": 27686,
+    "gr666": 294358,
+}
 
 
 def load_note() -> str:
@@ -70,10 +79,25 @@ def energy_section(seeds: int, rows: list[dict[str, Any]], sink: Path | None) ->
                 t0 = time.perf_counter()
                 res = run_solve(inst, "auto", "highs", weights=(1.0, 0.0), time_limit_s=limit)
                 bc = res.extra.get("branch_and_cut", {})
-                emit(rows, {"section": "energy", "K": k, "layout": layout, "seed": seed, "limit_s": limit,
-                            "status": res.status, "time_s": time.perf_counter() - t0, "energy_j": res.energy_j,
-                            "gap": res.gap, "nodes": res.nodes, "route": res.extra.get("auto_route"),
-                            "cuts": res.extra.get("cuts"), "edges_after_fixing": bc.get("edges_after_fixing")}, sink)
+                emit(
+                    rows,
+                    {
+                        "section": "energy",
+                        "K": k,
+                        "layout": layout,
+                        "seed": seed,
+                        "limit_s": limit,
+                        "status": res.status,
+                        "time_s": time.perf_counter() - t0,
+                        "energy_j": res.energy_j,
+                        "gap": res.gap,
+                        "nodes": res.nodes,
+                        "route": res.extra.get("auto_route"),
+                        "cuts": res.extra.get("cuts"),
+                        "edges_after_fixing": bc.get("edges_after_fixing"),
+                    },
+                    sink,
+                )
 
 
 def norm_section(seeds: int, rows: list[dict[str, Any]], sink: Path | None) -> None:
@@ -89,8 +113,19 @@ def norm_section(seeds: int, rows: list[dict[str, Any]], sink: Path | None) -> N
                     status, unique = "exact", end.get("unique_up_to_orientation")
                 except Exception as exc:  # a time limit is a measured outcome here
                     status, unique = f"failed: {exc}", None
-                emit(rows, {"section": "norm", "K": k, "layout": layout, "seed": seed, "status": status,
-                            "time_s": time.perf_counter() - t0, "unique": unique}, sink)
+                emit(
+                    rows,
+                    {
+                        "section": "norm",
+                        "K": k,
+                        "layout": layout,
+                        "seed": seed,
+                        "status": status,
+                        "time_s": time.perf_counter() - t0,
+                        "unique": unique,
+                    },
+                    sink,
+                )
 
 
 def lambda_section(seeds: int, rows: list[dict[str, Any]], sink: Path | None) -> None:
@@ -99,10 +134,22 @@ def lambda_section(seeds: int, rows: list[dict[str, Any]], sink: Path | None) ->
             inst = generate(25, seed=seed, layout=layout)
             t0 = time.perf_counter()
             res = run_solve(inst, "auto", "highs", lam=0.5, time_limit_s=60.0)
-            emit(rows, {"section": "lambda", "K": 25, "layout": layout, "seed": seed, "lam": 0.5,
-                        "status": res.status, "time_s": time.perf_counter() - t0, "gap": res.gap,
-                        "route": res.extra.get("auto_route"),
-                        "normalisation_s": (res.normalisation or {}).get("time_s")}, sink)
+            emit(
+                rows,
+                {
+                    "section": "lambda",
+                    "K": 25,
+                    "layout": layout,
+                    "seed": seed,
+                    "lam": 0.5,
+                    "status": res.status,
+                    "time_s": time.perf_counter() - t0,
+                    "gap": res.gap,
+                    "route": res.extra.get("auto_route"),
+                    "normalisation_s": (res.normalisation or {}).get("time_s"),
+                },
+                sink,
+            )
 
 
 def sweep_section(seeds: int, rows: list[dict[str, Any]], sink: Path | None) -> None:
@@ -116,9 +163,22 @@ def sweep_section(seeds: int, rows: list[dict[str, Any]], sink: Path | None) -> 
             for lam in np.linspace(0.0, 1.0, 11):
                 t0 = time.perf_counter()
                 res = run_solve(inst, "auto", "highs", lam=float(lam), normalisation=norm, time_limit_s=60.0)
-                emit(rows, {"section": "sweep", "K": 30, "layout": layout, "seed": seed, "lam": round(float(lam), 2),
-                            "status": res.status, "time_s": time.perf_counter() - t0, "gap": res.gap,
-                            "route": res.extra.get("auto_route"), "normalisation_s": norm_s}, sink)
+                emit(
+                    rows,
+                    {
+                        "section": "sweep",
+                        "K": 30,
+                        "layout": layout,
+                        "seed": seed,
+                        "lam": round(float(lam), 2),
+                        "status": res.status,
+                        "time_s": time.perf_counter() - t0,
+                        "gap": res.gap,
+                        "route": res.extra.get("auto_route"),
+                        "normalisation_s": norm_s,
+                    },
+                    sink,
+                )
 
 
 def read_tsplib(path: Path) -> tuple[str, np.ndarray]:
@@ -154,8 +214,12 @@ def read_tsplib(path: Path) -> tuple[str, np.ndarray]:
         else:
             it = iter(weights)
             for i in range(n):
-                cols = {"LOWER_DIAG_ROW": range(i + 1), "UPPER_ROW": range(i + 1, n), "UPPER_DIAG_ROW": range(i, n),
-                        "LOWER_ROW": range(i)}[fmt]
+                cols = {
+                    "LOWER_DIAG_ROW": range(i + 1),
+                    "UPPER_ROW": range(i + 1, n),
+                    "UPPER_DIAG_ROW": range(i, n),
+                    "LOWER_ROW": range(i),
+                }[fmt]
                 for j in cols:
                     d[i, j] = d[j, i] = next(it)
         return spec.get("NAME", path.stem), d
@@ -193,9 +257,20 @@ def tsplib_section(folder: Path | None, rows: list[dict[str, Any]], sink: Path |
         inst = make_instance(d, d, name=name, warn_triangle=False)
         t0 = time.perf_counter()
         res = run_solve(inst, "tsp-bc", "highs", weights=(1.0, 0.0), time_limit_s=limit)
-        emit(rows, {"section": "tsplib", "name": name, "n": d.shape[0], "status": res.status,
-                    "length": res.energy_j, "published": TSPLIB_OPTIMA[name], "time_s": time.perf_counter() - t0,
-                    "bound": res.bound}, sink)
+        emit(
+            rows,
+            {
+                "section": "tsplib",
+                "name": name,
+                "n": d.shape[0],
+                "status": res.status,
+                "length": res.energy_j,
+                "published": TSPLIB_OPTIMA[name],
+                "time_s": time.perf_counter() - t0,
+                "bound": res.bound,
+            },
+            sink,
+        )
 
 
 def _med(values: list[float]) -> str:
@@ -204,8 +279,14 @@ def _med(values: list[float]) -> str:
 
 def table(rows: list[dict[str, Any]]) -> str:
     out = ["| figure | K | layout | proven | median s | worst s | target |", "|---|---|---|---|---|---|---|"]
-    targets = {("energy", 100): "<= 10 s", ("energy", 200): "<= 60 s", ("norm", 25): "<= 10 s",
-               ("norm", 100): "<= 60 s", ("lambda", 25): "<= 60 s (with normalisation)", ("sweep", 30): "<= 60 s each"}
+    targets = {
+        ("energy", 100): "<= 10 s",
+        ("energy", 200): "<= 60 s",
+        ("norm", 25): "<= 10 s",
+        ("norm", 100): "<= 60 s",
+        ("lambda", 25): "<= 60 s (with normalisation)",
+        ("sweep", 30): "<= 60 s each",
+    }
     for (section, k), target in targets.items():
         for layout in LAYOUTS:
             cell = [r for r in rows if r["section"] == section and r["K"] == k and r["layout"] == layout]
@@ -213,7 +294,9 @@ def table(rows: list[dict[str, Any]]) -> str:
                 continue
             proven = sum(r["status"] in ("optimal", "exact") for r in cell)
             times = [r["time_s"] for r in cell]
-            out.append(f"| {section} | {k} | {layout} | {proven}/{len(cell)} | {_med(times)} | {max(times):.2f} | {target} |")
+            out.append(
+                f"| {section} | {k} | {layout} | {proven}/{len(cell)} | {_med(times)} | {max(times):.2f} | {target} |"
+            )
     sweep = [r for r in rows if r["section"] == "sweep"]
     if sweep:
         out.append("")
@@ -228,7 +311,9 @@ def table(rows: list[dict[str, Any]]) -> str:
     if tsp:
         out += ["", "| TSPLIB | n | status | length | published | s |", "|---|---|---|---|---|---|"]
         for r in tsp:
-            out.append(f"| {r['name']} | {r['n']} | {r['status']} | {r['length']:.0f} | {r['published']} | {r['time_s']:.1f} |")
+            out.append(
+                f"| {r['name']} | {r['n']} | {r['status']} | {r['length']:.0f} | {r['published']} | {r['time_s']:.1f} |"
+            )
     out.append("")
     out.append(f"1 thread per solve, HiGHS; {load_note()} at the end of the run (machine shared with other jobs).")
     return "\n".join(out)
