@@ -120,6 +120,11 @@ def solve_position_bc(instance: Instance, weights: Weights, adapter: object, opt
         extra["route"] = "energy-bc"
         extra["branch_and_cut"] = {key: v for key, v in stats.items() if key != "mip_log"}
         extra["nodes"] = stats.get("nodes", 0)
+        extra["cuts"] = {
+            "subtour_fractional": stats.get("fractional_cuts", 0),
+            "subtour_integral": stats.get("integral_cuts", 0),
+            "blossom": stats.get("blossom_cuts", 0),
+        }
         scale = weights.energy
         cost = None if energy is None else scale * energy
         return finish(status, trips, cost, None if bound is None else scale * bound, "")

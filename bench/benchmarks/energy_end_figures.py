@@ -17,7 +17,9 @@ clustered layout; medians (and the worst) over the seeds. Sections (``--sections
   package found that ships any: gr17, pcb442, att532, gr666; none of 50-100 nodes), solved by
   ``tsp-bc`` as a symmetric TSP with TSPLIB's rounded distances.
 
-The machine is shared (2 cores, other jobs running): the load average is printed with each table.
+The machine is shared (2 cores, other jobs running): the load average is recorded with every solve
+and printed with the table, and the CPU time of the process (one thread: the solver runs in it) is
+reported beside the wall time, as the figure least distorted by the load.
 Not a test: ``nice python bench/benchmarks/energy_end_figures.py [--seeds 5] [--sections energy,norm]
 [--jsonl out.jsonl] [--out table.md]``.
 """
@@ -76,7 +78,7 @@ def energy_section(seeds: int, rows: list[dict[str, Any]], sink: Path | None) ->
         for layout in LAYOUTS:
             for seed in range(seeds):
                 inst = generate(k, seed=seed, layout=layout)
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 res = run_solve(inst, "auto", "highs", weights=(1.0, 0.0), time_limit_s=limit)
                 bc = res.extra.get("branch_and_cut", {})
                 emit(
@@ -88,7 +90,7 @@ def energy_section(seeds: int, rows: list[dict[str, Any]], sink: Path | None) ->
                         "seed": seed,
                         "limit_s": limit,
                         "status": res.status,
-                        "time_s": time.perf_counter() - t0,
+                        "time_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0,
                         "energy_j": res.energy_j,
                         "gap": res.gap,
                         "nodes": res.nodes,
@@ -106,7 +108,7 @@ def norm_section(seeds: int, rows: list[dict[str, Any]], sink: Path | None) -> N
         for layout in LAYOUTS:
             for seed in range(seeds):
                 inst = generate(k, seed=seed, layout=layout)
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 try:
                     norm = compute_normalisation(inst, None, adapter, SolveOptions(time_limit_s=limit))
                     end = norm.details.get("energy_end", {})
@@ -121,7 +123,7 @@ def norm_section(seeds: int, rows: list[dict[str, Any]], sink: Path | None) -> N
                         "layout": layout,
                         "seed": seed,
                         "status": status,
-                        "time_s": time.perf_counter() - t0,
+                        "time_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0,
                         "unique": unique,
                     },
                     sink,
@@ -132,7 +134,7 @@ def lambda_section(seeds: int, rows: list[dict[str, Any]], sink: Path | None) ->
     for layout in LAYOUTS:
         for seed in range(seeds):
             inst = generate(25, seed=seed, layout=layout)
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             res = run_solve(inst, "auto", "highs", lam=0.5, time_limit_s=60.0)
             emit(
                 rows,
@@ -143,7 +145,7 @@ def lambda_section(seeds: int, rows: list[dict[str, Any]], sink: Path | None) ->
                     "seed": seed,
                     "lam": 0.5,
                     "status": res.status,
-                    "time_s": time.perf_counter() - t0,
+                    "time_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0,
                     "gap": res.gap,
                     "route": res.extra.get("auto_route"),
                     "normalisation_s": (res.normalisation or {}).get("time_s"),
@@ -157,11 +159,11 @@ def sweep_section(seeds: int, rows: list[dict[str, Any]], sink: Path | None) -> 
     for layout in LAYOUTS:
         for seed in range(seeds):
             inst = generate(30, seed=seed, layout=layout)
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             norm = compute_normalisation(inst, None, adapter, SolveOptions(time_limit_s=120.0))
             norm_s = time.perf_counter() - t0
             for lam in np.linspace(0.0, 1.0, 11):
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 res = run_solve(inst, "auto", "highs", lam=float(lam), normalisation=norm, time_limit_s=60.0)
                 emit(
                     rows,
@@ -172,7 +174,7 @@ def sweep_section(seeds: int, rows: list[dict[str, Any]], sink: Path | None) -> 
                         "seed": seed,
                         "lam": round(float(lam), 2),
                         "status": res.status,
-                        "time_s": time.perf_counter() - t0,
+                        "time_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0,
                         "gap": res.gap,
                         "route": res.extra.get("auto_route"),
                         "normalisation_s": norm_s,
@@ -255,7 +257,7 @@ def tsplib_section(folder: Path | None, rows: list[dict[str, Any]], sink: Path |
         if name not in TSPLIB_OPTIMA or d.shape[0] > 1000:
             continue
         inst = make_instance(d, d, name=name, warn_triangle=False)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         res = run_solve(inst, "tsp-bc", "highs", weights=(1.0, 0.0), time_limit_s=limit)
         emit(
             rows,
@@ -266,7 +268,7 @@ def tsplib_section(folder: Path | None, rows: list[dict[str, Any]], sink: Path |
                 "status": res.status,
                 "length": res.energy_j,
                 "published": TSPLIB_OPTIMA[name],
-                "time_s": time.perf_counter() - t0,
+                "time_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0,
                 "bound": res.bound,
             },
             sink,
@@ -278,7 +280,10 @@ def _med(values: list[float]) -> str:
 
 
 def table(rows: list[dict[str, Any]]) -> str:
-    out = ["| figure | K | layout | proven | median s | worst s | target |", "|---|---|---|---|---|---|---|"]
+    out = [
+        "| figure | K | layout | proven | median wall s | worst wall s | median CPU s | worst CPU s | target |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     targets = {
         ("energy", 100): "<= 10 s",
         ("energy", 200): "<= 60 s",
@@ -294,19 +299,24 @@ def table(rows: list[dict[str, Any]]) -> str:
                 continue
             proven = sum(r["status"] in ("optimal", "exact") for r in cell)
             times = [r["time_s"] for r in cell]
+            cpu = [r.get("cpu_s", math.nan) for r in cell]
             out.append(
-                f"| {section} | {k} | {layout} | {proven}/{len(cell)} | {_med(times)} | {max(times):.2f} | {target} |"
+                f"| {section} | {k} | {layout} | {proven}/{len(cell)} | {_med(times)} | {max(times):.2f} "
+                f"| {_med(cpu)} | {max(cpu):.2f} | {target} |"
             )
     sweep = [r for r in rows if r["section"] == "sweep"]
     if sweep:
         out.append("")
-        out.append("| lambda | proven | median s | worst s |")
-        out.append("|---|---|---|---|")
+        out.append("| lambda (K = 30) | proven | median wall s | worst wall s | median CPU s | worst CPU s |")
+        out.append("|---|---|---|---|---|---|")
         for lam in sorted({r["lam"] for r in sweep}):
             cell = [r for r in sweep if r["lam"] == lam]
             times = [r["time_s"] for r in cell]
+            cpu = [r.get("cpu_s", math.nan) for r in cell]
             proven = sum(r["status"] == "optimal" for r in cell)
-            out.append(f"| {lam:g} | {proven}/{len(cell)} | {_med(times)} | {max(times):.2f} |")
+            out.append(
+                f"| {lam:g} | {proven}/{len(cell)} | {_med(times)} | {max(times):.2f} | {_med(cpu)} | {max(cpu):.2f} |"
+            )
     tsp = [r for r in rows if r["section"] == "tsplib"]
     if tsp:
         out += ["", "| TSPLIB | n | status | length | published | s |", "|---|---|---|---|---|---|"]
