@@ -21,7 +21,7 @@ The machine is shared (2 cores, other jobs running): the load average is recorde
 and printed with the table, and the CPU time of the process (one thread: the solver runs in it) is
 reported beside the wall time, as the figure least distorted by the load.
 Not a test: ``nice python bench/benchmarks/energy_end_figures.py [--seeds 5] [--sections energy,norm]
-[--jsonl out.jsonl] [--out table.md]``.
+[--jsonl out.jsonl] [--out table.md] [--limit-scale 10]``.
 """
 
 from __future__ import annotations
@@ -44,6 +44,9 @@ from uavbench.normalisation import compute_normalisation
 from uavbench.solve import run_solve
 
 LAYOUTS = ("uniform", "clustered")
+#: every time limit is multiplied by this (``--limit-scale``): on a machine loaded far beyond its
+#: cores the wall clock runs many times faster than the process's CPU time
+LIMIT_SCALE = 1.0
 SECTIONS = ("energy", "norm", "lambda", "sweep", "tsplib")
 #: published optima of the TSPLIB instances (Reinelt's TSPLIB, optimal tour lengths)
 TSPLIB_OPTIMA = {
@@ -79,7 +82,7 @@ def energy_section(seeds: int, rows: list[dict[str, Any]], sink: Path | None) ->
             for seed in range(seeds):
                 inst = generate(k, seed=seed, layout=layout)
                 t0, c0 = time.perf_counter(), time.process_time()
-                res = run_solve(inst, "auto", "highs", weights=(1.0, 0.0), time_limit_s=limit)
+                res = run_solve(inst, "auto", "highs", weights=(1.0, 0.0), time_limit_s=limit * LIMIT_SCALE)
                 bc = res.extra.get("branch_and_cut", {})
                 emit(
                     rows,
@@ -111,7 +114,7 @@ def norm_section(seeds: int, rows: list[dict[str, Any]], sink: Path | None) -> N
                 inst = generate(k, seed=seed, layout=layout)
                 t0, c0 = time.perf_counter(), time.process_time()
                 try:
-                    norm = compute_normalisation(inst, None, adapter, SolveOptions(time_limit_s=limit))
+                    norm = compute_normalisation(inst, None, adapter, SolveOptions(time_limit_s=limit * LIMIT_SCALE))
                     end = norm.details.get("energy_end", {})
                     status, unique = "exact", end.get("unique_up_to_orientation")
                 except Exception as exc:  # a time limit is a measured outcome here
@@ -137,7 +140,7 @@ def lambda_section(seeds: int, rows: list[dict[str, Any]], sink: Path | None) ->
         for seed in range(seeds):
             inst = generate(25, seed=seed, layout=layout)
             t0, c0 = time.perf_counter(), time.process_time()
-            res = run_solve(inst, "auto", "highs", lam=0.5, time_limit_s=60.0)
+            res = run_solve(inst, "auto", "highs", lam=0.5, time_limit_s=60.0 * LIMIT_SCALE)
             emit(
                 rows,
                 {
@@ -163,11 +166,12 @@ def sweep_section(seeds: int, rows: list[dict[str, Any]], sink: Path | None) -> 
         for seed in range(seeds):
             inst = generate(30, seed=seed, layout=layout)
             t0, c0 = time.perf_counter(), time.process_time()
-            norm = compute_normalisation(inst, None, adapter, SolveOptions(time_limit_s=120.0))
+            norm = compute_normalisation(inst, None, adapter, SolveOptions(time_limit_s=120.0 * LIMIT_SCALE))
             norm_s = time.perf_counter() - t0
             for lam in np.linspace(0.0, 1.0, 11):
                 t0, c0 = time.perf_counter(), time.process_time()
-                res = run_solve(inst, "auto", "highs", lam=float(lam), normalisation=norm, time_limit_s=60.0)
+                limit = 60.0 * LIMIT_SCALE
+                res = run_solve(inst, "auto", "highs", lam=float(lam), normalisation=norm, time_limit_s=limit)
                 emit(
                     rows,
                     {
@@ -262,7 +266,7 @@ def tsplib_section(folder: Path | None, rows: list[dict[str, Any]], sink: Path |
             continue
         inst = make_instance(d, d, name=name, warn_triangle=False)
         t0, c0 = time.perf_counter(), time.process_time()
-        res = run_solve(inst, "tsp-bc", "highs", weights=(1.0, 0.0), time_limit_s=limit)
+        res = run_solve(inst, "tsp-bc", "highs", weights=(1.0, 0.0), time_limit_s=limit * LIMIT_SCALE)
         emit(
             rows,
             {
@@ -330,7 +334,10 @@ def table(rows: list[dict[str, Any]]) -> str:
                 f"| {r['name']} | {r['n']} | {r['status']} | {r['length']:.0f} | {r['published']} | {r['time_s']:.1f} |"
             )
     out.append("")
-    out.append(f"1 thread per solve, HiGHS; {load_note()} at the end of the run (machine shared with other jobs).")
+    out.append(
+        f"1 thread per solve, HiGHS; time limits x{LIMIT_SCALE:g}; {load_note()} at the end of the run "
+        "(machine shared with other jobs: judge by CPU s)."
+    )
     return "\n".join(out)
 
 
@@ -343,7 +350,12 @@ def main() -> None:
     parser.add_argument("--jsonl", type=Path, default=None, help="append one JSON line per solve")
     parser.add_argument("--table-only", type=Path, default=None, help="print the table of a finished --jsonl file")
     parser.add_argument("--out", type=Path, default=None)
+    parser.add_argument(
+        "--limit-scale", type=float, default=1.0, help="multiply every time limit (a loaded machine; judge by CPU s)"
+    )
     args = parser.parse_args()
+    global LIMIT_SCALE
+    LIMIT_SCALE = args.limit_scale
     if args.table_only is not None:
         rows = [json.loads(line) for line in args.table_only.read_text().splitlines() if line.strip()]
         print(table(rows))
