@@ -256,13 +256,25 @@ def read_tsplib(path: Path) -> tuple[str, np.ndarray]:
     return spec.get("NAME", path.stem), d
 
 
-def tsplib_section(folder: Path | None, rows: list[dict[str, Any]], sink: Path | None, limit: float) -> None:
+def _dimension(path: Path) -> int:
+    with path.open() as f:
+        for line in f:
+            if line.split(":")[0].strip() == "DIMENSION":
+                return int(line.split(":", 1)[1])
+    return 0
+
+
+def tsplib_section(
+    folder: Path | None, rows: list[dict[str, Any]], sink: Path | None, limit: float, max_n: int
+) -> None:
     if folder is None:
         print("tsplib: skipped (no --tsplib DIR; no PyPI package ships the 50-100 node instances)")
         return
     for path in sorted(folder.glob("*.tsp")):
+        if path.stem not in TSPLIB_OPTIMA or _dimension(path) > max_n:
+            continue
         name, d = read_tsplib(path)
-        if name not in TSPLIB_OPTIMA or d.shape[0] > 1000:
+        if name not in TSPLIB_OPTIMA or d.shape[0] > max_n:
             continue
         inst = make_instance(d, d, name=name, warn_triangle=False)
         t0, c0 = time.perf_counter(), time.process_time()
@@ -347,6 +359,7 @@ def main() -> None:
     parser.add_argument("--sections", default="energy,norm,lambda,sweep,tsplib")
     parser.add_argument("--tsplib", type=Path, default=None, help="folder of TSPLIB .tsp files (optional)")
     parser.add_argument("--tsplib-limit", type=float, default=600.0)
+    parser.add_argument("--tsplib-max-n", type=int, default=200, help="skip TSPLIB instances with more nodes")
     parser.add_argument("--jsonl", type=Path, default=None, help="append one JSON line per solve")
     parser.add_argument("--table-only", type=Path, default=None, help="print the table of a finished --jsonl file")
     parser.add_argument("--out", type=Path, default=None)
@@ -369,7 +382,7 @@ def main() -> None:
     runners = {"energy": energy_section, "norm": norm_section, "lambda": lambda_section, "sweep": sweep_section}
     for section in chosen:
         if section == "tsplib":
-            tsplib_section(args.tsplib, rows, args.jsonl, args.tsplib_limit)
+            tsplib_section(args.tsplib, rows, args.jsonl, args.tsplib_limit, args.tsplib_max_n)
         else:
             runners[section](args.seeds, rows, args.jsonl)
     text = table(rows)
