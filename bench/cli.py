@@ -226,7 +226,8 @@ def _format_result(r: Any) -> str:
     if r.normalisation:
         n = r.normalisation
         lines.append(
-            f"  normalisation ({n['method']}): E in [{n['e_min']:.6g}, {n['e_max']:.6g}] J, "
+            f"  normalisation ({'' if n.get('exact', True) else 'APPROXIMATE, '}{n['method']}): "
+            f"E in [{n['e_min']:.6g}, {n['e_max']:.6g}] J, "
             f"avg AoI in [{n['a_min']:.6g}, {n['a_max']:.6g}] s"
         )
     if r.message and r.status not in ("optimal",):
@@ -259,6 +260,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
             subproblem_solver=args.subproblem_solver,
             iterations=args.iterations,
             seed=args.seed,
+            normalisation_method=args.normalisation,
         )
     if args.json:
         _print_json(result.to_dict())
@@ -434,6 +436,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help=_solver_help("MILP solver") + "; default: none, needed by MILP and decomposition "
                    "formulations (auto: highs; dp, dp-*, star, heuristic need none)")
     _add_objective(p)
+    p.add_argument(
+        "--normalisation",
+        choices=["exact", "approx"],
+        default="exact",
+        help="how --lambda finds the P2 extremes: exact (dp, or branch-and-cut at larger K; default) or approx "
+        "(heuristic energy end, reported as approximate)",
+    )
     p.add_argument("--time-limit", type=_time_limit_arg, default=None, metavar="SEC",
                    help=f"stop after SEC seconds with the best answer so far (exit 3); default "
                         f"{DEFAULT_TIME_LIMIT_S:g} s, for the heuristic its budget of {HEURISTIC_BUDGET_S:g} s")
@@ -455,7 +464,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="heuristic: search budget in iterations; the answer is then the same under any load (the clock "
         "does not stop the search)",
     )
-    p.add_argument("--seed", type=int, default=None, help="heuristic: random seed (default 0)")
+    p.add_argument("--seed", type=_seed_arg, default=None, help="heuristic: random seed (>= 0; default 0)")
     p.set_defaults(func=cmd_solve)
 
     p = command("check", "recompute energy and AoI of given trips (the independent checker)")

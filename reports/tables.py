@@ -23,6 +23,7 @@ Conventions (as in Mittelmann's benchmarks and MIPLIB's):
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Iterable
 from functools import cache
@@ -89,10 +90,21 @@ def is_answer_class(cls: Any) -> bool:
     return str(cls).endswith(ANSWERS_WITHOUT_PROOF)
 
 
+def approximate_normalisation(row: pd.Series | dict[str, Any]) -> bool:
+    """True when the cell's lambda was scaled by ``--normalisation approx`` extremes (not proven)."""
+    norm = row.get("normalisation")
+    if isinstance(norm, str) and norm:
+        try:
+            norm = json.loads(norm)
+        except ValueError:
+            return False
+    return isinstance(norm, dict) and norm.get("exact") is False
+
+
 def objective_label(row: pd.Series | dict[str, Any]) -> str:
     lam = row.get("lam")
     if lam is not None and not pd.isna(lam):
-        return f"λ={float(lam):g}"
+        return f"λ={float(lam):g}" + (" (approx. normalisation)" if approximate_normalisation(row) else "")
     a, b = row.get("weight_a"), row.get("weight_b")
     if a is not None and not pd.isna(a):
         return f"w=({float(a):g}, {float(b or 0.0):g})"
