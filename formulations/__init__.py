@@ -33,6 +33,7 @@ FORMULATION_PATHS: dict[str, str] = {
     "benders-scip": "uavbench.formulations.benders:FrameworkBendersFormulation",
     "heuristic": "uavbench.formulations.heuristic:HeuristicFormulation",
     "position-rcf": "uavbench.formulations.position_rcf:PositionRcfFormulation",
+    "bpc": "uavbench.formulations.bpc:BpcFormulation",
     "auto": "uavbench.formulations.auto:AutoFormulation",
 }
 

@@ -1,0 +1,364 @@
+"""Pricing for branch-price-and-cut over trips: ng-route labelling for the position-weighted cost.
+
+A trip ``0 -> s_1 -> ... -> s_m -> 0`` costs ``sum_p (a E(s_p, s_{p+1}) + b p T(s_p, s_{p+1}))``
+(s_0 = s_{m+1} = 0): the arc leaving the p-th sensor carries p times its time, because the checker's
+age of a sensor is the time from leaving it to the depot (``instances/evaluation.py``). Counted
+FORWARD from the depot, the weight of the next arc is the number of sensors visited so far, which a
+forward label knows: the labels carry (node, p = visits so far, reduced cost, ng memory, subset-row
+parities), and extending a label at p over i -> j costs ``a E_ij + b p T_ij - u_j`` (plus the
+subset-row penalties), exact without knowing how the trip continues. Labels are created level by
+level (p = 1, 2, ...; a label at level p is extended before any of level p + 1 exists).
+
+**ng-routes** (Baldacci, Mingozzi & Roberti 2011). Each sensor j has a neighbourhood N(j) (itself and
+its nearest sensors). A label's memory is the set of sensors it may not revisit: extending to j gives
+``(memory & N(j)) | {j}``. Every elementary trip is an ng-route, so the master over ng-routes is a
+relaxation whose integer solutions are elementary (a repeated sensor has coefficient 2 in its
+set-partition row). The neighbourhoods are enlarged step by step where the LP uses cycling
+columns (``grow``), which tightens elementarity as needed (dynamic ng-routes, Roberti & Mingozzi 2014).
+
+**Dominance** (proved here). Label A dominates B at the same node if
+
+    p_A <= p_B,   memory_A subset of memory_B,
+    c_A + sum_{cuts r: A odd, B even} (-sigma_r)  <=  c_B + (p_B - p_A) rho(node),
+
+rho(i) the least b-weighted time of any path from i to the depot (a shortest path on b T, so it is
+valid whatever the triangle inequality). Proof: let B finish by arcs e_1..e_r (back to the depot).
+A can take the same arcs: each next sensor is outside memory_B, hence outside memory_A, and memories
+stay nested ((M & N) | {j} is monotone in M); A has p_A + r <= p_B + r <= K visits. Arc e_t costs A
+``a E + b (p_A + t - 1) T`` and B ``a E + b (p_B + t - 1) T``, so B pays (p_B - p_A) * (b-weighted time
+of e_1..e_r) >= (p_B - p_A) rho more on the arcs; the duals collected are the same; and per subset-row
+cut A pays at most one penalty more than B (after the next visit to the cut's set the parities can
+only re-synchronise), and only on cuts where A's parity is odd and B's even. Summing, A's completed
+trip costs no more than B's. Two unsafe variants are easy to write and are caught by the tests: the
+bonus with p_A > p_B (there B pays less on every later arc, not more), and rho taken as the direct
+return time b T_i0, which overstates the least remaining time when the matrices break the triangle
+inequality (``tests/formulations/test_bpc.py``).
+
+**Completion bounds.** Before labelling, a backward dynamic program over (sensor, visit count) gives
+the least reduced cost of finishing from sensor i as the p-th visit over q-routes (walks; no
+elementarity, no cut penalties, which are >= 0): a label whose cost plus this bound is not below the
+pricing threshold cannot end in a column of negative reduced cost and is dropped. Arcs can also be
+forbidden per position (branching, reduced-cost fixing).
+"""
+
+from __future__ import annotations
+
+import bisect
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.sparse.csgraph import shortest_path
+
+from uavbench.instances.evaluation import Weights
+from uavbench.instances.instance import Instance
+
+#: sensors in each initial ng neighbourhood (the sensor itself included)
+NG_SIZE = 8
+#: the largest neighbourhood ``grow`` builds
+NG_MAX = 16
+
+
+@dataclass
+class Duals:
+    """Master duals: per sensor (index 0 unused), the trip-count row, and the subset-row cuts."""
+
+    u: np.ndarray  # length K + 1
+    mu: float = 0.0
+    #: (bitmask of the cut's sensors, dual sigma <= 0) for cuts with a nonzero dual
+    cuts: list[tuple[int, float]] = field(default_factory=list)
+
+
+@dataclass
+class PricingResult:
+    columns: list[tuple[float, list[int]]]  # (reduced cost, route of sensor ids)
+    labels: int
+    exact: bool  # no label was dropped by a cap: no column below the threshold was missed
+
+
+class TripCosts:
+    """Position-weighted arc costs of one instance under one pair of weights (node 0 the depot)."""
+
+    def __init__(self, instance: Instance, weights: Weights) -> None:
+        self.k = instance.num_sensors
+        self.ae = weights.energy * np.asarray(instance.energy_j, dtype=float)
+        self.bt = weights.aoi_sum * np.asarray(instance.time_s, dtype=float)
+        graph = self.bt.copy()
+        # csgraph treats 0 as "no arc": replace zero-time arcs by a tiny positive value
+        off = ~np.eye(self.k + 1, dtype=bool)
+        graph[off & (graph <= 0)] = 1e-300
+        np.fill_diagonal(graph, 0.0)
+        self.rho = shortest_path(graph, directed=True, indices=None)[:, 0].copy()
+        self.rho[0] = 0.0
+
+    def cost(self, route: Sequence[int]) -> float:
+        c, prev = 0.0, 0
+        for p, s in enumerate(route):
+            c += self.ae[prev, s] + p * self.bt[prev, s]
+            prev = s
+        return float(c + self.ae[prev, 0] + len(route) * self.bt[prev, 0])
+
+    def arc_cost(self, p: int) -> np.ndarray:
+        return self.ae + p * self.bt
+
+
+def ng_neighbourhoods(costs: TripCosts, size: int = NG_SIZE) -> list[int]:
+    """Bitmask per node (index 0 unused) of the sensor and its ``size - 1`` nearest sensors (by
+    energy plus time weight, both directions)."""
+    k = costs.k
+    d = costs.ae[1:, 1:] + costs.bt[1:, 1:]
+    d = d + d.T
+    np.fill_diagonal(d, -1.0)
+    masks = [0]
+    for i in range(k):
+        near = np.argsort(d[i], kind="stable")[: min(size, k)]
+        m = 0
+        for j in near:
+            m |= 1 << int(j + 1)
+        masks.append(m | 1 << (i + 1))
+    return masks
+
+
+def grow(ng: list[int], routes: Sequence[Sequence[int]], limit: int = NG_MAX) -> int:
+    """Forbid the cycles of the given routes: for each repeated sensor s, add s to the neighbourhood
+    of every sensor between its two visits. Returns how many memberships were added."""
+    added = 0
+    for route in routes:
+        last: dict[int, int] = {}
+        for pos, s in enumerate(route):
+            if s in last:
+                for t in route[last[s] + 1 : pos]:
+                    if not ng[t] >> s & 1 and bin(ng[t]).count("1") < limit:
+                        ng[t] |= 1 << s
+                        added += 1
+            last[s] = pos
+    return added
+
+
+def bt_remaining_bound(costs: TripCosts) -> np.ndarray:
+    """rho: the least b-weighted time from each node to the depot (the dominance bonus)."""
+    return costs.rho
+
+
+class Pricer:
+    """Forward ng-route labelling by visit count with completion bounds (module docstring)."""
+
+    def __init__(self, costs: TripCosts, ng: list[int], rho: np.ndarray | None = None) -> None:
+        self.costs = costs
+        self.k = costs.k
+        self.ng = ng
+        #: the dominance bonus per node; tests replace it to show that an unsafe rho loses optima
+        self.rho = costs.rho if rho is None else rho
+        #: bonus for p_A > p_B too (an unsafe rule, for the tests only)
+        self.unsafe_symmetric = False
+
+    def completion(self, duals: Duals, allowed: list[np.ndarray], last: int) -> np.ndarray:
+        """g[p, i]: least reduced cost (no cuts, no elementarity) of finishing from sensor i as the
+        p-th visit, its own dual already counted; trips of at most ``last`` visits."""
+        k = self.k
+        u = duals.u
+        g = np.full((last + 2, k + 1), np.inf)
+        for p in range(last, 0, -1):
+            c = np.where(allowed[p], self.costs.arc_cost(p), np.inf)
+            close = c[1:, 0] - duals.mu
+            if p < last:
+                m = c[1:, 1:] + (g[p + 1, 1:] - u[1:])[None, :]
+                close = np.minimum(close, m.min(axis=1))
+            g[p, 1:] = close
+        return g
+
+    def price(
+        self,
+        duals: Duals,
+        allowed: list[np.ndarray],
+        threshold: float = -1e-9,
+        max_columns: int = 30,
+        bucket_cap: int | None = None,
+        label_limit: int | None = None,
+        deadline: float | None = None,
+    ) -> PricingResult:
+        """Columns of reduced cost below ``threshold`` (the most negative, at most ``max_columns``).
+
+        ``allowed[p]`` ((K+1) x (K+1) booleans, p = 0..last) says which arcs may leave the p-th visit
+        (p = 0: from the depot); trips have at most ``last = len(allowed) - 1`` visits.
+        ``bucket_cap`` keeps at most that many labels per node and level (a heuristic pricing);
+        ``label_limit`` stops after that many labels (also heuristic); so does the ``deadline``
+        (``time.perf_counter()`` seconds)."""
+        k = self.k
+        last = min(len(allowed) - 1, k)
+        u = duals.u
+        g = self.completion(duals, allowed, last)
+        # cut penalties: per sensor the active cuts containing it
+        cuts_of: list[list[int]] = [[] for _ in range(k + 1)]
+        pen = [-s for _m, s in duals.cuts]
+        for r, (mask, _s) in enumerate(duals.cuts):
+            for j in range(1, k + 1):
+                if mask >> j & 1:
+                    cuts_of[j].append(r)
+        rho = self.rho
+        # label store: parallel lists; buckets per node hold (cost, id) sorted by cost
+        node: list[int] = []
+        level: list[int] = []
+        cost: list[float] = []
+        memory: list[int] = []
+        state: list[int] = []
+        parent: list[int] = []
+        alive: list[bool] = []
+        buckets: list[list[tuple[float, int]]] = [[] for _ in range(k + 1)]
+        exact = True
+
+        def dominated(j: int, p: int, c: float, mem: int, st: int) -> bool:
+            bucket = buckets[j]
+            reach = c + (k if self.unsafe_symmetric else p - 1) * rho[j]
+            for ca, a in bucket:
+                if ca > reach:
+                    break
+                if not alive[a] or memory[a] & ~mem:
+                    continue
+                pa = level[a]
+                if pa > p and not self.unsafe_symmetric:
+                    continue
+                extra = 0.0
+                diff = state[a] & ~st
+                r = 0
+                while diff:
+                    if diff & 1:
+                        extra += pen[r]
+                    diff >>= 1
+                    r += 1
+                if ca + extra <= c + abs(p - pa) * rho[j] + 1e-12 * abs(c):
+                    return True
+            return False
+
+        def remove_dominated_by(j: int, p: int, c: float, mem: int, st: int) -> None:
+            bucket = buckets[j]
+            for idx in range(bisect.bisect_left(bucket, (c, -1)), len(bucket)):
+                b = bucket[idx][1]
+                if b >= first_of_level and alive[b] and level[b] == p and not (mem & ~memory[b]):
+                    extra = 0.0
+                    diff = st & ~state[b]
+                    r = 0
+                    while diff:
+                        if diff & 1:
+                            extra += pen[r]
+                        diff >>= 1
+                        r += 1
+                    if c + extra <= cost[b]:
+                        alive[b] = False
+
+        found: list[tuple[float, int]] = []  # (reduced cost, label id of the last sensor)
+        current: list[int] = []
+        first_of_level = 0
+        a0 = np.where(allowed[0][0], self.costs.arc_cost(0)[0], np.inf)
+        for j in range(1, k + 1):
+            c = float(a0[j] - u[j])
+            if c + g[1, j] < threshold:
+                node.append(j)
+                level.append(1)
+                cost.append(c)
+                memory.append(1 << j)
+                st = 0
+                for r in cuts_of[j]:
+                    st |= 1 << r
+                state.append(st)
+                parent.append(-1)
+                alive.append(True)
+                bisect.insort(buckets[j], (c, len(node) - 1))
+                current.append(len(node) - 1)
+        for p in range(1, last + 1):
+            arc = np.where(allowed[p], self.costs.arc_cost(p), np.inf)
+            step = arc[:, 1:] - u[None, 1:]  # [i, j-1]
+            bound = step + g[p + 1, 1:][None, :] if p < last else None
+            first_of_level = len(node)
+            nxt: list[int] = []
+            if bucket_cap is not None:
+                current = sorted(current, key=lambda a: cost[a])
+                per: dict[int, int] = {}
+                kept = []
+                for a in current:
+                    if alive[a] and per.get(node[a], 0) < bucket_cap:
+                        per[node[a]] = per.get(node[a], 0) + 1
+                        kept.append(a)
+                    elif alive[a]:
+                        exact = False
+                current = kept
+            for a in current:
+                if not alive[a]:
+                    continue
+                i, c, mem, st = node[a], cost[a], memory[a], state[a]
+                rc = c + arc[i, 0] - duals.mu
+                if rc < threshold:
+                    found.append((float(rc), a))
+                if bound is None:
+                    continue
+                lb = c + bound[i]
+                cand = np.nonzero(lb < threshold)[0]
+                if not len(cand):
+                    continue
+                row = step[i]
+                for j0 in cand.tolist():
+                    j = j0 + 1
+                    if mem >> j & 1:
+                        continue
+                    nc = c + float(row[j0])
+                    nst = st
+                    for r in cuts_of[j]:
+                        if nst >> r & 1:
+                            nc += pen[r]
+                            nst &= ~(1 << r)
+                        else:
+                            nst |= 1 << r
+                    if nc + g[p + 1, j] >= threshold:
+                        continue
+                    nmem = (mem & self.ng[j]) | (1 << j)
+                    if dominated(j, p + 1, nc, nmem, nst):
+                        continue
+                    remove_dominated_by(j, p + 1, nc, nmem, nst)
+                    node.append(j)
+                    level.append(p + 1)
+                    cost.append(nc)
+                    memory.append(nmem)
+                    state.append(nst)
+                    parent.append(a)
+                    alive.append(True)
+                    lid = len(node) - 1
+                    bisect.insort(buckets[j], (nc, lid))
+                    nxt.append(lid)
+                if label_limit is not None and len(node) > label_limit:
+                    exact = False
+                    break
+            if label_limit is not None and len(node) > label_limit:
+                exact = False
+                break
+            if deadline is not None and time.perf_counter() > deadline:
+                exact = False
+                break
+            current = nxt
+            if not current:
+                break
+        found.sort()
+        columns: list[tuple[float, list[int]]] = []
+        seen: set[tuple[int, ...]] = set()
+        for rc, a in found:
+            route: list[int] = []
+            while a >= 0:
+                route.append(node[a])
+                a = parent[a]
+            key = tuple(reversed(route))
+            if key in seen:
+                continue
+            seen.add(key)
+            columns.append((rc, list(key)))
+            if len(columns) >= max_columns:
+                break
+        return PricingResult(columns, len(node), exact)
+
+
+def reduced_cost(costs: TripCosts, route: Sequence[int], duals: Duals) -> float:
+    """The reduced cost of a route under the duals (the same penalties as the labelling)."""
+    rc = costs.cost(route) - float(sum(duals.u[s] for s in route)) - duals.mu
+    for mask, sigma in duals.cuts:
+        hits = sum(1 for s in route if mask >> s & 1)
+        rc -= sigma * (hits // 2)
+    return rc
