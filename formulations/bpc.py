@@ -54,10 +54,12 @@ ROOT_CUT_ROUNDS = 12
 CUT_DEPTH = 0
 CUTS_PER_ROUND = 15
 MAX_CUTS_PER_SENSOR = 1.5
+MAX_CUTS = 60
 #: ng growth rounds at the root
 NG_ROUNDS = 4
-#: labels per node and level in the heuristic pricing
-HEURISTIC_BUCKET = 3
+#: a first, partial pricing stops after this many labels per sensor (the exact one follows if it
+#: finds nothing)
+LABEL_LIMIT_PER_SENSOR = 200
 COLUMNS_PER_ROUND = 40
 #: share of the remaining time for the restricted master MIP at the root, and its cap
 RMP_SHARE = 0.1
@@ -186,10 +188,20 @@ class BranchPriceCut:
             duals = Duals(u, float(other[0]), cuts)
             t0 = time.perf_counter()
             res = self.pricer.price(
-                duals, allowed, -eps, COLUMNS_PER_ROUND, bucket_cap=HEURISTIC_BUCKET, deadline=self.deadline
+                duals,
+                allowed,
+                -eps,
+                COLUMNS_PER_ROUND,
+                label_limit=LABEL_LIMIT_PER_SENSOR * self.k,
+                deadline=self.deadline,
             )
             if not res.columns:
+                t1 = time.perf_counter()
                 res = self.pricer.price(duals, allowed, -eps, COLUMNS_PER_ROUND, deadline=self.deadline)
+                self.stats["exact_pricing_time_s"] = float(self.stats.get("exact_pricing_time_s", 0.0)) + (  # type: ignore[arg-type]
+                    time.perf_counter() - t1
+                )
+                self.stats["exact_pricing_rounds"] = int(self.stats.get("exact_pricing_rounds", 0)) + 1  # type: ignore[call-overload]
             self.stats["pricing_time_s"] = float(self.stats["pricing_time_s"]) + time.perf_counter() - t0  # type: ignore[arg-type]
             self.stats["pricing_rounds"] = int(self.stats["pricing_rounds"]) + 1  # type: ignore[call-overload]
             added = 0
@@ -208,15 +220,43 @@ class BranchPriceCut:
                     continue
                 return value - self.k * eps, routes_x, duals
 
+    def qroute_phase(self) -> None:
+        """Warm start at the root: column generation over 2-cycle-free q-routes (the fast
+        vectorised pricing of :mod:`uavbench.formulations.walk_bound`); its walks stay in the pool
+        (those that are no ng-routes get upper bound 0 afterwards)."""
+        from uavbench.formulations.walk_bound import QRoutePricer
+
+        assert self.master is not None
+        qp = QRoutePricer(self.instance, self.weights)
+        for _ in range(10 * self.k):
+            self.check_time()
+            solved = self.master.solve(self.left())
+            if solved is None:
+                return
+            value, u, _other, _x = solved
+            _best, walks = qp.price(u[1:], columns_per_length=2)
+            added = sum(self.master.add(self.costs.cost(w), w) for rc, w in walks if rc < -1e-9 * abs(value))
+            self.stats["qroute_rounds"] = int(self.stats.get("qroute_rounds", 0)) + 1  # type: ignore[call-overload]
+            if not added:
+                return
+
     def solve_node(self, node: Node, root: bool) -> tuple[float, np.ndarray, Duals]:
         assert self.master is not None
         allowed = self.allowed(node)
+        if root:
+            t0 = time.perf_counter()
+            self.qroute_phase()
+            self.stats["qroute_time_s"] = time.perf_counter() - t0
         self.set_node_bounds(node, allowed)
         value, x, duals = self.column_generation(node, allowed)
         if root:
             self.stats["root_bound"] = value
             for _ in range(NG_ROUNDS):
-                cyc = [self.master.routes[c] for c in np.nonzero(x > 1e-7)[0] if len(set(self.master.routes[c])) < len(self.master.routes[c])]
+                cyc = [
+                    self.master.routes[c]
+                    for c in np.nonzero(x > 1e-7)[0]
+                    if len(set(self.master.routes[c])) < len(self.master.routes[c])
+                ]
                 if not cyc or not grow(self.ng, cyc):
                     break
                 self.stats["ng_grown"] = int(self.stats["ng_grown"]) + 1  # type: ignore[call-overload]
@@ -228,10 +268,11 @@ class BranchPriceCut:
             for _ in range(rounds):
                 if value >= self.ub - self.tol():
                     break
-                cap = int(MAX_CUTS_PER_SENSOR * self.k) - len(self.master.cuts)
+                cap = min(MAX_CUTS, int(MAX_CUTS_PER_SENSOR * self.k)) - len(self.master.cuts)
                 if cap <= 0:
                     break
-                new = separate_subset_rows(self.master.routes, x, self.k, set(self.master.cuts), min(cap, CUTS_PER_ROUND))
+                known = set(self.master.cuts)
+                new = separate_subset_rows(self.master.routes, x, self.k, known, min(cap, CUTS_PER_ROUND))
                 if not new:
                     break
                 for mask in new:
@@ -393,7 +434,8 @@ class BranchPriceCut:
             status = "optimal"
         self.stats["columns"] = master.num_columns
         self.stats["open_nodes"] = len(heap)
-        return DirectResult(status, self.best, self.ub, final_bound, time.perf_counter() - self.start, "", dict(self.stats))
+        elapsed = time.perf_counter() - self.start
+        return DirectResult(status, self.best, self.ub, final_bound, elapsed, "", dict(self.stats))
 
 
 def solve_bpc(instance: Instance, weights: Weights, adapter: object, options: object, seed: int = 0) -> DirectResult:

@@ -153,20 +153,37 @@ class Pricer:
         #: bonus for p_A > p_B too (an unsafe rule, for the tests only)
         self.unsafe_symmetric = False
 
-    def completion(self, duals: Duals, allowed: list[np.ndarray], last: int) -> np.ndarray:
-        """g[p, i]: least reduced cost (no cuts, no elementarity) of finishing from sensor i as the
-        p-th visit, its own dual already counted; trips of at most ``last`` visits."""
+    def completion(
+        self, duals: Duals, allowed: list[np.ndarray], last: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """2-cycle-free completion bounds: g1[p, i] the least reduced cost (no cuts, no other
+        elementarity) of finishing from sensor i as the p-th visit, its own dual counted; s1 the
+        successor that attains it (0: the depot); g2 the least over other successors. Trips of at
+        most ``last`` visits. From sensor i reached from h, ``g1`` is a bound unless s1 = h, then g2."""
         k = self.k
         u = duals.u
-        g = np.full((last + 2, k + 1), np.inf)
+        g1 = np.full((last + 2, k + 1), np.inf)
+        g2 = np.full((last + 2, k + 1), np.inf)
+        s1 = np.full((last + 2, k + 1), -1, dtype=np.int64)
+        idx = np.arange(k)
         for p in range(last, 0, -1):
             c = np.where(allowed[p], self.costs.arc_cost(p), np.inf)
-            close = c[1:, 0] - duals.mu
+            m = np.full((k, k + 1), np.inf)
+            m[:, 0] = c[1:, 0] - duals.mu
             if p < last:
-                m = c[1:, 1:] + (g[p + 1, 1:] - u[1:])[None, :]
-                close = np.minimum(close, m.min(axis=1))
-            g[p, 1:] = close
-        return g
+                # from i via j: j's best unless j's best goes back to i
+                nxt = np.broadcast_to(g1[p + 1, 1:], (k, k)).copy()
+                back = s1[p + 1, 1:]  # back[j-1] = successor of j
+                rows = np.nonzero(back >= 1)[0]
+                nxt[back[rows] - 1, rows] = g2[p + 1, 1:][rows]
+                m[:, 1:] = c[1:, 1:] + nxt - u[None, 1:]
+            j1 = np.argmin(m, axis=1)
+            v1 = m[idx, j1]
+            m[idx, j1] = np.inf
+            g1[p, 1:] = v1
+            g2[p, 1:] = m.min(axis=1)
+            s1[p, 1:] = j1
+        return g1, s1, g2
 
     def price(
         self,
@@ -188,46 +205,52 @@ class Pricer:
         k = self.k
         last = min(len(allowed) - 1, k)
         u = duals.u
-        g = self.completion(duals, allowed, last)
-        # cut penalties: per sensor the active cuts containing it
+        g1, s1, g2 = self.completion(duals, allowed, last)
+        if len(duals.cuts) > 63:
+            raise ValueError("at most 63 active subset-row cuts")
         cuts_of: list[list[int]] = [[] for _ in range(k + 1)]
-        pen = [-s for _m, s in duals.cuts]
+        pen = np.array([-s for _m, s in duals.cuts], dtype=float)
         for r, (mask, _s) in enumerate(duals.cuts):
             for j in range(1, k + 1):
                 if mask >> j & 1:
                     cuts_of[j].append(r)
+        pen_list = pen.tolist()
         rho = self.rho
-        # label store: parallel lists; buckets per node hold (cost, id) sorted by cost
         node: list[int] = []
         level: list[int] = []
         cost: list[float] = []
         memory: list[int] = []
         state: list[int] = []
         parent: list[int] = []
-        alive: list[bool] = []
+        alive = bytearray()
+        #: per node: (cost, label id), sorted by cost
         buckets: list[list[tuple[float, int]]] = [[] for _ in range(k + 1)]
         exact = True
+        use_dominance = bucket_cap is None
+        unsafe = self.unsafe_symmetric
+
+        def penalty(diff: int) -> float:
+            total, r = 0.0, 0
+            while diff:
+                if diff & 1:
+                    total += pen_list[r]
+                diff >>= 1
+                r += 1
+            return total
 
         def dominated(j: int, p: int, c: float, mem: int, st: int) -> bool:
-            bucket = buckets[j]
-            reach = c + (k if self.unsafe_symmetric else p - 1) * rho[j]
-            for ca, a in bucket:
+            rj = rho[j]
+            reach = c + (k if unsafe else p - 1) * rj + 1e-12 * abs(c)
+            for ca, a in buckets[j]:
                 if ca > reach:
-                    break
-                if not alive[a] or memory[a] & ~mem:
+                    return False
+                if memory[a] & ~mem:
                     continue
                 pa = level[a]
-                if pa > p and not self.unsafe_symmetric:
+                if pa > p and not unsafe:
                     continue
-                extra = 0.0
-                diff = state[a] & ~st
-                r = 0
-                while diff:
-                    if diff & 1:
-                        extra += pen[r]
-                    diff >>= 1
-                    r += 1
-                if ca + extra <= c + abs(p - pa) * rho[j] + 1e-12 * abs(c):
+                extra = penalty(state[a] & ~st) if state[a] & ~st else 0.0
+                if ca + extra <= c + abs(p - pa) * rj + 1e-12 * abs(c):
                     return True
             return False
 
@@ -235,54 +258,52 @@ class Pricer:
             bucket = buckets[j]
             for idx in range(bisect.bisect_left(bucket, (c, -1)), len(bucket)):
                 b = bucket[idx][1]
-                if b >= first_of_level and alive[b] and level[b] == p and not (mem & ~memory[b]):
-                    extra = 0.0
-                    diff = st & ~state[b]
-                    r = 0
-                    while diff:
-                        if diff & 1:
-                            extra += pen[r]
-                        diff >>= 1
-                        r += 1
+                if level[b] == p and alive[b] and not (mem & ~memory[b]):
+                    extra = penalty(st & ~state[b]) if st & ~state[b] else 0.0
                     if c + extra <= cost[b]:
-                        alive[b] = False
+                        alive[b] = 0
 
-        found: list[tuple[float, int]] = []  # (reduced cost, label id of the last sensor)
+        def push(j: int, p: int, c: float, mem: int, st: int, par: int) -> int:
+            node.append(j)
+            level.append(p)
+            cost.append(c)
+            memory.append(mem)
+            state.append(st)
+            parent.append(par)
+            alive.append(1)
+            lid = len(node) - 1
+            if use_dominance:
+                bisect.insort(buckets[j], (c, lid))
+            return lid
+
+        found: list[tuple[float, int]] = []
         current: list[int] = []
-        first_of_level = 0
         a0 = np.where(allowed[0][0], self.costs.arc_cost(0)[0], np.inf)
         for j in range(1, k + 1):
             c = float(a0[j] - u[j])
-            if c + g[1, j] < threshold:
-                node.append(j)
-                level.append(1)
-                cost.append(c)
-                memory.append(1 << j)
+            if c + g1[1, j] < threshold:
                 st = 0
                 for r in cuts_of[j]:
                     st |= 1 << r
-                state.append(st)
-                parent.append(-1)
-                alive.append(True)
-                bisect.insort(buckets[j], (c, len(node) - 1))
-                current.append(len(node) - 1)
+                current.append(push(j, 1, c, 1 << j, st, -1))
+        stopped = False
         for p in range(1, last + 1):
             arc = np.where(allowed[p], self.costs.arc_cost(p), np.inf)
             step = arc[:, 1:] - u[None, 1:]  # [i, j-1]
-            bound = step + g[p + 1, 1:][None, :] if p < last else None
-            first_of_level = len(node)
             nxt: list[int] = []
             if bucket_cap is not None:
-                current = sorted(current, key=lambda a: cost[a])
+                current = sorted((a for a in current if alive[a]), key=lambda a: cost[a])
                 per: dict[int, int] = {}
                 kept = []
                 for a in current:
-                    if alive[a] and per.get(node[a], 0) < bucket_cap:
+                    if per.get(node[a], 0) < bucket_cap:
                         per[node[a]] = per.get(node[a], 0) + 1
                         kept.append(a)
-                    elif alive[a]:
+                    else:
                         exact = False
                 current = kept
+            if p < last:
+                gnext1, gnext2, snext = g1[p + 1, 1:], g2[p + 1, 1:], s1[p + 1, 1:]
             for a in current:
                 if not alive[a]:
                     continue
@@ -290,13 +311,11 @@ class Pricer:
                 rc = c + arc[i, 0] - duals.mu
                 if rc < threshold:
                     found.append((float(rc), a))
-                if bound is None:
-                    continue
-                lb = c + bound[i]
-                cand = np.nonzero(lb < threshold)[0]
-                if not len(cand):
+                if p == last:
                     continue
                 row = step[i]
+                lb = c + row + np.where(snext == i, gnext2, gnext1)
+                cand = np.nonzero(lb < threshold)[0]
                 for j0 in cand.tolist():
                     j = j0 + 1
                     if mem >> j & 1:
@@ -305,33 +324,24 @@ class Pricer:
                     nst = st
                     for r in cuts_of[j]:
                         if nst >> r & 1:
-                            nc += pen[r]
+                            nc += pen_list[r]
                             nst &= ~(1 << r)
                         else:
                             nst |= 1 << r
-                    if nc + g[p + 1, j] >= threshold:
+                    if nc + (gnext2[j0] if snext[j0] == i else gnext1[j0]) >= threshold:
                         continue
                     nmem = (mem & self.ng[j]) | (1 << j)
-                    if dominated(j, p + 1, nc, nmem, nst):
-                        continue
-                    remove_dominated_by(j, p + 1, nc, nmem, nst)
-                    node.append(j)
-                    level.append(p + 1)
-                    cost.append(nc)
-                    memory.append(nmem)
-                    state.append(nst)
-                    parent.append(a)
-                    alive.append(True)
-                    lid = len(node) - 1
-                    bisect.insort(buckets[j], (nc, lid))
-                    nxt.append(lid)
-                if label_limit is not None and len(node) > label_limit:
-                    exact = False
+                    if use_dominance:
+                        if dominated(j, p + 1, nc, nmem, nst):
+                            continue
+                        remove_dominated_by(j, p + 1, nc, nmem, nst)
+                    nxt.append(push(j, p + 1, nc, nmem, nst, a))
+                if (label_limit is not None and len(node) > label_limit) or (
+                    deadline is not None and time.perf_counter() > deadline
+                ):
+                    stopped = True
                     break
-            if label_limit is not None and len(node) > label_limit:
-                exact = False
-                break
-            if deadline is not None and time.perf_counter() > deadline:
+            if stopped:
                 exact = False
                 break
             current = nxt
