@@ -41,7 +41,7 @@ import numpy as np
 
 from uavbench.formulations.base import DecompositionFormulation, DirectResult, FormulationInfo
 from uavbench.formulations.bpc_master import Master, restricted_mip, separate_subset_rows
-from uavbench.formulations.bpc_pricing import Duals, Pricer, TripCosts, grow, ng_neighbourhoods
+from uavbench.formulations.bpc_pricing import Duals, Pricer, TripCosts, grow, ng_neighbourhoods, open_arcs
 from uavbench.instances.evaluation import Trips, Weights, evaluate
 from uavbench.instances.instance import Instance
 
@@ -94,11 +94,7 @@ class BranchPriceCut:
         self.deadline = None if limit is None else self.start + float(limit)
         self.ub = np.inf
         self.best: Trips = []
-        self.fixed: list[np.ndarray] = [np.ones((self.k + 1, self.k + 1), dtype=bool) for _ in range(self.k + 1)]
-        for m in self.fixed:
-            np.fill_diagonal(m, False)
-        self.fixed[0][:, :] = False
-        self.fixed[0][0, 1:] = True
+        self.fixed: list[np.ndarray] = open_arcs(self.k)
         self.master: Master | None = None
         self.stats: dict[str, object] = {
             "pricing_time_s": 0.0,

@@ -136,9 +136,16 @@ def grow(ng: list[int], routes: Sequence[Sequence[int]], limit: int = NG_MAX) ->
     return added
 
 
-def bt_remaining_bound(costs: TripCosts) -> np.ndarray:
-    """rho: the least b-weighted time from each node to the depot (the dominance bonus)."""
-    return costs.rho
+def open_arcs(k: int, last: int | None = None) -> list[np.ndarray]:
+    """Arc masks per position p = 0..last (default K) with every arc allowed: from the depot at
+    p = 0, between distinct sensors and back to the depot at p >= 1."""
+    last = k if last is None else last
+    masks = [np.ones((k + 1, k + 1), dtype=bool) for _ in range(last + 1)]
+    for m in masks:
+        np.fill_diagonal(m, False)
+    masks[0][:, :] = False
+    masks[0][0, 1:] = True
+    return masks
 
 
 class Pricer:
