@@ -34,6 +34,7 @@ options' gaps, 1e-7 relative).
 from __future__ import annotations
 
 import heapq
+import sys
 import time
 from dataclasses import dataclass, field
 
@@ -96,6 +97,7 @@ class BranchPriceCut:
         self.best: Trips = []
         self.fixed: list[np.ndarray] = open_arcs(self.k)
         self.master: Master | None = None
+        self.verbose = bool(getattr(options, "verbose", False))
         self.stats: dict[str, object] = {
             "pricing_time_s": 0.0,
             "pricing_rounds": 0,
@@ -204,6 +206,13 @@ class BranchPriceCut:
             for _rc, route in res.columns:
                 if master.add(self.costs.cost(route), route):
                     added += 1
+            if self.verbose:
+                print(
+                    f"bpc: depth {node.depth} lp {value:.10g} labels {res.labels} exact {res.exact} added {added} "
+                    f"cols {master.num_columns} cuts {len(master.cuts)} t {time.perf_counter() - self.start:.1f}",
+                    file=sys.stderr,
+                    flush=True,
+                )
             if added == 0:
                 if not res.exact:
                     self.check_time()
@@ -312,7 +321,7 @@ class BranchPriceCut:
             return
         if self.adapter.can_solve(model) is not None:  # type: ignore[attr-defined]
             return
-        opts = replace(self.options, time_limit_s=budget, mip_start=None)  # type: ignore[type-var]
+        opts = replace(self.options, time_limit_s=budget, mip_start=None, verbose=False)  # type: ignore[type-var]
         res = self.adapter.solve(model, opts)  # type: ignore[attr-defined]
         if res.x is not None:
             chosen = [list(pool[c][0]) for c in np.nonzero(np.asarray(res.x) > 0.5)[0]]

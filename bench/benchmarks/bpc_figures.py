@@ -1,0 +1,168 @@
+"""Figures of the branch-price-and-cut issue: ``bpc`` beside ``position-rcf`` from K = 25 up.
+
+Per K (``--sizes``, default 25, 50, 75, 100), layout (``--layouts``, default uniform and
+clustered) and seed 0 .. ``--seeds`` - 1 (``generate(K, seed=s, layout=...)``), lambda = 0.5, one
+thread, HiGHS, each route with its time limit (``--limits``, per K, default 600 s up to K = 75 and
+1800 s at K = 100): status, time to optimum, objective, final bound, nodes, the root bound (bpc:
+its converged root LP after ng growth and cuts; position-rcf: its q-route bound) and the root gap to
+the best solution any route found for the instance.
+
+Normalisation: exact lexicographic extremes are out of reach at these K (they need MILPs that take
+minutes each), so the weights come from the approximate normalisation of
+``scale_figures.py`` (the star and a heuristic minimum-energy tour); every route solves the same
+weighted problem (the equivalent of ``--weights``), and the file says so per row.
+
+Not a test: ``nice python bench/benchmarks/bpc_figures.py --sizes 25,50 --jsonl bpc.jsonl``.
+Rows go to ``--jsonl`` as each run ends (a killed run keeps what finished; ``--resume`` goes on);
+``--table-only`` prints the table of a file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from scale_figures import LAMBDA, normalisation  # noqa: E402
+
+from uavbench.instances.generate import generate  # noqa: E402
+from uavbench.solve import run_solve  # noqa: E402
+
+SIZES = (25, 50, 75, 100)
+ROUTES = ("bpc", "position-rcf")
+
+
+def default_limit(k: int) -> float:
+    return 1800.0 if k >= 100 else 600.0
+
+
+def run_route(instance: Any, route: str, norm: Any, limit: float) -> dict[str, Any]:
+    t0 = time.perf_counter()
+    c0 = time.process_time()
+    r = run_solve(instance, route, "highs", lam=LAMBDA, normalisation=norm, time_limit_s=limit, threads=1)
+    wall = time.perf_counter() - t0
+    cpu = time.process_time() - c0
+    cost = r.optimised["cost"] if r.optimised else None
+    bound = r.optimised.get("bound") if r.optimised else None
+    root = r.extra.get("root_bound") if route == "bpc" else r.extra.get("qroute_bound")
+    return {
+        "route": route,
+        "status": r.status,
+        "cost": cost,
+        "bound": bound,
+        "gap": r.gap,
+        "time_s": r.solve_time_s + r.build_time_s,
+        "wall_s": wall,
+        "cpu_s": cpu,
+        "nodes": r.nodes,
+        "root_bound": root,
+        "extra": {k: v for k, v in r.extra.items() if isinstance(v, (int, float, str, bool)) or v is None},
+    }
+
+
+def med(values: list[float]) -> str:
+    return f"{statistics.median(values):.3g}" if values else "-"
+
+
+def table(rows: list[dict[str, Any]]) -> str:
+    by: dict[tuple[int, str, int], dict[str, dict[str, Any]]] = {}
+    for row in rows:
+        by.setdefault((row["k"], row["layout"], row["seed"]), {})[row["route"]] = row
+    lines = [
+        "| K | layout | route | proven | median time to optimum s (max) | median CPU s | median root gap | "
+        "max root gap | median nodes | median final gap |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    groups = sorted({(k, lay) for k, lay, _s in by})
+    for k, lay in groups:
+        cells = [c for (kk, ll, _s), c in sorted(by.items()) if kk == k and ll == lay]
+        best = []
+        for c in cells:
+            costs = [r["cost"] for r in c.values() if r.get("cost") is not None]
+            best.append(min(costs) if costs else float("nan"))
+        for route in ROUTES:
+            runs = [(c[route], b) for c, b in zip(cells, best, strict=True) if route in c]
+            if not runs:
+                continue
+            solved = [r for r, _b in runs if r["status"] == "optimal"]
+            times = [r["time_s"] for r in solved]
+            cpus = [r["cpu_s"] for r in solved if r.get("cpu_s") is not None]
+            roots = [(b - r["root_bound"]) / b for r, b in runs if r.get("root_bound") is not None]
+            nodes = [r["nodes"] for r, _b in runs if r.get("nodes") is not None]
+            gaps = [r["gap"] for r, _b in runs if r.get("gap") is not None]
+            worst = f"{max(times):.3g}" if times else "-"
+            lines.append(
+                f"| {k} | {lay} | {route} | {len(solved)}/{len(runs)} | {med(times)} ({worst}) | {med(cpus)} | "
+                f"{100 * statistics.median(roots):.3f}% | {100 * max(roots):.3f}% | {med(nodes)} | "
+                f"{100 * statistics.median(gaps):.3f}% |"
+                if roots and gaps
+                else f"| {k} | {lay} | {route} | {len(solved)}/{len(runs)} | {med(times)} ({worst}) | "
+                f"{med(cpus)} | - | - | {med(nodes)} | - |"
+            )
+    return "\n".join(lines)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--sizes", default=",".join(map(str, SIZES)))
+    ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--first-seed", type=int, default=0)
+    ap.add_argument("--layouts", default="uniform,clustered")
+    ap.add_argument("--routes", default=",".join(ROUTES))
+    ap.add_argument("--limits", default="", help="per-K time limits, e.g. 25:300,100:1800")
+    ap.add_argument("--jsonl", default="bpc_figures.jsonl")
+    ap.add_argument("--resume", action="store_true")
+    ap.add_argument("--table-only", action="store_true")
+    ap.add_argument("--out", default=None)
+    args = ap.parse_args()
+    limits = {int(a): float(b) for a, b in (p.split(":") for p in args.limits.split(",") if p)}
+    store = Path(args.jsonl)
+    rows: list[dict[str, Any]] = []
+    done: set[tuple[int, str, int, str]] = set()
+    if (args.resume or args.table_only) and store.exists():
+        for line in store.read_text().splitlines():
+            row = json.loads(line)
+            rows.append(row)
+            done.add((row["k"], row["layout"], row["seed"], row["route"]))
+    elif store.exists() and not args.table_only:
+        store.unlink()
+    sizes = [] if args.table_only else [int(s) for s in args.sizes.split(",")]
+    for k in sizes:
+        for layout in args.layouts.split(","):
+            for seed in range(args.first_seed, args.first_seed + args.seeds):
+                instance = generate(k, seed=seed, layout=layout)
+                norm = None
+                for route in args.routes.split(","):
+                    if (k, layout, seed, route) in done:
+                        continue
+                    if norm is None:
+                        norm = normalisation(instance)
+                    row = run_route(instance, route, norm, limits.get(k, default_limit(k)))
+                    row.update({"k": k, "layout": layout, "seed": seed, "normalisation": norm.method})
+                    rows.append(row)
+                    with store.open("a") as fh:
+                        fh.write(json.dumps(row) + "\n")
+                    print(
+                        f"K={k} {layout} seed={seed} {route}: {row['status']} cost {row['cost']} bound "
+                        f"{row['bound']} root {row['root_bound']} nodes {row['nodes']} time {row['time_s']:.1f}",
+                        flush=True,
+                    )
+    text = (
+        f"lambda = {LAMBDA} (approximate normalisation: fixed weights), 1 thread, HiGHS, {platform.machine()}; "
+        "times are wall-clock (the time limits count them) and this process's CPU; "
+        "root gap = (best - root bound) / best, best = the best solution any route found.\n\n" + table(rows)
+    )
+    print(text)
+    if args.out:
+        Path(args.out).write_text(text + "\n")
+
+
+if __name__ == "__main__":
+    main()
