@@ -46,8 +46,11 @@ from uavbench.formulations.bpc_pricing import Duals, Pricer, TripCosts, grow, ng
 from uavbench.instances.evaluation import Trips, Weights, evaluate
 from uavbench.instances.instance import Instance
 
+#: the heuristic incumbent: share of the time limit, cap in seconds, iterations per sensor (fewer than
+#: position-rcf's 20: the root bound and the restricted master MIP make up for a weaker start)
 HEURISTIC_SHARE = 0.15
 HEURISTIC_MAX_S = 20.0
+HEURISTIC_ITERATIONS_PER_SENSOR = 5
 #: relative optimality tolerance floor (LP accuracy)
 REL_TOL = 1e-7
 #: cut rounds at the root and at nodes of depth <= CUT_DEPTH; cuts per round; total cut cap per sensor
@@ -62,6 +65,8 @@ NG_ROUNDS = 4
 #: finds nothing)
 LABEL_LIMIT_PER_SENSOR = 200
 COLUMNS_PER_ROUND = 40
+#: arcs evaluated by strong branching (two restricted LPs each)
+STRONG_CANDIDATES = 8
 #: share of the remaining time for the restricted master MIP at the root, and its cap
 RMP_SHARE = 0.1
 RMP_MAX_S = 30.0
@@ -346,16 +351,55 @@ class BranchPriceCut:
             stops = (0, *self.master.routes[c], 0)
             for a, b in zip(stops[:-1], stops[1:], strict=True):
                 flow[a, b] = flow.get((a, b), 0.0) + float(x[c])
-        frac = [(abs(v - 0.5), arc) for arc, v in flow.items() if 1e-6 < v < 1 - 1e-6]
+        frac = sorted((abs(v - 0.5), arc) for arc, v in flow.items() if 1e-6 < v < 1 - 1e-6)
         if not frac:
             return None
-        _d, arc = min(frac)
+        arc = self.strong_branching(node, [a for _d, a in frac[:STRONG_CANDIDATES]])
         children = []
         for on, off in ((False, 0), (True, 1)):
             arcs = dict(node.arcs)
             arcs[arc] = on
             children.append(Node(0.0, order + off, arcs, node.trips, node.depth + 1))
         return children
+
+    def strong_branching(self, node: Node, candidates: list[tuple[int, int]]) -> tuple[int, int]:
+        """The candidate arc whose two children raise the restricted master's LP value most
+        (product rule), each child's LP re-solved over the current columns without pricing: a
+        score only, never a bound."""
+        assert self.master is not None
+        if len(candidates) == 1 or self.left() is not None and self.left() < 1.0:  # type: ignore[operator]
+            return candidates[0]
+        allowed = self.allowed(node)
+        base_ub = np.array([np.inf if self.compatible(r, allowed) else 0.0 for r in self.master.routes])
+        solved = self.master.solve(self.left())
+        if solved is None:
+            return candidates[0]
+        base = solved[0]
+        arcs_of = [set(zip((0, *r), (*r, 0), strict=True)) for r in self.master.routes]
+        best, best_score = candidates[0], -np.inf
+        for i, j in candidates:
+            gains = []
+            for on in (False, True):
+                if on:
+                    bad = [
+                        c
+                        for c, arcs in enumerate(arcs_of)
+                        if any((a == i and i != 0 and b != j) or (b == j and j != 0 and a != i) for a, b in arcs)
+                    ]
+                else:
+                    bad = [c for c, arcs in enumerate(arcs_of) if (i, j) in arcs]
+                ub = base_ub.copy()
+                ub[bad] = 0.0
+                self.master.set_upper_bounds(ub)
+                res = self.master.solve(self.left())
+                value = np.inf if res is None else res[0]
+                gains.append(max(value - base, 1e-9 * abs(base)))
+            score = gains[0] * gains[1]
+            if score > best_score:
+                best, best_score = (i, j), score
+        self.master.set_upper_bounds(base_ub)
+        self.stats["strong_branching_lps"] = int(self.stats.get("strong_branching_lps", 0)) + 2 * len(candidates)  # type: ignore[call-overload]
+        return best
 
     def integral(self, x: np.ndarray) -> Trips | None:
         assert self.master is not None
@@ -451,7 +495,11 @@ def solve_bpc(instance: Instance, weights: Weights, adapter: object, options: ob
     limit = getattr(options, "time_limit_s", None)
     heuristic_s = HEURISTIC_MAX_S if limit is None else min(HEURISTIC_MAX_S, HEURISTIC_SHARE * float(limit))
     trips, cost, stats = solve_heuristic(
-        instance, weights, deadline=start + heuristic_s, seed=seed, iterations=min(default_iterations(k), 20 * k)
+        instance,
+        weights,
+        deadline=start + heuristic_s,
+        seed=seed,
+        iterations=min(default_iterations(k), HEURISTIC_ITERATIONS_PER_SENSOR * k),
     )
     bpc = BranchPriceCut(instance, weights, adapter, options)
     bpc.start = start
