@@ -378,6 +378,9 @@ class BranchPriceCut:
         arcs_of = [set(zip((0, *r), (*r, 0), strict=True)) for r in self.master.routes]
         best, best_score = candidates[0], -np.inf
         for i, j in candidates:
+            left = self.left()
+            if left is not None and left < 1.0:
+                break
             gains = []
             for on in (False, True):
                 if on:
@@ -472,6 +475,9 @@ class BranchPriceCut:
             status = "optimal"
         except _Stopped:
             status = "time_limit"
+        except RuntimeError as exc:  # the LP failed: keep the incumbent and the open bounds
+            status = "feasible"
+            self.stats["failure"] = str(exc)
         if status == "optimal":
             bound = self.ub
         elif heap:
@@ -484,7 +490,9 @@ class BranchPriceCut:
         self.stats["columns"] = master.num_columns
         self.stats["open_nodes"] = len(heap)
         elapsed = time.perf_counter() - self.start
-        return DirectResult(status, self.best, self.ub, final_bound, elapsed, "", dict(self.stats))
+        return DirectResult(
+            status, self.best, self.ub, final_bound, elapsed, str(self.stats.get("failure", "")), dict(self.stats)
+        )
 
 
 def solve_bpc(instance: Instance, weights: Weights, adapter: object, options: object, seed: int = 0) -> DirectResult:
