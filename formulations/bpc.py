@@ -65,6 +65,10 @@ NG_ROUNDS = 4
 #: finds nothing)
 LABEL_LIMIT_PER_SENSOR = 200
 COLUMNS_PER_ROUND = 40
+#: route enumeration at the root: label cap per sensor, share of the remaining time and cap in s
+ENUM_LABELS_PER_SENSOR = 4000
+ENUM_SHARE = 0.3
+ENUM_MAX_S = 120.0
 #: arcs evaluated by strong branching (two restricted LPs each)
 STRONG_CANDIDATES = 8
 #: share of the remaining time for the restricted master MIP at the root, and its cap
@@ -335,6 +339,52 @@ class BranchPriceCut:
             except ValueError:
                 pass
 
+    def enumerate_and_solve(self, value: float, duals: Duals) -> bool:
+        """Route enumeration at the root: every elementary route whose reduced cost (root duals)
+        is at most UB - Z is listed, the cheapest order per visited set (a solution cheaper than
+        the incumbent uses no other route: its cost is at least Z plus its trips' reduced costs,
+        each >= 0), then the set-partition MIP over them by the adapter. True if that proved the
+        optimum."""
+        from dataclasses import replace
+
+        assert self.master is not None
+        gap = self.ub - value + self.tol()
+        remaining = self.left()
+        budget = ENUM_MAX_S if remaining is None else min(ENUM_MAX_S, ENUM_SHARE * remaining)
+        t0 = time.perf_counter()
+        res = self.pricer.price(
+            duals,
+            self.fixed,
+            threshold=gap,
+            max_columns=10**9,
+            label_limit=ENUM_LABELS_PER_SENSOR * self.k,
+            deadline=t0 + budget,
+            enumerate_sets=True,
+        )
+        self.stats["enumeration_time_s"] = time.perf_counter() - t0
+        self.stats["enumeration_labels"] = res.labels
+        if not res.exact:
+            self.stats["enumeration"] = "stopped (label or time cap)"
+            return False
+        routes = {frozenset(r): (self.costs.cost(r), tuple(r)) for _rc, r in res.columns}
+        for trip in self.best:
+            c = self.costs.cost(trip)
+            if frozenset(trip) not in routes or routes[frozenset(trip)][0] > c:
+                routes[frozenset(trip)] = (c, tuple(trip))
+        pool = list(routes.values())
+        self.stats["enumerated_routes"] = len(pool)
+        model = restricted_mip([r for _c, r in pool], [c for c, _r in pool], self.k)
+        if self.adapter.can_solve(model) is not None:  # type: ignore[attr-defined]
+            return False
+        left = self.left()
+        opts = replace(self.options, time_limit_s=None if left is None else 0.5 * left, mip_start=None, verbose=False)  # type: ignore[type-var]
+        sol = self.adapter.solve(model, opts)  # type: ignore[attr-defined]
+        status = getattr(sol.status, "value", str(sol.status))
+        self.stats["enumeration"] = f"MIP {status}"
+        if sol.x is not None:
+            self.offer([list(pool[c][1]) for c in np.nonzero(np.asarray(sol.x) > 0.5)[0]])
+        return status in ("optimal", "infeasible")
+
     # -- the tree ---------------------------------------------------------------------------------------
     def branch(self, node: Node, x: np.ndarray, order: int) -> list[Node] | None:
         assert self.master is not None
@@ -442,6 +492,8 @@ class BranchPriceCut:
             if value < self.ub - self.tol():
                 self.fix_arcs(value, duals)
                 self.restricted_master_mip()
+                if self.ub - value > self.tol() and self.enumerate_and_solve(value, duals):
+                    sol = []  # proved by the enumeration: no tree
                 if sol is None:
                     for child in self.branch(root, x, order) or []:
                         child.bound = value

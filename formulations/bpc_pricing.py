@@ -201,6 +201,7 @@ class Pricer:
         bucket_cap: int | None = None,
         label_limit: int | None = None,
         deadline: float | None = None,
+        enumerate_sets: bool = False,
     ) -> PricingResult:
         """Columns of reduced cost below ``threshold`` (the most negative, at most ``max_columns``).
 
@@ -208,7 +209,11 @@ class Pricer:
         (p = 0: from the depot); trips have at most ``last = len(allowed) - 1`` visits.
         ``bucket_cap`` keeps at most that many labels per node and level (a heuristic pricing);
         ``label_limit`` stops after that many labels (also heuristic); so does the ``deadline``
-        (``time.perf_counter()`` seconds)."""
+        (``time.perf_counter()`` seconds).
+
+        ``enumerate_sets``: route enumeration instead of pricing -- every elementary route below the
+        threshold, the cheapest order per visited set only (labels with the same node and the same
+        visited set: the cheaper one is kept, the only dominance; ng memories are ignored)."""
         k = self.k
         last = min(len(allowed) - 1, k)
         u = duals.u
@@ -233,7 +238,8 @@ class Pricer:
         #: per node: (cost, label id), sorted by cost
         buckets: list[list[tuple[float, int]]] = [[] for _ in range(k + 1)]
         exact = True
-        use_dominance = bucket_cap is None
+        use_dominance = bucket_cap is None and not enumerate_sets
+        best_of: dict[tuple[int, int], int] = {}
         unsafe = self.unsafe_symmetric
 
         def penalty(diff: int) -> float:
@@ -337,7 +343,16 @@ class Pricer:
                             nst |= 1 << r
                     if nc + (gnext2[j0] if snext[j0] == i else gnext1[j0]) >= threshold:
                         continue
-                    nmem = (mem & self.ng[j]) | (1 << j)
+                    if enumerate_sets:
+                        nmem = mem | (1 << j)
+                        other = best_of.get((j, nmem))
+                        if other is not None:
+                            if cost[other] <= nc:
+                                continue
+                            alive[other] = 0
+                        best_of[j, nmem] = len(node)
+                    else:
+                        nmem = (mem & self.ng[j]) | (1 << j)
                     if use_dominance:
                         if dominated(j, p + 1, nc, nmem, nst):
                             continue
@@ -357,15 +372,17 @@ class Pricer:
         found.sort()
         columns: list[tuple[float, list[int]]] = []
         seen: set[tuple[int, ...]] = set()
+        seen_sets: set[frozenset[int]] = set()
         for rc, a in found:
             route: list[int] = []
             while a >= 0:
                 route.append(node[a])
                 a = parent[a]
             key = tuple(reversed(route))
-            if key in seen:
+            if key in seen or (enumerate_sets and frozenset(key) in seen_sets):
                 continue
             seen.add(key)
+            seen_sets.add(frozenset(key))
             columns.append((rc, list(key)))
             if len(columns) >= max_columns:
                 break
