@@ -70,6 +70,7 @@ def test_branching_reaches_dp_optimum_without_cuts_or_fixing(monkeypatch):
 
     monkeypatch.setattr(bpc, "ROOT_CUT_ROUNDS", 0)
     monkeypatch.setattr(bpc, "NG_ROUNDS", 0)
+    monkeypatch.setattr(bpc, "ENUM_LABELS_PER_SENSOR", 0)  # no route enumeration: the tree must do it
     weights = Weights(1.0, 30.0)
     from uavbench.formulations.dp import solve_dp
     from uavbench.instances.evaluation import evaluate
@@ -89,6 +90,30 @@ def test_branching_reaches_dp_optimum_without_cuts_or_fixing(monkeypatch):
         assert weights.cost(ev.energy_j, ev.aoi_sum_s) == pytest.approx(res.objective, rel=1e-12)
         nodes += int(res.extra["nodes"])
     assert nodes > 3  # the tree was used
+
+
+def test_route_enumeration_proves_the_dp_optimum(monkeypatch):
+    """Without cuts and from the star, the root gap is open; enumerating every route within it and
+    solving the set partition over them must give dp's optimum without branching."""
+    import uavbench.formulations.bpc as bpc
+    from uavbench.formulations.dp import solve_dp
+    from uavbench.instances.evaluation import evaluate
+
+    monkeypatch.setattr(bpc, "ROOT_CUT_ROUNDS", 0)
+    weights = Weights(1.0, 30.0)
+    proved = 0
+    for seed in (1, 2, 3):
+        inst = generate(10, seed=seed, layout="clustered")
+        opt = evaluate(inst, solve_dp(inst, weights))
+        solver = BranchPriceCut(inst, weights, get_solver("highs"), SolveOptions(time_limit_s=120))
+        solver.offer([[s] for s in inst.sensors])
+        res = solver.run([])
+        assert res.status == "optimal"
+        assert res.objective == pytest.approx(weights.cost(opt.energy_j, opt.aoi_sum_s), rel=1e-7)
+        if res.extra.get("enumeration") == "MIP optimal":
+            proved += 1
+            assert res.extra["nodes"] == 1 and res.extra["enumerated_routes"] >= len(res.trips)
+    assert proved >= 1
 
 
 # -- pricing ---------------------------------------------------------------------------------------
