@@ -189,7 +189,7 @@ class BranchPriceCut:
             solved = master.solve(self.left())
             if solved is None:
                 self.check_time()
-                raise RuntimeError("the master LP failed")
+                raise RuntimeError(f"the master LP failed ({master.last_status})")
             value, u, other, x = solved
             cuts = [(m, float(other[1 + r])) for r, m in enumerate(master.cuts) if other[1 + r] < -1e-12]
             duals = Duals(u, float(other[0]), cuts)

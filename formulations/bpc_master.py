@@ -51,6 +51,7 @@ class Master:
         for j in range(k):
             self.h.addCol(big, 0.0, np.inf, 1, np.array([j], dtype=np.int32), np.ones(1))
         self.num_artificial = k
+        self.last_status = ""
 
     @property
     def num_columns(self) -> int:
@@ -110,7 +111,15 @@ class Master:
         self.h.setOptionValue("time_limit", float(limit))
         self.h.run()
         if self.h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
-            return None
+            # a numerical failure from a warm basis: once more from scratch
+            self.last_status = str(self.h.getModelStatus())
+            if self.h.getModelStatus() == highspy.HighsModelStatus.kTimeLimit:
+                return None
+            self.h.clearSolver()
+            self.h.run()
+            if self.h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+                self.last_status = str(self.h.getModelStatus())
+                return None
         sol = self.h.getSolution()
         duals = np.asarray(sol.row_dual, dtype=float)
         x = np.asarray(sol.col_value, dtype=float)
