@@ -20,10 +20,15 @@ the sensors into trips, each priced by its position-weighted (cumulative) route 
    Arcs with that bound above the incumbent leave the pricing graph for the whole tree, position by
    position, as do trips longer than any such walk.
 5. **Restricted master MIP** over the pool by the chosen MILP adapter (a primal heuristic), at the
-   root.
-6. **Branching**, best bound first: on the number of trips when fractional, else on the arc (depot
-   arcs included) whose flow is closest to 1/2 (x_ij = 0: the arc leaves the graph; x_ij = 1: every
-   other arc out of i and into j does). Columns that break a node's decisions get upper bound 0.
+   root; then **route enumeration**: every elementary route whose reduced cost under the root duals
+   is at most UB - Z, the cheapest order per visited set (capped in labels and time), and the
+   set-partition MIP over them by the adapter, which proves the optimum when it finishes (a
+   solution cheaper than the incumbent uses only such routes).
+6. **Branching**, best bound first, if the enumeration did not finish: on the number of trips when
+   fractional, else on an arc (depot arcs included; x_ij = 0: the arc leaves the graph; x_ij = 1:
+   every other arc out of i and into j does), chosen by strong branching among the most fractional
+   arcs (each child's restricted LP re-solved over the current columns, product score). Columns
+   that break a node's decisions get upper bound 0.
 
 Every bound is valid: a node's bound is its converged LP value less K times the pricing tolerance
 (a column of reduced cost above -tol may be missing, and a solution has at most K trips); a node
