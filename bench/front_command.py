@@ -2,14 +2,19 @@
 
 ::
 
-    uavbench front INSTANCE --method weighted-sum|epsilon|pareto-dp [--formulation F] [--solver S]
+    uavbench front INSTANCE --method weighted-sum|epsilon|pareto-dp|exact|certified [--formulation F] [--solver S]
                    [--time-limit SEC] [--lambda-step 0.01] [--every-lambda] [--threads N]
                    [--plot FILE] [--json]
 
 ``weighted-sum`` is the paper's lambda sweep (supported points only, never ``complete``);
 ``epsilon`` is the exact epsilon-constraint method over any MILP formulation and solver, or over
 the dynamic program; ``pareto-dp`` is the exact bi-objective dynamic program (fastest for
-K <= 16). Without ``--formulation`` the dynamic program is used where it fits (and no ``--solver``
+K <= 16); ``exact`` picks the fastest exact method for K (the dynamic program up to K = 15, the
+two-phase method over reduced position MILPs above, with ``--solver``, default HiGHS) and says
+``complete: true`` only with its proof; ``certified --time-limit SEC`` returns a heuristic upper
+set with a lower bound set (``lower_bound_set``, [energy_j, avg_aoi_s] vertices) and the relative
+hypervolume gap ``hv_gap`` between them, within the time given. Without ``--formulation`` the
+dynamic program is used where it fits (and no ``--solver``
 was asked for), else ``flow-strong``; a MILP formulation without ``--solver`` uses HiGHS.
 
 With ``--json`` one object is printed: ``method``, ``complete`` (true only when the method proved
@@ -57,7 +62,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
     parser.add_argument("instance", help="instance file (JSON)")
     parser.add_argument("--method", "-m", choices=METHODS, default="epsilon",
-                        help="weighted-sum (the paper's sweep), epsilon (exact), pareto-dp (exact, DP only)")
+                        help="weighted-sum (the paper's sweep), epsilon (exact), pareto-dp (exact, DP only), "
+                             "exact (fastest exact method for K), certified (upper + lower bound sets, "
+                             "needs --time-limit)")
     parser.add_argument("--formulation", "-f", default=None,
                         help="formulation (default: dp where it fits, else flow-strong)")
     parser.add_argument("--solver", "-s", default=None, help=f"MILP solver (default {DEFAULT_SOLVER} for MILPs)")
@@ -83,6 +90,9 @@ def _format(front: Any) -> str:
     for p in front.points:
         trips = "  ".join("0-" + "-".join(map(str, t)) + "-0" for t in p.trips)
         lines.append(f"  {p.energy_j:12.2f} {p.avg_aoi_s:11.4f}  {trips}")
+    if front.hv_gap is not None:
+        lines.append(f"  lower bound set: {len(front.lower_bound_set or [])} vertices; "
+                     f"hypervolume gap {100 * front.hv_gap:.3f}%")
     if front.message:
         lines.append(f"  note: {front.message}")
     return "\n".join(lines)
@@ -96,6 +106,8 @@ def run(args: argparse.Namespace) -> int:
     from uavbench.solve import resolve_formulation, resolve_solver
 
     instance = load(args.instance)
+    if args.method in ("exact", "certified"):
+        return _run_large(args, instance)
     name = resolve_formulation_name(instance, args.method, args.formulation, args.solver)
     form = resolve_formulation(name)
     adapter = None
@@ -118,6 +130,38 @@ def run(args: argparse.Namespace) -> int:
     except FrontSolveError as exc:
         print(f"uavbench: solver failure: {exc}", file=sys.stderr)
         return EXIT_SOLVER
+    return _finish(args, front)
+
+
+def _run_large(args: argparse.Namespace, instance: Any) -> int:
+    """``--method exact`` (route chosen by K) and ``--method certified``."""
+    from uavbench.formulations.pareto import build_front
+    from uavbench.formulations.pareto_exact import ExactSolveError
+    from uavbench.formulations.pareto_methods import exact_route
+    from uavbench.formulations.solvers.base import native_stdout_to_stderr
+    from uavbench.solve import resolve_solver
+
+    if args.formulation is not None:
+        raise UserError(f"method {args.method!r} chooses its own route: drop --formulation {args.formulation}")
+    if args.method == "certified" and args.time_limit is None:
+        raise UserError("method 'certified' needs --time-limit SEC (the time it may take)")
+    adapter = None
+    if args.method == "exact" and exact_route(instance.num_sensors) != "pareto-dp":
+        adapter = resolve_solver(args.solver or DEFAULT_SOLVER)
+    elif args.solver is not None:
+        what = "the certified method" if args.method == "certified" else "the dynamic program at this K"
+        raise UserError(f"{what} needs no solver: drop --solver {args.solver}")
+    try:
+        with native_stdout_to_stderr():
+            front = build_front(instance, args.method, "dp", adapter, time_limit_s=args.time_limit,
+                                threads=args.threads)
+    except ExactSolveError as exc:
+        print(f"uavbench: solver failure: {exc}", file=sys.stderr)
+        return EXIT_SOLVER
+    return _finish(args, front)
+
+
+def _finish(args: argparse.Namespace, front: Any) -> int:
     if args.plot:
         from uavbench.reports.pareto_plots import save_front_plot
 

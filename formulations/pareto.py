@@ -57,7 +57,7 @@ from uavbench.formulations.solvers.base import SolveOptions, SolverAdapter, Stat
 from uavbench.instances.evaluation import SolutionError, Trips, Weights, evaluate, relative_difference
 from uavbench.instances.instance import Instance
 
-METHODS = ("weighted-sum", "epsilon", "pareto-dp")
+METHODS = ("weighted-sum", "epsilon", "pareto-dp", "exact", "certified")
 DP_FORMULATIONS = {"dp": "multi", "dp-hamiltonian": "single"}
 DEFAULT_LAMBDA_STEP = 0.01
 #: the epsilon cap is set this far (relative) below the last point's AoI sum, so points closer
@@ -87,6 +87,8 @@ class FrontPoint:
     trips: Trips
     #: for weighted-sum points: the grid lambdas whose solve returned this point
     lambdas: list[float] = field(default_factory=list)
+    #: seconds from the method's start to this point (anytime curves); None where not tracked
+    found_s: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -109,6 +111,10 @@ class Front:
     solves: int = 0
     message: str = ""
     extra: dict[str, Any] = field(default_factory=dict)
+    #: certified fronts: vertices [energy J, average AoI s] of the lower bound set, and the
+    #: relative hypervolume gap between it and the points (None where a method has none)
+    lower_bound_set: list[list[float]] | None = None
+    hv_gap: float | None = None
 
     def objective_array(self) -> np.ndarray:
         """(n, 2) array of (energy J, average AoI s), sorted by energy."""
@@ -117,6 +123,9 @@ class Front:
     def to_dict(self) -> dict[str, Any]:
         out = asdict(self)
         out["points"] = [p.to_dict() for p in self.points]
+        for key in ("lower_bound_set", "hv_gap"):
+            if out[key] is None:
+                del out[key]
         return out
 
 
@@ -564,6 +573,12 @@ def build_front(
         raise FormulationError(f"unknown front method {method!r}: choose one of {', '.join(METHODS)}")
     if time_limit_s is not None and not time_limit_s > 0:
         raise FormulationError(f"the time limit must be positive, got {time_limit_s}")
+    if method in ("exact", "certified"):
+        from uavbench.formulations import pareto_methods
+
+        if method == "certified":
+            return pareto_methods.certified(instance, time_limit_s)
+        return pareto_methods.exact_front(instance, adapter, time_limit_s=time_limit_s, threads=threads)
     form = get_formulation(formulation) if isinstance(formulation, str) else formulation
     start = time.perf_counter()
     deadline = None if time_limit_s is None else start + time_limit_s

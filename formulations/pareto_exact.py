@@ -1,0 +1,513 @@
+"""The exact energy-AoI front past the dynamic program: a two-phase method over reduced position MILPs.
+
+Phase 1 (supported points, dichotomic search). From the two lexicographic extremes, for each pair of
+neighbouring supported points z1 = (E1, A1), z2 = (E2, A2) (E1 < E2, A1 > A2; A the AoI sum) solve
+min w.z with w normal to the segment, w = (A1 - A2, E2 - E1) scaled: a point below the segment is a
+new supported point and splits the pair; none proves the segment an edge of the convex hull.
+
+Phase 2 (the triangle between them). Every non-dominated point between z1 and z2 lies in the
+triangle z1, z2, (E2, A1), so it has w.z <= U = w.(E2, A1). The q-route bound at w
+(:mod:`uavbench.formulations.walk_bound`) gives duals under which every trip's reduced cost is
+>= 0, and a solution whose arcs cost more than U - LB in reduced cost cannot be in the triangle:
+reduced-cost fixing (as in :mod:`uavbench.formulations.position_rcf`) leaves a small position MILP
+that holds *every* solution of the triangle. The same model answers phase 1 for this pair. Inside
+it, the epsilon-constraint method walks the triangle from z1 to z2: min E s.t. A <= eps, then min A
+s.t. that energy (lexicographic, so no weakly dominated point slips in), eps just below the last
+point's A, until the walk reaches z2; the triangle is then *closed*. MIP starts come from the
+pair's own points, the bound's master LP starts from every trip met so far (columns carried from
+triangle to triangle).
+
+Proof record (``Front.extra['proof']``): the extremes (how they were obtained), and per pair its
+weights, bound, U, the size of its reduced model, the points it produced, and whether it was closed.
+A front is ``complete`` only when every pair is closed.
+
+The extremes are pluggable (:class:`ExtremeSolver`): the default finds both by the same reduced
+models at weights (1, 0) and (0, 1), from a heuristic incumbent; at the energy end (a TSP, weak
+q-route bound) a dedicated exact route can be handed in instead.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from uavbench.formulations.base import FormulationError
+from uavbench.formulations.model import Cut, LinearModel
+from uavbench.formulations.solvers.base import SolveOptions, SolverAdapter, Status
+from uavbench.instances.evaluation import SolutionError, Trips, Weights, evaluate
+from uavbench.instances.instance import Instance
+
+#: the AoI cap of the next epsilon step, relative, below the last point's AoI sum (as the epsilon method)
+EPS_STEP_RTOL = 1e-6
+#: the energy cap of the second lexicographic stage, relative to the first stage's optimum
+LEX_CAP_RTOL = 1e-9
+#: two objective values within this (relative) are one value
+SAME_RTOL = 1e-9
+#: extra reduced-cost slack in the fixing (relative to U), against float noise in the bound
+FIX_SLACK_RTOL = 1e-7
+#: most trips carried as starting columns of the q-route master LP
+POOL_CAP = 4000
+#: heuristic iterations for an extreme's incumbent
+EXTREME_HEURISTIC_ITERATIONS = 300
+
+
+class ExactTimeLimit(Exception):
+    """The time given ran out."""
+
+
+class ExactSolveError(RuntimeError):
+    """A MILP inside the method ended in error, or a point failed the checker."""
+
+
+@dataclass
+class Point:
+    energy: float
+    aoi_sum: float
+    trips: Trips
+    found_s: float = 0.0  # seconds since the start of the method
+
+
+def _checked(instance: Instance, trips: Trips, found_s: float) -> Point:
+    try:
+        ev = evaluate(instance, trips)
+    except SolutionError as exc:
+        raise ExactSolveError(f"a MILP answer is not a valid route: {exc}") from None
+    return Point(ev.energy_j, ev.aoi_sum_s, ev.trips, found_s)
+
+
+def _close(a: float, b: float) -> bool:
+    return abs(a - b) <= SAME_RTOL * max(abs(a), abs(b), 1.0)
+
+
+class Clock:
+    """Deadline and elapsed time of one front computation."""
+
+    def __init__(self, time_limit_s: float | None) -> None:
+        self.start = time.perf_counter()
+        self.deadline = None if time_limit_s is None else self.start + time_limit_s
+
+    def elapsed(self) -> float:
+        return time.perf_counter() - self.start
+
+    def left(self) -> float | None:
+        if self.deadline is None:
+            return None
+        left = self.deadline - time.perf_counter()
+        if left <= 0:
+            raise ExactTimeLimit
+        return left
+
+
+class Region:
+    """Every solution with w.z <= upper, as a position MILP reduced by q-route reduced-cost fixing.
+
+    ``minimise`` solves it exactly under extra caps on energy and AoI sum."""
+
+    def __init__(
+        self,
+        instance: Instance,
+        weights: Weights,
+        upper: float,
+        pool: Sequence[Sequence[int]],
+        adapter: SolverAdapter,
+        threads: int,
+        clock: Clock,
+    ) -> None:
+        from uavbench.formulations.position_rcf import reduced_position_model
+        from uavbench.formulations.walk_bound import lower_bound
+
+        self.instance, self.weights, self.upper = instance, weights, upper
+        self.adapter, self.threads, self.clock = adapter, threads, clock
+        t0 = time.perf_counter()
+        lb = lower_bound(instance, weights, time_limit_s=clock.left(), incumbent=[list(t) for t in pool])
+        clock.left()
+        if lb.value is None or lb.duals is None:
+            raise ExactTimeLimit
+        self.bound = float(lb.value)
+        self.bound_converged = lb.converged
+        self.bound_s = time.perf_counter() - t0
+        gap = max(upper - self.bound, 0.0) + FIX_SLACK_RTOL * max(abs(upper), 1.0)
+        self.tails, self.heads, self.pos, self.rc = surviving_arcs_rc(instance, weights, lb.duals, gap)
+        self.model: LinearModel = reduced_position_model(instance, weights, self.tails, self.heads, self.pos)
+        e = np.asarray(instance.energy_j, dtype=float)
+        t = np.asarray(instance.time_s, dtype=float)
+        self.coefs = {
+            "energy": e[self.tails, self.heads],
+            "aoi": self.pos * t[self.tails, self.heads],
+        }
+        self.coefs["weighted"] = weights.energy * self.coefs["energy"] + weights.aoi_sum * self.coefs["aoi"]
+        self.index = {
+            (int(i), int(j), int(p)): c
+            for c, (i, j, p) in enumerate(zip(self.tails, self.heads, self.pos, strict=True))
+        }
+        self.solves = 0
+        self.milp_s = 0.0
+
+    @property
+    def arcs(self) -> int:
+        return len(self.tails)
+
+    def vector(self, trips: Trips) -> np.ndarray | None:
+        x = np.zeros(len(self.tails))
+        for trip in trips:
+            stops = [0, *trip, 0]
+            for p, (a, b) in enumerate(zip(stops[:-1], stops[1:], strict=True)):
+                c = self.index.get((a, b, p))
+                if c is None:
+                    return None
+                x[c] = 1.0
+        return x
+
+    def _cap(self, which: str, upper: float) -> Cut:
+        c = self.coefs[which]
+        nz = np.nonzero(c)[0]
+        return Cut(tuple(int(i) for i in nz), tuple(float(v) for v in c[nz]), upper=upper, kind=f"{which}_cap")
+
+    def _decode(self, x: np.ndarray) -> Trips:
+        from uavbench.formulations.position_rcf import decode
+
+        return decode(self.tails, self.heads, x, self.instance.num_sensors)
+
+    def minimise(self, objective: str, caps: dict[str, float], starts: Sequence[Trips] = ()) -> Trips | None:
+        """Exact minimum of 'energy', 'aoi' or 'weighted' under caps {kind: upper}; None if infeasible.
+
+        A cap on 'weighted' also fixes the arcs whose reduced cost exceeds it (less the bound)."""
+        from uavbench.formulations.solvers import Capability
+
+        if self.arcs == 0:
+            return None
+        model = self.model
+        if "weighted" in caps:
+            slack = FIX_SLACK_RTOL * max(abs(self.upper), 1.0)
+            ub = np.where(self.rc > caps["weighted"] - self.bound + slack, 0.0, 1.0)
+            model = LinearModel(**{**model.__dict__, "ub": ub})
+        model = model.with_rows([self._cap(k, v) for k, v in caps.items()]).with_objective(self.coefs[objective])
+        start = None
+        if Capability.MIP_START in self.adapter.capabilities:
+            for trips in starts:
+                x0 = self.vector(trips)
+                if x0 is not None and all(float(self.coefs[k] @ x0) <= v for k, v in caps.items()):
+                    start = x0
+                    break
+        opts = SolveOptions(time_limit_s=self.clock.left(), threads=self.threads, mip_start=start)
+        res = self.adapter.solve(model, opts)
+        self.solves += 1
+        self.milp_s += res.solve_time_s
+        if res.status == Status.TIME_LIMIT:
+            raise ExactTimeLimit
+        if res.status == Status.INFEASIBLE:
+            return None
+        if res.status != Status.OPTIMAL or res.x is None:
+            raise ExactSolveError(f"{self.adapter.name} ended '{res.status.value}' on a reduced front MILP: "
+                                  f"{res.message}")
+        return self._decode(np.asarray(res.x))
+
+    def lexicographic(self, first: str, caps: dict[str, float], starts: Sequence[Trips] = ()) -> Point | None:
+        """min first, then min the other objective at that value, under caps; checked."""
+        second = "aoi" if first == "energy" else "energy"
+        trips = self.minimise(first, caps, starts)
+        if trips is None:
+            return None
+        p1 = _checked(self.instance, trips, self.clock.elapsed())
+        best = p1.energy if first == "energy" else p1.aoi_sum
+        cap2 = dict(caps)
+        cap2[first] = min(caps.get(first, math.inf), best * (1 + LEX_CAP_RTOL) + LEX_CAP_RTOL)
+        trips2 = self.minimise(second, cap2, [trips])
+        # an 'infeasible' second stage is a numerical failure: the first stage's answer stands
+        return p1 if trips2 is None else _checked(self.instance, trips2, self.clock.elapsed())
+
+    def record(self) -> dict[str, Any]:
+        return {
+            "weights": [self.weights.energy, self.weights.aoi_sum],
+            "lower_bound": self.bound,
+            "bound_converged": self.bound_converged,
+            "upper": self.upper,
+            "arcs_left": self.arcs,
+            "bound_s": round(self.bound_s, 4),
+            "milp_solves": self.solves,
+            "milp_s": round(self.milp_s, 4),
+        }
+
+
+class ExtremeSolver(Protocol):
+    """Finds a lexicographic extreme exactly: 'energy' (min E, then min A) or 'aoi' (min A, then min E)."""
+
+    name: str
+
+    def __call__(self, instance: Instance, which: str, clock: Clock) -> tuple[Trips, dict[str, Any]]: ...
+
+
+class RegionExtremes:
+    """The default extremes: a heuristic incumbent at weights (1, 0) or (0, 1), then a reduced model
+    holding every solution no worse than it in that objective, solved lexicographically."""
+
+    name = "q-route reduced position MILP"
+
+    def __init__(self, adapter: SolverAdapter, threads: int = 1) -> None:
+        self.adapter, self.threads = adapter, threads
+
+    def __call__(self, instance: Instance, which: str, clock: Clock) -> tuple[Trips, dict[str, Any]]:
+        from uavbench.formulations.heuristic import solve_heuristic
+
+        w = Weights(1.0, 0.0) if which == "energy" else Weights(0.0, 1.0)
+        left = clock.left()
+        trips, cost, stats = solve_heuristic(
+            instance, w, deadline=None if left is None else time.perf_counter() + left,
+            iterations=EXTREME_HEURISTIC_ITERATIONS,
+        )
+        candidates = [trips]
+        if which == "aoi":
+            candidates.append([[s] for s in instance.sensors])
+        best = min((_checked(instance, t, 0.0) for t in candidates),
+                   key=lambda p: p.energy if which == "energy" else p.aoi_sum)
+        value = best.energy if which == "energy" else best.aoi_sum
+        upper = value * (1 + LEX_CAP_RTOL) + LEX_CAP_RTOL
+        region = Region(instance, w, upper, sorted(stats.pool) + best.trips, self.adapter, self.threads, clock)
+        point = region.lexicographic(which, {}, [best.trips])
+        if point is None:
+            raise ExactSolveError(f"the reduced model of the {which} extreme lost the heuristic's solution")
+        return point.trips, {"route": self.name, **region.record()}
+
+
+def surviving_arcs_rc(
+    instance: Instance, weights: Weights, duals: np.ndarray, gap: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(tails, heads, positions, reduced costs) of the arcs whose least walk reduced cost is <= gap
+    (as :func:`uavbench.formulations.position_rcf.surviving_arcs`, with the reduced costs kept)."""
+    from uavbench.formulations.walk_bound import QRoutePricer
+
+    last, sensor_arcs, closing, departing = QRoutePricer(instance, weights).arc_reduced_costs(duals, gap)
+    parts: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+    j = np.nonzero(departing <= gap)[0]
+    parts.append((np.zeros(len(j), dtype=np.int64), j + 1, np.zeros(len(j), dtype=np.int64), departing[j]))
+    for p, rc in enumerate(sensor_arcs, start=1):
+        i, j = np.nonzero(rc <= gap)
+        parts.append((i + 1, j + 1, np.full(len(i), p, dtype=np.int64), rc[i, j]))
+    for p in range(1, last + 1):
+        i = np.nonzero(closing[p - 1] <= gap)[0]
+        parts.append((i + 1, np.zeros(len(i), dtype=np.int64), np.full(len(i), p, dtype=np.int64),
+                      closing[p - 1][i]))
+    return tuple(np.concatenate([q[n] for q in parts]) for n in range(4))  # type: ignore[return-value]
+
+
+def _unit(w_e: float, w_a: float) -> Weights:
+    top = max(w_e, w_a)
+    return Weights(w_e / top, w_a / top)
+
+
+@dataclass
+class PairRecord:
+    """One pair of neighbouring supported points and the work on its triangle."""
+
+    left: tuple[float, float]
+    right: tuple[float, float]
+    outcome: str = "open"  # "split" (a new supported point), "closed" (triangle searched), "open"
+    points: int = 0
+    boxes: int = 0  # box MILPs solved
+    open_boxes: int = 0
+    region: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"left": list(self.left), "right": list(self.right), "outcome": self.outcome,
+                "points": self.points, "boxes": self.boxes, "open_boxes": self.open_boxes, **self.region}
+
+
+@dataclass
+class ExactFrontResult:
+    points: list[Point]
+    complete: bool
+    proof: dict[str, Any]
+    solves: int
+
+
+def two_phase_front(
+    instance: Instance,
+    adapter: SolverAdapter,
+    *,
+    time_limit_s: float | None = None,
+    threads: int = 1,
+    extremes: ExtremeSolver | None = None,
+    energy_extreme: ExtremeSolver | None = None,
+    on_point: Callable[[Point], None] | None = None,
+    walk: bool = True,
+) -> ExactFrontResult:
+    """The whole front by the two-phase method (module docstring). On a time limit the points found
+    so far (every one non-dominated) come back with ``complete=False``; the proof says what is open.
+    ``energy_extreme`` overrides ``extremes`` for the energy end only."""
+    if instance.num_sensors < 1:
+        raise FormulationError("an instance without sensors has no front")
+    clock = Clock(time_limit_s)
+    default = extremes or RegionExtremes(adapter, threads)
+    e_solver = energy_extreme or default
+    found: list[Point] = []
+    pool: set[tuple[int, ...]] = set()
+    solves = 0
+    proof: dict[str, Any] = {"method": "two-phase (dichotomic supported points, then epsilon walk per triangle)",
+                             "extremes": {}, "pairs": []}
+
+    def drop(p: Point) -> None:
+        found.remove(p)
+        if on_point is not None:
+            on_point(Point(p.energy, p.aoi_sum, [], -1.0))  # a withdrawn point (weakly dominated)
+
+    def keep(p: Point) -> None:
+        found.append(p)
+        for t in p.trips:
+            if len(pool) < POOL_CAP:
+                pool.add(tuple(t))
+        if on_point is not None:
+            on_point(p)
+
+    complete = False
+    records: list[PairRecord] = []
+    #: (left, right, region): region None for a pair of supported neighbours (a fresh region),
+    #: else a box inside that region's triangle
+    stack: list[tuple[Point, Point, Region | None]] = []
+    owner: dict[int, PairRecord] = {}
+    try:
+        lo_trips, lo_info = e_solver(instance, "energy", clock)
+        lo = _checked(instance, lo_trips, clock.elapsed())
+        proof["extremes"]["energy"] = {"point": [lo.energy, lo.aoi_sum], **lo_info}
+        keep(lo)
+        hi_trips, hi_info = default(instance, "aoi", clock)
+        hi = _checked(instance, hi_trips, clock.elapsed())
+        proof["extremes"]["aoi"] = {"point": [hi.energy, hi.aoi_sum], **hi_info}
+        if not (_close(lo.energy, hi.energy) or _close(lo.aoi_sum, hi.aoi_sum)):
+            keep(hi)  # else one point is the whole front
+            stack.append((lo, hi, None))
+        while stack:
+            z1, z2, region = stack.pop()
+            top = region is None
+            if region is None:
+                rec = PairRecord((z1.energy, z1.aoi_sum), (z2.energy, z2.aoi_sum), open_boxes=1)
+                records.append(rec)
+                w = _unit(z1.aoi_sum - z2.aoi_sum, z2.energy - z1.energy)
+                upper = w.energy * z2.energy + w.aoi_sum * z1.aoi_sum
+                region = Region(instance, w, upper, sorted(pool), adapter, threads, clock)
+                owner[id(region)] = rec
+                rec.region = region.record()
+            rec = owner[id(region)]
+            if top and walk:
+                before = region.solves
+                try:
+                    p = _first_below(region, z1, z2)
+                    if p is not None:
+                        keep(p)
+                        rec.points, rec.outcome = 1, "split"
+                        rec.open_boxes = 0
+                        stack.extend([(p, z2, None), (z1, p, None)])
+                        continue
+                    rec.points = _walk_triangle(region, z1, z2, keep, drop)
+                    rec.outcome, rec.open_boxes = "closed", 0
+                    continue
+                finally:
+                    solves += region.solves - before
+                    rec.region = region.record()
+            before = region.solves
+            try:
+                p = _box(region, z1, z2)
+            finally:
+                solves += region.solves - before
+                rec.region = region.record()
+            rec.boxes += 1
+            rec.open_boxes -= 1
+            if p is None:
+                if rec.open_boxes == 0 and rec.outcome == "open":
+                    rec.outcome = "closed"
+                continue
+            keep(p)
+            rec.points += 1
+            w = region.weights
+            level = w.energy * z1.energy + w.aoi_sum * z1.aoi_sum
+            if top and w.energy * p.energy + w.aoi_sum * p.aoi_sum < level - SAME_RTOL * max(abs(level), 1.0):
+                rec.outcome = "split"  # a new supported point: two new pairs, each with its own region
+                stack.extend([(p, z2, None), (z1, p, None)])
+            else:
+                rec.open_boxes += 2
+                stack.extend([(p, z2, region), (z1, p, region)])
+        complete = True
+    except ExactTimeLimit:
+        complete = False
+    for z1, z2, region in stack:
+        if region is None:
+            records.append(PairRecord((z1.energy, z1.aoi_sum), (z2.energy, z2.aoi_sum), open_boxes=1))
+    proof["pairs"] = [r.to_dict() for r in records]
+    proof["all_closed"] = complete and all(r.outcome in ("closed", "split") for r in records)
+    proof["time_s"] = clock.elapsed()
+    return ExactFrontResult(found, proof["all_closed"], proof, solves)
+
+
+def _box(region: Region, z1: Point, z2: Point) -> Point | None:
+    """The w-minimal point strictly inside the box between z1 (left) and z2 (right), None if the box
+    is empty. Only upper caps are needed: a point left of z1 below it, or below z2 left of it,
+    would dominate that point. With w > 0 the answer is non-dominated."""
+    w = region.weights
+    caps = {
+        "energy": z2.energy * (1 - EPS_STEP_RTOL),
+        "aoi": z1.aoi_sum * (1 - EPS_STEP_RTOL),
+        "weighted": w.energy * z2.energy + w.aoi_sum * z1.aoi_sum,
+    }
+    trips = region.minimise("weighted", caps)
+    if trips is None:
+        return None
+    p = _checked(region.instance, trips, region.clock.elapsed())
+    for z in (z1, z2):
+        if _close(p.energy, z.energy) and _close(p.aoi_sum, z.aoi_sum):
+            return None  # the solver met a strict cap only within its tolerance
+        if p.energy >= z.energy * (1 - SAME_RTOL) and p.aoi_sum >= z.aoi_sum * (1 - SAME_RTOL):
+            raise ExactSolveError(f"a box MILP returned a point dominated by ({z.energy:.12g}, {z.aoi_sum:.12g})")
+    return p
+
+
+def _first_below(region: Region, z1: Point, z2: Point) -> Point | None:
+    """Phase 1 for a pair: the w-minimal point of its box if it lies below the segment z1-z2 (a new
+    supported point), else None (the segment is a hull edge)."""
+    w = region.weights
+    level = w.energy * z1.energy + w.aoi_sum * z1.aoi_sum
+    caps = {"energy": z2.energy * (1 + LEX_CAP_RTOL), "aoi": z1.aoi_sum * (1 + LEX_CAP_RTOL), "weighted": level}
+    trips = region.minimise("weighted", caps, [z1.trips, z2.trips])
+    if trips is None:
+        raise ExactSolveError("the reduced model of a pair lost its own end points")
+    p = _checked(region.instance, trips, region.clock.elapsed())
+    if w.energy * p.energy + w.aoi_sum * p.aoi_sum < level - SAME_RTOL * max(abs(level), 1.0):
+        return p
+    return None
+
+
+def _walk_triangle(region: Region, z1: Point, z2: Point, keep: Callable[[Point], None],
+                   drop: Callable[[Point], None]) -> int:
+    """Epsilon walk from z1 to z2 inside the pair's region: min E s.t. A <= eps (and the triangle's
+    caps), eps just below the last point's AoI sum, until the walk reaches z2. A point whose energy
+    equals the last one's supersedes it (the last one was weakly dominated), which spares the
+    second lexicographic stage. Returns how many points were kept."""
+    w = region.weights
+    count = 0
+    last = z1
+    while True:
+        eps = last.aoi_sum * (1 - EPS_STEP_RTOL)
+        if eps < z2.aoi_sum * (1 - SAME_RTOL):
+            return count
+        caps = {"aoi": eps, "energy": z2.energy * (1 + LEX_CAP_RTOL) + LEX_CAP_RTOL,
+                "weighted": w.energy * z2.energy + w.aoi_sum * eps}
+        trips = region.minimise("energy", caps, [z2.trips])
+        if trips is None:
+            raise ExactSolveError("the reduced model of a triangle lost the triangle's end point")
+        p = _checked(region.instance, trips, region.clock.elapsed())
+        if p.aoi_sum >= last.aoi_sum * (1 - EPS_STEP_RTOL / 10):
+            raise ExactSolveError(f"the epsilon walk made no progress below AoI sum {last.aoi_sum:.12g} s")
+        if p.energy >= z2.energy * (1 - SAME_RTOL) or p.aoi_sum <= z2.aoi_sum * (1 + SAME_RTOL):
+            if last is not z1 and p.energy <= last.energy * (1 + SAME_RTOL):
+                drop(last)  # z2 itself has the last point's energy: the last point was weakly dominated
+                count -= 1
+            return count  # the walk reached z2: nothing else in the triangle
+        if last is not z1 and p.energy <= last.energy * (1 + SAME_RTOL):
+            drop(last)
+            count -= 1
+        keep(p)
+        count += 1
+        last = p
