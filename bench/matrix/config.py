@@ -36,6 +36,12 @@ limits and repeats; every combination is one *cell* (one solve). Example::
     lambdas = [0.5]                         # default: each set's objectives
     sets = ["uniform"]                      # default: every set
 
+    [[fronts]]                              # Pareto fronts as results (one cell per instance)
+    methods = ["exact", "certified", "weighted-sum"]
+    route = "dp"                            # weighted-sum/epsilon: formulation[/solver]; exact: /solver
+    time_limit_s = 600                      # the whole front's budget
+    sets = ["uniform"]                      # default: every set
+
     [extra_solvers]                         # more adapters by "module:Class" or "file.py:Class"
     mine = "mypackage.adapters:MyAdapter"
 
@@ -66,7 +72,7 @@ EMBEDDED = ("default", "smoke", "paper")
 TOP_KEYS = {
     "name", "description", "time_limit_s", "grace_s", "memory_mb", "threads", "repeats", "lambdas",
     "weights", "formulations", "solvers", "normalisation_solver", "normalisation_time_limit_s",
-    "check_rtol", "instances", "skip", "refine", "extra_solvers", "jobs", "routes",
+    "check_rtol", "instances", "skip", "refine", "extra_solvers", "jobs", "routes", "fronts",
 }
 #: what an instance set may override for its own cells
 SET_OVERRIDES = {"lambdas", "weights", "routes", "formulations", "solvers"}
@@ -76,6 +82,8 @@ GENERATOR_KEYS = {
 FILE_KEYS = {"name", "files"} | SET_OVERRIDES
 SKIP_KEYS = {"formulation", "solver", "set", "sensors_above", "sensors_below", "lambda"}
 REFINE_KEYS = {"route", "solver", "solvers", "lambdas", "weights", "time_limit_s", "sets"}
+FRONT_KEYS = {"methods", "method", "route", "time_limit_s", "sets", "lambda_step"}
+FRONT_METHODS = ("weighted-sum", "epsilon", "pareto-dp", "exact", "certified")
 
 
 @dataclass(frozen=True)
@@ -170,6 +178,18 @@ class RefineSpec:
 
 
 @dataclass(frozen=True)
+class FrontSpec:
+    """Front cells: each method on each instance of the sets, with one time limit for the front."""
+
+    methods: tuple[str, ...]
+    route: str | None = None  # formulation (weighted-sum, epsilon, pareto-dp); None: the method's default
+    solver: str | None = None
+    time_limit_s: float = 600.0
+    sets: tuple[str, ...] | None = None
+    lambda_step: float = 0.01
+
+
+@dataclass(frozen=True)
 class MatrixConfig:
     name: str
     source: str  # path of the file, or "embedded:NAME"
@@ -193,6 +213,7 @@ class MatrixConfig:
     refine: RefineSpec | None = None
     extra_solvers: dict[str, str] = field(default_factory=dict)
     jobs: int | None = None
+    fronts: tuple[FrontSpec, ...] = ()
 
     def routes_of(self, iset: InstanceSet) -> Routes:
         return iset.routes or Routes(self.routes, self.formulations, self.solvers)
@@ -443,6 +464,30 @@ def _refine(raw: Any) -> RefineSpec:
     )
 
 
+def _front(index: int, raw: Any) -> FrontSpec:
+    where = f"[[fronts]] #{index + 1}"
+    if not isinstance(raw, dict):
+        raise _fail(where, "must be a table")
+    _check_keys(where, raw, FRONT_KEYS)
+    methods = _strings(where, "methods", raw.get("methods", raw.get("method", "exact")))
+    for m in methods:
+        if m not in FRONT_METHODS:
+            raise _fail(where, f"unknown front method {m!r} (known: {', '.join(FRONT_METHODS)})")
+    route = raw.get("route")
+    if route is not None and (not isinstance(route, str) or route.count("/") > 1):
+        raise _fail(where, f"'route' looks like \"dp\", \"position/highs\" or \"/highs\", got {route!r}")
+    form, _, solver = (route or "").partition("/")
+    step = _number(where, "lambda_step", raw.get("lambda_step", 0.01), positive=True)
+    return FrontSpec(
+        methods=tuple(dict.fromkeys(methods)),
+        route=form or None,
+        solver=solver or None,
+        time_limit_s=_number(where, "time_limit_s", raw.get("time_limit_s", 600.0), positive=True),
+        sets=_strings(where, "sets", raw["sets"]) if "sets" in raw else None,
+        lambda_step=step,
+    )
+
+
 def parse_config(text: str, source: str, base: Path) -> MatrixConfig:
     try:
         raw = tomllib.loads(text)
@@ -495,6 +540,7 @@ def parse_config(text: str, source: str, base: Path) -> MatrixConfig:
         refine=_refine(raw["refine"]) if "refine" in raw else None,
         extra_solvers=dict(extra),
         jobs=None if jobs is None else _number(where, "jobs", jobs, positive=True, integer=True),
+        fronts=tuple(_front(i, f) for i, f in enumerate(_as_list(raw.get("fronts", [])))),
     )
 
 

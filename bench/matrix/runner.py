@@ -567,6 +567,10 @@ def run_matrix(config: MatrixConfig, db_path: str | Path, opts: RunOptions | Non
                       f"{len(to_run)} to run ({executor.description})", file=stream)
                 stored, duplicates, interrupted = _execute(config, store, executor, ctx, to_run, existing, opts,
                                                            stream)
+                if config.fronts and not interrupted:
+                    from uavbench.matrix.fronts import run_fronts
+
+                    stored += run_fronts(config, store, executor, instances, run_id, revision, opts.rerun, stream)
                 if interrupted:
                     print("\nuavbench: interrupted: stopped; every finished cell is stored", file=stream)
             except KeyboardInterrupt:

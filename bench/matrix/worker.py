@@ -359,7 +359,13 @@ def _jsonable(value: Any) -> Any:
     return repr(value)
 
 
-KINDS = {"probe": probe, "prepare": prepare, "cell": cell}
+def front(task: dict[str, Any]) -> dict[str, Any]:
+    from uavbench.matrix.fronts import front_task
+
+    return front_task(task)
+
+
+KINDS = {"probe": probe, "prepare": prepare, "cell": cell, "front": front}
 
 
 def _max_rss_mb() -> float:
