@@ -184,7 +184,7 @@ def certified_front(
     tried = 0
 
     def add(trips: Trips) -> UpperPoint:
-        ev = evaluate(instance, trips)  # the checker's values, always
+        ev = evaluate(instance, oriented(instance, trips))  # the checker's values, always
         p = UpperPoint(ev.energy_j, ev.aoi_sum_s, ev.trips, time.perf_counter() - start)
         upper.append(p)
         for t in ev.trips:
@@ -265,6 +265,24 @@ def certified_front(
         time_s=time.perf_counter() - start,
         history=history,
     )
+
+
+def oriented(instance: Instance, trips: Trips) -> Trips:
+    """Each trip flown in the direction of the lower AoI sum when that costs no energy (a heuristic
+    at weights (1, 0) leaves the direction to chance)."""
+    e = np.asarray(instance.energy_j, dtype=float)
+    t = np.asarray(instance.time_s, dtype=float)
+
+    def parts(trip: Sequence[int]) -> tuple[float, float]:
+        stops = [0, *trip, 0]
+        return (sum(e[a, b] for a, b in zip(stops[:-1], stops[1:], strict=True)),
+                sum(p * t[a, b] for p, (a, b) in enumerate(zip(stops[:-1], stops[1:], strict=True))))
+
+    out: Trips = []
+    for trip in trips:
+        fwd, back = parts(trip), parts(trip[::-1])
+        out.append(list(trip[::-1]) if back[0] <= fwd[0] and back[1] < fwd[1] else list(trip))
+    return out
 
 
 def _front(upper: Sequence[UpperPoint]) -> list[UpperPoint]:
