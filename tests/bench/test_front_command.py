@@ -101,3 +101,32 @@ def test_bad_input_is_one_line(k6, args, fragment):
 def test_missing_file(tmp_path):
     proc = run("front", str(tmp_path / "none.json"), code=2)
     error_line(proc)
+
+
+def test_method_exact_keeps_the_contract_and_claims_completeness(k6: Path) -> None:
+    data = json.loads(run("front", str(k6), "--method", "exact", "--json").stdout)
+    check_contract(data, k6)
+    assert data["method"] == "exact" and data["complete"] is True
+    assert data["extra"]["exact_route"] == "pareto-dp"
+    assert "lower_bound_set" not in data and "hv_gap" not in data
+
+
+def test_method_certified_adds_the_lower_bound_set_and_gap(k6: Path) -> None:
+    data = json.loads(run("front", str(k6), "--method", "certified", "--time-limit", "3", "--json").stdout)
+    check_contract(data, k6)
+    assert data["method"] == "certified" and data["complete"] is False and data["status"] == "certified"
+    assert isinstance(data["hv_gap"], float) and 0.0 <= data["hv_gap"] < 1.0
+    verts = data["lower_bound_set"]
+    assert verts and all(len(v) == 2 for v in verts)
+    assert [v[0] for v in verts] == sorted(v[0] for v in verts)
+    assert data["time_s"] <= 3.0 + 2.0
+
+
+def test_certified_without_a_time_limit_is_one_line(k6: Path) -> None:
+    line = error_line(run("front", str(k6), "--method", "certified", code=2))
+    assert "--time-limit" in line
+
+
+def test_exact_with_a_formulation_is_one_line(k6: Path) -> None:
+    line = error_line(run("front", str(k6), "--method", "exact", "-f", "flow", code=2))
+    assert "drop --formulation" in line
