@@ -250,6 +250,30 @@ def _pareto(b: _Builder, sc: pd.DataFrame, compute: bool) -> Section:
     return s
 
 
+def _stored_fronts(b: _Builder, fronts: list) -> Section:
+    """Fronts stored by [[fronts]] cells: quality, figures and anytime curves, read from the store."""
+    from uavbench.reports import stored_fronts as SF
+
+    s = Section("fronts", "Pareto fronts (stored)")
+    q = SF.quality_table(fronts)
+    s.add(b.table(q, "fronts-quality", "Stored fronts and their quality",
+                  "Read from the store, nothing recomputed. Reference per instance: a complete (proven exact) "
+                  "stored front, else the union of the stored fronts (column reference). share_of_exact, "
+                  "hypervolume_ratio, IGD+ and additive epsilon (moocore) in objectives normalised by the "
+                  "reference's extremes; hv_gap: a certified front's relative hypervolume gap to its lower "
+                  "bound set."))
+    s.add(b.figure(SF.fronts_figure(fronts), "fronts-stored", "Stored fronts",
+                   "Each stored front's points (large dots: proven complete) and, for certified fronts, the "
+                   "lower bound set (line): the exact front lies between."))
+    any_t = SF.anytime_table(fronts)
+    if not any_t.empty:
+        b.table(any_t, "fronts-anytime", "Hypervolume against time per method")
+        s.add(b.figure(SF.anytime_figure(any_t), "fronts-anytime", "Anytime curves",
+                       "Hypervolume of the points found by each time, relative to the reference front's, per "
+                       "method (from each point's stored found_s)."))
+    return s
+
+
 def _refinement(b: _Builder, cells: pd.DataFrame, compute: bool) -> Section:
     s = Section("refinement", "SCA refinement")
     rc = T.refinement_cells(cells)
@@ -347,6 +371,12 @@ def build_report(db: str | Path, out_dir: str | Path, *, fronts: bool = False, t
         raise UserError(f"cannot make the output directory {str(out)!r}: {exc.strerror or exc}") from None
     b = _Builder(data, out, progress)
     sections = [_summary(b, comp.state, comp.lines)]
+    from uavbench.reports.stored_fronts import read_fronts
+
+    stored_fronts = read_fronts(db)
+    if stored_fronts:
+        b.say("stored fronts")
+        sections.append(_stored_fronts(b, stored_fronts))
     if not data.empty:
         b.say("tables")
         sc = T.solve_cells(data.cells)
@@ -356,7 +386,8 @@ def build_report(db: str | Path, out_dir: str | Path, *, fronts: bool = False, t
         sections.append(_timing(b, sc, rp))
         b.say("gaps")
         sections.append(_gaps(b, sc))
-        sections.append(_pareto(b, sc, fronts))
+        if fronts or not stored_fronts:  # --fronts recomputes: the fallback for stores without front cells
+            sections.append(_pareto(b, sc, fronts))
         sections.append(_refinement(b, data.cells, trajectories))
     sections.append(_runs(b))
     meta = [
