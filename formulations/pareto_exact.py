@@ -387,27 +387,31 @@ def two_phase_front(
                 rec = PairRecord((z1.energy, z1.aoi_sum), (z2.energy, z2.aoi_sum), open_boxes=1)
                 records.append(rec)
                 w = _unit(z1.aoi_sum - z2.aoi_sum, z2.energy - z1.energy)
+                if walk:
+                    # phase 1 by an exact weighted solve whose fixing keeps only solutions below the
+                    # segment (position-rcf from the pair's own points as incumbent)
+                    p, info = _weighted_below(instance, w, z1, z2, adapter, threads, clock)
+                    solves += 1
+                    rec.region = {"phase1": info}
+                    if p is not None:
+                        keep(p)
+                        rec.points, rec.outcome, rec.open_boxes = 1, "split", 0
+                        stack.extend([(p, z2, None), (z1, p, None)])
+                        continue
                 upper = w.energy * z2.energy + w.aoi_sum * z1.aoi_sum
                 region = Region(instance, w, upper, sorted(pool), adapter, threads, clock)
                 owner[id(region)] = rec
-                rec.region = region.record()
+                rec.region = {**rec.region, **region.record()}
             rec = owner[id(region)]
             if top and walk:
                 before = region.solves
                 try:
-                    p = _first_below(region, z1, z2)
-                    if p is not None:
-                        keep(p)
-                        rec.points, rec.outcome = 1, "split"
-                        rec.open_boxes = 0
-                        stack.extend([(p, z2, None), (z1, p, None)])
-                        continue
                     rec.points = _walk_triangle(region, z1, z2, keep, drop)
                     rec.outcome, rec.open_boxes = "closed", 0
                     continue
                 finally:
                     solves += region.solves - before
-                    rec.region = region.record()
+                    rec.region = {**rec.region, **region.record()}
             before = region.solves
             try:
                 p = _box(region, z1, z2)
@@ -462,6 +466,29 @@ def _box(region: Region, z1: Point, z2: Point) -> Point | None:
         if p.energy >= z.energy * (1 - SAME_RTOL) and p.aoi_sum >= z.aoi_sum * (1 - SAME_RTOL):
             raise ExactSolveError(f"a box MILP returned a point dominated by ({z.energy:.12g}, {z.aoi_sum:.12g})")
     return p
+
+
+def _weighted_below(instance: Instance, w: Weights, z1: Point, z2: Point, adapter: SolverAdapter, threads: int,
+                    clock: Clock) -> tuple[Point | None, dict[str, Any]]:
+    """Phase 1 for a pair: the exact minimum of w.z (w normal to the segment z1-z2; by the
+    dichotomic argument it lies between them) by ``position-rcf`` with the pair's end as its
+    incumbent, so that the fixing keeps only solutions below the segment. The new supported
+    point, or None when the segment is a hull edge."""
+    from uavbench.formulations.position_rcf import solve_exact
+
+    level = w.energy * z1.energy + w.aoi_sum * z1.aoi_sum
+    res = solve_exact(instance, w, adapter, SolveOptions(time_limit_s=clock.left(), threads=threads),
+                      incumbent=z1.trips, heuristic_iterations=0)
+    info = {"status": res.status, "time_s": round(res.solve_time_s, 4),
+            "arcs_left": res.extra.get("fixed_arcs_left"), "bound": res.bound}
+    if res.status == "time_limit":
+        raise ExactTimeLimit
+    if res.status != "optimal" or res.trips is None:
+        raise ExactSolveError(f"the weighted solve of a pair ended '{res.status}': {res.message}")
+    p = _checked(instance, res.trips, clock.elapsed())
+    if w.energy * p.energy + w.aoi_sum * p.aoi_sum < level - SAME_RTOL * max(abs(level), 1.0):
+        return p, info
+    return None, info
 
 
 def _first_below(region: Region, z1: Point, z2: Point) -> Point | None:
