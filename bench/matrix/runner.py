@@ -583,6 +583,11 @@ def run_matrix(config: MatrixConfig, db_path: str | Path, opts: RunOptions | Non
                 expected = {k: run for k, (_, run) in stored_rows.items()}
                 interrupted = _execute(config, store, executor, ctx, to_run, existing, expected, opts, stream,
                                        counts)
+                if config.fronts and not interrupted:
+                    from uavbench.matrix.fronts import run_fronts
+
+                    counts.stored += run_fronts(config, store, executor, instances, run_id, revision, opts.rerun,
+                                                stream)
                 if interrupted:
                     print("\nuavbench: interrupted: stopped; every finished cell is stored", file=stream)
             except KeyboardInterrupt:
