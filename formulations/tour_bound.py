@@ -44,7 +44,7 @@ from uavbench.instances.instance import Instance
 HK_ITERATIONS = 400
 HK_PATIENCE = 15
 #: iterations done even past the deadline (a bound cut at a few iterations is far too weak)
-HK_MIN_ITERATIONS = 60
+HK_MIN_ITERATIONS = 20
 
 
 @dataclass
