@@ -118,6 +118,8 @@ def main() -> int:
     ap.add_argument("--trials", type=int, default=3, help="trials per local fault")
     ap.add_argument("--dask-trials", type=int, default=2, help="trials per Dask fault")
     ap.add_argument("--seed", type=int, default=13)
+    ap.add_argument("--dask-delay", type=float, default=3.0,
+                    help="earliest fault on Dask, s (its cluster takes a while to start on a loaded machine)")
     args = ap.parse_args()
     rng = random.Random(args.seed)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -136,7 +138,8 @@ def main() -> int:
         for kind in ("sigint", "sigint-twice", "sigterm", "sigkill"):
             for _ in range(count):
                 n += 1
-                delay = rng.uniform(3.0, span + (8.0 if dask else 0.0))
+                low = args.dask_delay if dask else 3.0
+                delay = rng.uniform(low, max(low + 1.0, span + (8.0 if dask else 0.0)))
                 trials.append(_trial(kind, dask, delay, args.out / f"t{n:02d}", reference))
                 print(json.dumps(trials[-1]), flush=True)
     for _ in range(args.trials):

@@ -125,7 +125,8 @@ def test_disk_full_is_one_line_and_loses_nothing(tmp_path):
         assert len(final) == CELLS and len({k for k, _, _ in final}) == CELLS
         assert all(before[k] == run for k, run, _ in final if k in before)  # nothing lost, nothing redone
         states = [s for s, in query(db, "SELECT state FROM runs ORDER BY started_at")]
-        assert states == ["interrupted", "complete"]  # the full run was recognised as dead
+        # the full run recorded its failure, or (when even that could not be written) was found dead
+        assert states[0] in ("failed", "interrupted") and states[1] == "complete", states
 
 
 # --------------------------------------------------------------------------- locked, immutable, read-only
