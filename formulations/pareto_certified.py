@@ -38,6 +38,8 @@ from uavbench.instances.instance import Instance
 Bound = Callable[[Instance, Weights, "float | None", Sequence[Sequence[int]]], "float | None"]
 #: share of the time spent on each weight's bound (the rest goes to its heuristic search)
 BOUND_SHARE = 0.4
+#: share of the whole budget for the bound at weights (1, 0)
+ENERGY_END_BOUND_SHARE = 0.2
 #: a weight's heuristic stops at this many iterations (the budget may stop it sooner)
 MAX_ITERATIONS = 600
 #: the dichotomic search stops splitting segments shorter than this (normalised units)
@@ -194,7 +196,7 @@ def certified_front(
             on_point(p)
         return p
 
-    def solve_at(w: Weights, share: float) -> UpperPoint:
+    def solve_at(w: Weights, share: float, bound_s: float | None = None) -> UpperPoint:
         nonlocal tried
         tried += 1
         left = max(deadline - time.perf_counter(), 0.0)
@@ -203,7 +205,8 @@ def certified_front(
                                           seed=seed + tried, iterations=max_iterations)
         p = add(trips)
         columns.update(stats.pool if len(columns) < 50 * k else ())
-        b = bound_fn(instance, w, max(0.05, min(budget * BOUND_SHARE, deadline - time.perf_counter())),
+        wanted = budget * BOUND_SHARE if bound_s is None else bound_s
+        b = bound_fn(instance, w, max(0.05, min(wanted, deadline - time.perf_counter())),
                      sorted(columns) + trips)
         if b is not None and math.isfinite(b):
             halfplanes.append((w.energy, w.aoi_sum, float(b)))
@@ -214,7 +217,9 @@ def certified_front(
     share = max(1.0, time_limit_s / 40)
     for trips in extra_points:
         add(trips)
-    lo = solve_at(Weights(1.0, 0.0), 2 * share)
+    # the energy end (a TSP) has the weakest q-route bound and bounds the whole lower set's left
+    # side: its column generation gets a larger share of the budget
+    lo = solve_at(Weights(1.0, 0.0), 2 * share, ENERGY_END_BOUND_SHARE * time_limit_s)
     add([[s] for s in instance.sensors])  # the star: the AoI end under the triangle inequality
     hi = solve_at(Weights(0.0, 1.0), share)
     ext = dict(extremes) if extremes else None
@@ -315,3 +320,4 @@ def to_dict(front: CertifiedFront) -> dict[str, Any]:
         "weights_tried": front.weights_tried,
         "history": [list(h) for h in front.history],
     }
+
