@@ -471,14 +471,15 @@ def _box(region: Region, z1: Point, z2: Point) -> Point | None:
 def _weighted_below(instance: Instance, w: Weights, z1: Point, z2: Point, adapter: SolverAdapter, threads: int,
                     clock: Clock) -> tuple[Point | None, dict[str, Any]]:
     """Phase 1 for a pair: the exact minimum of w.z (w normal to the segment z1-z2; by the
-    dichotomic argument it lies between them) by ``position-rcf`` with the pair's end as its
-    incumbent, so that the fixing keeps only solutions below the segment. The new supported
+    dichotomic argument it lies between them) by ``position-rcf`` (its heuristic incumbent, or
+    the pair's end if better). The new supported
     point, or None when the segment is a hull edge."""
     from uavbench.formulations.position_rcf import solve_exact
 
     level = w.energy * z1.energy + w.aoi_sum * z1.aoi_sum
+    # the heuristic's incumbent at w (the pair's end is a poor one: fixing needs a tight UB)
     res = solve_exact(instance, w, adapter, SolveOptions(time_limit_s=clock.left(), threads=threads),
-                      incumbent=z1.trips, heuristic_iterations=0)
+                      incumbent=z1.trips)
     info = {"status": res.status, "time_s": round(res.solve_time_s, 4),
             "arcs_left": res.extra.get("fixed_arcs_left"), "bound": res.bound}
     if res.status == "time_limit":
