@@ -5,8 +5,9 @@ recomputed by the checker; their non-dominated part is the reported front. Weigh
 dichotomic search on the upper set itself (the normal of each segment between neighbouring points),
 the widest gap first.
 
-*Lower bound set.* For each weight w the q-route bound b(w) (:mod:`uavbench.formulations.walk_bound`,
-a valid Lagrangian bound whether or not its column generation converged) says that every solution
+*Lower bound set.* For each weight w the larger of the q-route bound (:mod:`uavbench.formulations.walk_bound`,
+a valid Lagrangian bound whether or not its column generation converged) and the Held-Karp tour bound
+(:mod:`uavbench.formulations.tour_bound`, strong where energy dominates), b(w), says that every solution
 satisfies w_E E + w_A A >= b(w) (A the AoI sum). The intersection of these half-planes, clipped by
 the ideal point (E >= b(1, 0), A >= b(0, 1)), contains the whole front; its boundary (a convex
 polyline, ``lower_bound_set`` as [energy J, average AoI s] vertices) lies below every feasible point.
@@ -52,6 +53,26 @@ def qroute_bound(instance: Instance, weights: Weights, time_limit_s: float | Non
     from uavbench.formulations.walk_bound import lower_bound
 
     return lower_bound(instance, weights, time_limit_s=time_limit_s, incumbent=[list(c) for c in columns]).value
+
+
+#: share of a weight's bound time given to the Held-Karp tour bound when the AoI weight is positive
+TOUR_BOUND_SHARE = 0.25
+
+
+def best_bound(instance: Instance, weights: Weights, time_limit_s: float | None,
+               columns: Sequence[Sequence[int]]) -> float | None:
+    """max(q-route bound, Held-Karp tour bound): both valid, so their maximum is. At the energy end
+    (no AoI weight) the q-route bound is weak (a TSP) and the tour bound gets all the time."""
+    from uavbench.formulations.tour_bound import tour_lower_bound
+
+    if weights.aoi_sum == 0:
+        return tour_lower_bound(instance, weights, time_limit_s=time_limit_s).value
+    tour_s = None if time_limit_s is None else TOUR_BOUND_SHARE * time_limit_s
+    rest = None if time_limit_s is None else time_limit_s - tour_s  # type: ignore[operator]
+    tour = tour_lower_bound(instance, weights, time_limit_s=tour_s).value
+    walk = qroute_bound(instance, weights, rest, columns)
+    values = [v for v in (tour, walk) if v is not None and math.isfinite(v)]
+    return max(values) if values else None
 
 
 @dataclass
@@ -175,7 +196,7 @@ def certified_front(
     ``extra_points`` (e.g. exact solutions) join the upper set."""
     from uavbench.formulations.heuristic import solve_heuristic
 
-    bound_fn = bound or qroute_bound
+    bound_fn = bound or best_bound
     start = time.perf_counter()
     deadline = start + time_limit_s
     k = instance.num_sensors

@@ -274,6 +274,29 @@ class RegionExtremes:
         return point.trips, {"route": self.name, **region.record()}
 
 
+class BranchAndCutEnergyExtreme:
+    """The energy end (min E, then min A) by the DFJ branch-and-cut of
+    :func:`uavbench.formulations.extremes.energy_extreme`: a TSP, exact in seconds at K = 100, where
+    the q-route reduced position MILP of :class:`RegionExtremes` stalls from K of about 20."""
+
+    name = "DFJ branch-and-cut (energy-bc) with a no-good uniqueness re-solve"
+
+    def __init__(self, adapter: SolverAdapter, threads: int = 1) -> None:
+        self.adapter, self.threads = adapter, threads
+
+    def __call__(self, instance: Instance, which: str, clock: Clock) -> tuple[Trips, dict[str, Any]]:
+        from uavbench.formulations.extremes import ExtremeTimeLimit, energy_extreme
+
+        if which != "energy":
+            raise ValueError("BranchAndCutEnergyExtreme finds the energy end only")
+        try:
+            trips, stats = energy_extreme(instance, self.adapter,
+                                          SolveOptions(time_limit_s=clock.left(), threads=self.threads))
+        except ExtremeTimeLimit as exc:
+            raise ExactTimeLimit from exc
+        return trips, {"route": self.name, **stats}
+
+
 def surviving_arcs_rc(
     instance: Instance, weights: Weights, duals: np.ndarray, gap: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -106,5 +106,7 @@ def test_method_exact_picks_the_dp_where_it_fits_and_two_phase_above() -> None:
     assert front.extra["exact_route"] == "pareto-dp" and front.complete and front.method == "exact"
     forced = exact_front(inst, HIGHS, force_route="two-phase")
     assert forced.complete and forced.extra["proof"]["all_closed"]
+    # above the DP the energy end (a TSP) comes from the DFJ branch-and-cut, not the weak reduced MILP
+    assert "branch-and-cut" in forced.extra["proof"]["extremes"]["energy"]["route"]
     np.testing.assert_allclose(forced.objective_array(), front.objective_array(), rtol=1e-7)
     assert all(p.found_s is not None and p.found_s >= 0 for p in forced.points)

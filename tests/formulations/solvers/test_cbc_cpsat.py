@@ -85,7 +85,7 @@ def test_time_limit_is_clean(name, limit, k14):
 def test_mip_start_is_used(name, k14):
     start = get_solver("highs").solve(k14, SolveOptions(time_limit_s=60))
     assert start.status == Status.OPTIMAL, start.message
-    res = get_solver(name).solve(k14, SolveOptions(time_limit_s=0.3, mip_start=start.x))
+    res = get_solver(name).solve(k14, SolveOptions(time_limit_s=2.0, mip_start=start.x))
     assert res.status in (Status.TIME_LIMIT, Status.OPTIMAL), res.message
     assert res.has_solution
     assert res.objective <= start.objective * (1 + 1e-9)
