@@ -176,8 +176,6 @@ def _run_large(args: argparse.Namespace, instance: Any) -> int:
 
     if args.formulation is not None:
         raise UserError(f"method {args.method!r} chooses its own route: drop --formulation {args.formulation}")
-    if args.method == "certified" and args.time_limit is None:
-        raise UserError("method 'certified' needs --time-limit SEC (the time it may take)")
     adapter = None
     if args.method == "exact" and exact_route(instance.num_sensors) != "pareto-dp":
         adapter = resolve_solver(args.solver or DEFAULT_SOLVER)

@@ -122,11 +122,6 @@ def test_method_certified_adds_the_lower_bound_set_and_gap(k6: Path) -> None:
     assert data["time_s"] <= 3.0 + 2.0
 
 
-def test_certified_without_a_time_limit_is_one_line(k6: Path) -> None:
-    line = error_line(run("front", str(k6), "--method", "certified", code=2))
-    assert "--time-limit" in line
-
-
 def test_exact_with_a_formulation_is_one_line(k6: Path) -> None:
     line = error_line(run("front", str(k6), "--method", "exact", "-f", "flow", code=2))
     assert "drop --formulation" in line
