@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
+from pathlib import Path
 
 from uavbench.errors import UserError
 
@@ -103,7 +104,8 @@ def run(args: argparse.Namespace) -> int:
         return EXIT_OK
     from uavbench.user_input import check_output_path
 
-    check_output_path(args.db, "results store")
+    if not Path(args.db).is_file():  # an existing store: its own checks say why it cannot be written
+        check_output_path(args.db, "results store")
     config = load_config(args.config)
     security = None
     if args.scheduler:

@@ -20,7 +20,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 #: (name, pytest arguments) of the two parts
 PARTS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("unit tests", ()),
+    # two worker processes (the machine's 2 cores), each test file on one of them: most of the time of
+    # the unit tests is spent waiting on real subprocesses (CLI runs, matrix workers, Dask)
+    ("unit tests", ("-n", "2", "--dist", "loadfile")),
     (
         "perf gates",
         (

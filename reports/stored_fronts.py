@@ -10,7 +10,6 @@ of the points found by time t, from each point's stored ``found_s``.
 
 from __future__ import annotations
 
-import sqlite3
 from pathlib import Path
 from typing import Any
 
@@ -22,7 +21,10 @@ from uavbench.reports.pareto_quality import Extremes, front_quality, hypervolume
 
 
 def read_fronts(db: str | Path) -> list[dict[str, Any]]:
-    con = sqlite3.connect(f"file:{Path(db).resolve()}?mode=ro", uri=True)
+    """The stored fronts, read as every report reads the store (read-only mounts included)."""
+    from uavbench.matrix.store import open_for_reading
+
+    con = open_for_reading(db)
     try:
         return load_fronts(con) if has_fronts(con) else []
     finally:
