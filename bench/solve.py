@@ -216,6 +216,10 @@ def solve_with_weights(
         if isinstance(formulation, DecompositionFormulation):
             if adapter is None:
                 raise UserError(f"formulation {formulation.info.name!r} needs a solver (--solver)")
+            own_check = getattr(formulation, "can_use", None)  # as the matrix asks it, before any work
+            reason = own_check(adapter) if callable(own_check) else None
+            if reason is not None:
+                raise FormulationError(reason)
             direct = formulation.solve(instance, optimised, adapter, options)
         else:
             assert isinstance(formulation, DirectFormulation)

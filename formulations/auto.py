@@ -22,7 +22,7 @@ when ``dp`` ends up answering, so that one (auto, solver) cell means the same th
 
 from __future__ import annotations
 
-from uavbench.formulations.base import DecompositionFormulation, DirectResult, FormulationInfo
+from uavbench.formulations.base import DecompositionFormulation, DirectResult, FormulationInfo, needs_mip
 from uavbench.instances.evaluation import Weights, evaluate
 from uavbench.instances.instance import Instance
 
@@ -80,11 +80,7 @@ class AutoFormulation(DecompositionFormulation):
     )
 
     def can_use(self, adapter: object) -> str | None:
-        from uavbench.formulations.solvers import Capability
-
-        if Capability.MIP not in getattr(adapter, "capabilities", frozenset()):
-            return f"{getattr(adapter, 'name', adapter)} solves no integer programs"
-        return None
+        return needs_mip(adapter)
 
     def solve(self, instance: Instance, weights: Weights, adapter: object, options: object) -> DirectResult:
         from uavbench.formulations.dp import DPFormulation

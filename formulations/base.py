@@ -124,3 +124,13 @@ class DecompositionFormulation(ABC):
         options: object,  # SolveOptions
     ) -> DirectResult:
         """Run the method; put per-iteration traces in ``DirectResult.extra['iterations']``."""
+
+
+def needs_mip(adapter: object) -> str | None:
+    """``can_use`` of a method that solves integer programs on the user's adapter: None if the
+    adapter states the MIP capability, else the one-line reason."""
+    from uavbench.formulations.solvers import Capability
+
+    if Capability.MIP not in getattr(adapter, "capabilities", frozenset()):
+        return f"{getattr(adapter, 'name', adapter)} solves no integer programs"
+    return None

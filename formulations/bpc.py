@@ -45,7 +45,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from uavbench.formulations.base import DecompositionFormulation, DirectResult, FormulationInfo
+from uavbench.formulations.base import DecompositionFormulation, DirectResult, FormulationInfo, needs_mip
 from uavbench.formulations.bpc_master import Master, restricted_mip, separate_subset_rows
 from uavbench.formulations.bpc_pricing import Duals, Pricer, TripCosts, grow, ng_neighbourhoods, open_arcs
 from uavbench.instances.evaluation import Trips, Weights, evaluate
@@ -590,11 +590,7 @@ class BpcFormulation(DecompositionFormulation):
     )
 
     def can_use(self, adapter: object) -> str | None:
-        from uavbench.formulations.solvers import Capability
-
-        if Capability.MIP not in getattr(adapter, "capabilities", frozenset()):
-            return f"{getattr(adapter, 'name', adapter)} solves no integer programs"
-        return None
+        return needs_mip(adapter)
 
     def solve(self, instance: Instance, weights: Weights, adapter: object, options: object) -> DirectResult:
         return solve_bpc(instance, weights, adapter, options)

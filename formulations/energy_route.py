@@ -14,7 +14,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from uavbench.formulations.base import DecompositionFormulation, DirectResult, FormulationInfo
+from uavbench.formulations.base import DecompositionFormulation, DirectResult, FormulationInfo, needs_mip
 from uavbench.formulations.tour_cuts import TourProblem, tour_problem
 from uavbench.formulations.tsp_bc import nearest_neighbour, solve_tour, two_opt
 from uavbench.instances.evaluation import Trips, Weights, evaluate
@@ -131,11 +131,7 @@ class _BranchAndCutRoute(DecompositionFormulation):
     mode = "single"
 
     def can_use(self, adapter: object) -> str | None:
-        from uavbench.formulations.solvers import Capability
-
-        if Capability.MIP not in getattr(adapter, "capabilities", frozenset()):
-            return f"{getattr(adapter, 'name', adapter)} solves no integer programs"
-        return None
+        return needs_mip(adapter)
 
     def solve(self, instance: Instance, weights: Weights, adapter: object, options: object) -> DirectResult:
         return _direct(instance, self.mode, adapter, options)

@@ -27,7 +27,7 @@ from dataclasses import replace
 import numpy as np
 import scipy.sparse as sp
 
-from uavbench.formulations.base import DecompositionFormulation, DirectResult, FormulationInfo
+from uavbench.formulations.base import DecompositionFormulation, DirectResult, FormulationInfo, needs_mip
 from uavbench.formulations.model import LinearModel
 from uavbench.formulations.tour_cuts import CUT_TOL, violated_subtours
 from uavbench.instances.evaluation import Trips, Weights, evaluate
@@ -220,11 +220,7 @@ class PositionBcFormulation(DecompositionFormulation):
     )
 
     def can_use(self, adapter: object) -> str | None:
-        from uavbench.formulations.solvers import Capability
-
-        if Capability.MIP not in getattr(adapter, "capabilities", frozenset()):
-            return f"{getattr(adapter, 'name', adapter)} solves no integer programs"
-        return None
+        return needs_mip(adapter)
 
     def solve(self, instance: Instance, weights: Weights, adapter: object, options: object) -> DirectResult:
         return solve_position_bc(instance, weights, adapter, options)

@@ -32,7 +32,13 @@ import time
 import numpy as np
 import scipy.sparse as sp
 
-from uavbench.formulations.base import DecompositionFormulation, DirectResult, FormulationInfo, trips_from_successors
+from uavbench.formulations.base import (
+    DecompositionFormulation,
+    DirectResult,
+    FormulationInfo,
+    needs_mip,
+    trips_from_successors,
+)
 from uavbench.formulations.model import LinearModel
 from uavbench.instances.evaluation import Trips, Weights, evaluate
 from uavbench.instances.instance import Instance
@@ -304,11 +310,7 @@ class PositionRcfFormulation(DecompositionFormulation):
     )
 
     def can_use(self, adapter: object) -> str | None:
-        from uavbench.formulations.solvers import Capability
-
-        if Capability.MIP not in getattr(adapter, "capabilities", frozenset()):
-            return f"{getattr(adapter, 'name', adapter)} solves no integer programs"
-        return None
+        return needs_mip(adapter)
 
     def solve(self, instance: Instance, weights: Weights, adapter: object, options: object) -> DirectResult:
         return solve_exact(instance, weights, adapter, options)

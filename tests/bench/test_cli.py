@@ -330,3 +330,9 @@ def test_every_user_error_is_one_line_and_exit_2(tmp_path, instance_file, bad_fi
     assert_exactly_one_line(proc, fragment)
     assert proc.stdout == "", proc.stdout  # nothing printed before the error, nothing computed
     assert not (tmp_path / "x.json").exists() and not (tmp_path / "r.db").exists()
+
+
+@pytest.mark.parametrize("formulation", ["position-rcf", "bpc", "position-bc", "energy-bc"])
+def test_a_mip_route_on_an_lp_only_solver_is_refused_before_any_work(instance_file, formulation):
+    proc = run("solve", str(instance_file), "-f", formulation, "-s", "clarabel", "--weights", "1,1", check_code=2)
+    assert_one_clear_line(proc, "clarabel solves no integer programs")
