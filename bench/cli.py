@@ -15,6 +15,7 @@ from collections.abc import Sequence
 from typing import Any, NoReturn
 
 from uavbench.errors import UserError
+from uavbench.status import PROVEN, Status
 from uavbench.user_input import MAX_WEIGHT, check_output_path, check_seed, check_threads, check_weights
 
 EXIT_OK, EXIT_SOLVER, EXIT_INPUT, EXIT_TIME_LIMIT, EXIT_MISMATCH = 0, 1, 2, 3, 4
@@ -194,9 +195,9 @@ def cmd_import_dat(args: argparse.Namespace) -> int:
 
 def _result_exit(result: Any) -> int:
     status = result.status
-    if status in ("optimal", "feasible"):
+    if status in (Status.OPTIMAL, Status.FEASIBLE):
         return EXIT_OK
-    if status == "time_limit":
+    if status == Status.TIME_LIMIT:
         gap = (
             "no solution"
             if result.trips is None
@@ -204,10 +205,10 @@ def _result_exit(result: Any) -> int:
         )
         print(f"uavbench: time limit of {result.time_limit_s:g} s reached ({gap})", file=sys.stderr)
         return EXIT_TIME_LIMIT
-    if status == "not_applicable":
+    if status == Status.NOT_APPLICABLE:
         print(f"uavbench: error: not applicable: {result.message}", file=sys.stderr)
         return EXIT_INPUT
-    if status == "mismatch":
+    if status == Status.MISMATCH:
         print(f"uavbench: mismatch: {result.message}", file=sys.stderr)
         return EXIT_MISMATCH
     print(f"uavbench: solver ended '{status}': {result.message}", file=sys.stderr)
@@ -230,7 +231,7 @@ def _format_result(r: Any) -> str:
             f"E in [{n['e_min']:.6g}, {n['e_max']:.6g}] J, "
             f"avg AoI in [{n['a_min']:.6g}, {n['a_max']:.6g}] s"
         )
-    if r.message and r.status not in ("optimal",):
+    if r.message and r.status not in PROVEN:
         lines.append(f"  note: {r.message}")
     return "\n".join(lines)
 

@@ -15,6 +15,7 @@ from uavbench.instances.generate import generate
 from uavbench.normalisation import compute_normalisation
 from uavbench.result import RunResult
 from uavbench.solve import resolve_solver, run_solve
+from uavbench.status import HAS_ANSWER, PROVEN, Status
 
 DEFAULT_SOLVER = "highs"
 MULTI_ROUTES = [("dp", None), ("flow", "MILP"), ("position", "MILP"), ("position-rcf", "MILP"), ("heuristic", None)]
@@ -89,10 +90,10 @@ def run_demo(
 
 
 def _summary(results: list[RunResult], time_limit_s: float) -> int:
-    multi = [r for r in results if r.formulation in EXACT_MULTI and r.status == "optimal"]
-    timed_out = [r for r in results if r.status == "time_limit"]
-    too_large = [r for r in results if r.status == "not_applicable" and r.formulation.startswith("dp")]
-    failed = [r for r in results if r.status not in ("optimal", "feasible", "time_limit") and r not in too_large]
+    multi = [r for r in results if r.formulation in EXACT_MULTI and r.status in PROVEN]
+    timed_out = [r for r in results if r.status == Status.TIME_LIMIT]
+    too_large = [r for r in results if r.status == Status.NOT_APPLICABLE and r.formulation.startswith("dp")]
+    failed = [r for r in results if r.status not in HAS_ANSWER and r not in too_large]
     print()
     if not multi:
         print("no exact multi-return route finished: nothing to compare")

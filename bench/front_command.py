@@ -32,6 +32,7 @@ import sys
 from typing import Any
 
 from uavbench.errors import UserError
+from uavbench.status import Status
 
 EXIT_OK, EXIT_SOLVER, EXIT_INPUT, EXIT_TIME_LIMIT = 0, 1, 2, 3
 DEFAULT_SOLVER = "highs"
@@ -203,7 +204,7 @@ def _finish(args: argparse.Namespace, front: Any) -> int:
         print(json_text(front.to_dict()))
     else:
         print(_format(front))
-    if front.status == "time_limit":
+    if front.status == Status.TIME_LIMIT:
         print(f"uavbench: time limit of {args.time_limit:g} s reached: the front above is partial",
               file=sys.stderr)
         return EXIT_TIME_LIMIT

@@ -19,6 +19,7 @@ import sys
 from typing import Any
 
 from uavbench.errors import UserError
+from uavbench.status import HAS_ANSWER
 
 EXIT_OK, EXIT_SOLVER, EXIT_INPUT = 0, 1, 2
 
@@ -219,7 +220,7 @@ def _run_route(args: argparse.Namespace) -> int:
     opts = _options(args)
     route = run_solve(instance, args.formulation, args.solver, weights=args.weights, lam=args.lam,
                       time_limit_s=solve_time_limit(args.formulation, args.time_limit), threads=args.threads)
-    if route.status not in ("optimal", "feasible", "time_limit") or not route.trips:
+    if route.status not in HAS_ANSWER or not route.trips:
         raise UserError(f"the route solve ended '{route.status}' without a route to refine: {route.message}")
     w = route.weights
     try:

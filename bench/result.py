@@ -7,8 +7,11 @@ import math
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
-#: MIPLIB-style statuses; "optimal" only when the solver says so *and* the checker agrees.
-STATUSES = ("optimal", "feasible", "time_limit", "infeasible", "error", "not_applicable", "mismatch")
+from uavbench.status import PROVEN, RUN_STATUSES, in_order
+
+#: MIPLIB-style statuses of a run (:data:`~uavbench.status.RUN_STATUSES`, in order); "optimal"
+#: only when the solver says so *and* the checker agrees.
+STATUSES = in_order(RUN_STATUSES)
 
 
 @dataclass
@@ -41,7 +44,7 @@ class RunResult:
 
     @property
     def solved(self) -> bool:
-        return self.status == "optimal"
+        return self.status in PROVEN
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

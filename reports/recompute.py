@@ -26,11 +26,12 @@ import numpy as np
 import pandas as pd
 
 from uavbench.reports.pareto_quality import Extremes, front_quality
+from uavbench.status import HAS_ANSWER, Status, in_order
 
 #: the front methods, and the formulation each mode's exact front is computed over
 FRONT_FORMULATIONS = {"multi": "dp", "single": "dp-hamiltonian"}
 FRONT_TIME_LIMIT_S = 120.0
-CHECKED = ("optimal", "feasible", "time_limit")
+CHECKED = in_order(HAS_ANSWER)
 
 
 @dataclass
@@ -137,13 +138,13 @@ def compute_fronts(sc: pd.DataFrame, time_limit_s: float = FRONT_TIME_LIMIT_S,
             for method in ("epsilon", "weighted-sum"):
                 front = build_front(instance, method, formulation, time_limit_s=time_limit_s)
                 label = f"{method}/{formulation}" + (" (step 0.01)" if method == "weighted-sum" else "")
-                if front.status == "time_limit":
+                if front.status == Status.TIME_LIMIT:
                     label += " (time limit: partial)"
                 methods.append((label, front.objective_array(), front.time_s, "computed"))
                 if method == "weighted-sum":
                     weighted_points = front.objective_array()
             panel = FrontPanel(name, mode, x, weighted_points)
-            ran = mine[~mine["energy_only"].astype(bool) & (mine["status"] != "not_applicable")]
+            ran = mine[~mine["energy_only"].astype(bool) & (mine["status"] != Status.NOT_APPLICABLE.value)]
             for route, g in ran.groupby("route"):
                 ok = g[g["status"].isin(CHECKED) & g["energy_j"].notna() & g["avg_aoi_s"].notna()]
                 pts = ok[["energy_j", "avg_aoi_s"]].to_numpy(dtype=float)

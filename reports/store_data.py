@@ -25,11 +25,13 @@ from uavbench.matrix.store import (
     mark_dead_runs_if_writable,
     open_for_reading,
 )
+from uavbench.status import FAILURES, in_order
 
 TABLES = ("cells", "disagreements", "runs", "normalisations", "instance_sets")
 RUN_JSON_COLUMNS = ("argv", "machine", "packages")
-#: statuses that count as a failure of the cell itself (not of a claim)
-FAILURE_STATUSES = ("error", "crashed", "killed", "memory", "infeasible", "unbounded")
+#: statuses of a failed cell, counted and listed by the reports: the same definition that ``--rerun failed``
+#: uses (:data:`~uavbench.status.FAILURES`)
+FAILURE_STATUSES = in_order(FAILURES)
 
 
 @dataclass

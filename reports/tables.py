@@ -32,8 +32,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from uavbench.status import HAS_ANSWER, Status, in_order
+
 SHIFT_S = 10.0
-CHECKED = ("optimal", "feasible", "time_limit")
+CHECKED = in_order(HAS_ANSWER)
 SOLVED = "optimal"
 ANSWERED = ("optimal", "feasible")
 #: the suffix of the class of routes that answer without proof
@@ -148,7 +150,7 @@ def annotate(cells: pd.DataFrame) -> pd.DataFrame:
     out["problem_label"] = out.apply(_problem_label, axis=1)
     out["objective_label"] = out.apply(objective_label, axis=1)
     out["solved"] = out["status"] == SOLVED
-    out["attempted"] = out["status"] != "not_applicable"
+    out["attempted"] = out["status"] != Status.NOT_APPLICABLE.value
     out["exact"] = [is_exact(f) for f in out["formulation"]]
     # done: what the route's time counts for -- a proof for exact routes, a checked answer for the others
     out["done"] = np.where(out["exact"], out["solved"], out["status"].isin(ANSWERED))
@@ -437,7 +439,7 @@ def mismatch_table(cells: pd.DataFrame) -> pd.DataFrame:
     if a.empty:
         return pd.DataFrame(columns=columns)
     rows = []
-    for _, c in a[a["status"] == "mismatch"].iterrows():
+    for _, c in a[a["status"] == Status.MISMATCH.value].iterrows():
         checker = c.get("checker") if isinstance(c.get("checker"), dict) else {}
         cross = c.get("cross_check") if isinstance(c.get("cross_check"), dict) else {}
         ck = "" if not checker else ("agrees" if checker.get("agrees") else
@@ -519,7 +521,7 @@ def refinement_table(rc: pd.DataFrame) -> pd.DataFrame:
             "objective_before": before.get("objective"), "objective_after": after.get("objective"),
             "passes": len(trace), "sca_iterations": int(sum(int(p.get("iterations") or 0) for p in trace)),
             "compile_s": c.get("build_time_s"), "solve_s": c.get("solve_time_s"),
-            "message": _first_line(c.get("message")) if c["status"] not in ("feasible", "optimal") else "",
+            "message": _first_line(c.get("message")) if c["status"] not in (Status.FEASIBLE, Status.OPTIMAL) else "",
         })
     columns = ["problem", "K", "base_route", "conic_solver", "status", "energy_before_j", "energy_after_j",
                "energy_change", "avg_aoi_before_s", "avg_aoi_after_s", "avg_aoi_change", "objective_before",

@@ -24,8 +24,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from uavbench.status import HAS_ANSWER, PROVEN, Status, in_order
+
 #: statuses whose answer the checker accepted (a mismatch's trips may be valid, its claim is not)
-CHECKED = ("optimal", "feasible", "time_limit")
+CHECKED = in_order(HAS_ANSWER)
 
 
 def group_key(instance_hash: str, mode: str, weight_energy: float, weight_aoi: float) -> str:
@@ -68,7 +70,7 @@ def check_group(rows: list[dict[str, Any]], rtol: float = 1e-6) -> tuple[dict[st
     ]
     found: list[Disagreement] = []
     for r in rows:
-        if r.get("run_status") != "optimal" or r.get("optimised_cost") is None:
+        if r.get("run_status") not in PROVEN or r.get("optimised_cost") is None:
             continue
         cost = float(r["optimised_cost"])
         for other, value in solutions:
@@ -101,6 +103,6 @@ def check_group(rows: list[dict[str, Any]], rtol: float = 1e-6) -> tuple[dict[st
             "agrees": not own,
             "disagreements": [d.detail for d in own],
         }
-        status = "mismatch" if own else r.get("run_status")
+        status = Status.MISMATCH.value if own else r.get("run_status")
         out[r["cell_key"]] = {"status": status, "cross_check": summary}
     return out, found

@@ -19,9 +19,11 @@ from uavbench.errors import UserError
 from uavbench.matrix import front_store
 from uavbench.matrix.config import FrontSpec, MatrixConfig
 from uavbench.matrix.isolation import Limits
+from uavbench.status import BROKEN, in_order
 
 KEY_VERSION = 1
-FAILED = ("error", "crashed", "killed", "memory")
+#: front cells ``--rerun failed`` runs again: those that broke (a front makes no claim a checker refutes)
+FAILED = in_order(BROKEN)
 
 
 @dataclass

@@ -7,8 +7,11 @@ import time
 from collections import Counter, defaultdict
 from typing import Any, TextIO
 
-#: outcomes counted as failures on the progress line
-FAILURES = ("error", "crashed", "killed", "memory", "mismatch")
+from uavbench.status import FAILURES as FAILED
+from uavbench.status import Status, in_order
+
+#: outcomes counted as failures on the progress line (the suite's one definition)
+FAILURES = in_order(FAILED)
 
 
 def _clock(seconds: float) -> str:
@@ -97,7 +100,7 @@ def summary_table(rows: list[dict[str, Any]]) -> str:
     never: dict[str, list[str]] = defaultdict(list)
     shown = {}
     for route, cells in by_route.items():
-        if all(r["status"] == "not_applicable" for r in cells):
+        if all(r["status"] == Status.NOT_APPLICABLE for r in cells):
             never[route[0]].append(route[1])
         else:
             shown[route] = cells
@@ -115,7 +118,7 @@ def summary_table(rows: list[dict[str, Any]]) -> str:
         counts = Counter(r["status"] for r in cells)
         times = sorted(
             (r.get("solve_time_s") or 0.0) + (r.get("build_time_s") or 0.0)
-            for r in cells if r["status"] != "not_applicable"
+            for r in cells if r["status"] != Status.NOT_APPLICABLE
         )
         median = f"{times[len(times) // 2]:.3f}" if times else "-"
         longest = f"{times[-1]:.2f}" if times else "-"

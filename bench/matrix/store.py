@@ -38,6 +38,7 @@ from typing import Any, TypeVar
 from uavbench.errors import UserError
 from uavbench.matrix import ownership
 from uavbench.matrix.crosscheck import check_group
+from uavbench.status import FAILURES, in_order
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -113,8 +114,8 @@ CELL_COLUMNS: dict[str, str] = {
 JSON_COLUMNS = (
     "instance_spec", "weights", "trips", "trace", "normalisation", "checker", "cross_check", "extra", "packages",
 )
-#: statuses ``--rerun failed`` runs again
-FAILED_STATUSES = ("error", "crashed", "killed", "memory", "mismatch")
+#: statuses ``--rerun failed`` runs again: the one definition of a failed cell, which reports count too
+FAILED_STATUSES = in_order(FAILURES)
 
 _SCHEMA = f"""
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT);

@@ -22,6 +22,8 @@ import time
 import traceback
 from typing import Any
 
+from uavbench.status import HAS_ANSWER, Status
+
 _T0 = time.perf_counter()
 
 
@@ -261,12 +263,12 @@ def _refine_cell(task: dict[str, Any], instance: Any, base: Any) -> dict[str, An
     result["extra"] = {"base_route": base_summary}
     result["build_time_s"] = 0.0
     result["bound"] = result["gap"] = result["nodes"] = None
-    if base.trips is None or base.status not in ("optimal", "feasible", "time_limit"):
-        result["status"] = "error"
+    if base.trips is None or base.status not in HAS_ANSWER:
+        result["status"] = Status.ERROR.value
         result["message"] = f"the base route {refine['route']} ended {base.status}: {base.message}"
         return result
     if instance.layout is None:
-        result["status"] = "not_applicable"
+        result["status"] = Status.NOT_APPLICABLE.value
         result["message"] = "SCA refinement needs a physical layout; this instance holds only arc matrices"
         return result
     w = base.weights
@@ -277,7 +279,7 @@ def _refine_cell(task: dict[str, Any], instance: Any, base: Any) -> dict[str, An
             objective_constant=w.get("constant", 0.0), solver=refine["solver"],
         )
     except RefinementError as exc:
-        result["status"] = "mismatch"
+        result["status"] = Status.MISMATCH.value
         result["message"] = str(exc)
         return result
     data = ref.to_dict(include_history=True)
@@ -290,7 +292,7 @@ def _refine_cell(task: dict[str, Any], instance: Any, base: Any) -> dict[str, An
         }
         for p in passes
     ]
-    result["status"] = "feasible"
+    result["status"] = Status.FEASIBLE.value
     result["objective"] = ref.objective_after
     result["energy_j"] = ref.energy_after_j
     result["avg_aoi_s"] = ref.avg_aoi_after_s
@@ -416,7 +418,7 @@ def main(argv: list[str]) -> None:
         payload = KINDS[task["kind"]](task)
         payload.setdefault("status", "ok")
     except MemoryError:
-        payload = {"status": "memory", "message": "the task ran out of memory (MemoryError)"}
+        payload = {"status": Status.MEMORY.value, "message": "the task ran out of memory (MemoryError)"}
     except BaseException as exc:  # everything else becomes an 'error' with its traceback tail
         tb = traceback.format_exc()
         payload = {"status": "error", "message": f"{type(exc).__name__}: {exc}".splitlines()[0],
@@ -434,7 +436,7 @@ def main(argv: list[str]) -> None:
     try:
         _write(result_path, payload)
     except MemoryError:
-        _write(result_path, {"status": "memory", "message": "out of memory while writing the result"})
+        _write(result_path, {"status": Status.MEMORY.value, "message": "out of memory while writing the result"})
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(0)

@@ -25,6 +25,7 @@ import numpy as np
 
 from uavbench.formulations.model import LinearModel, Separator
 from uavbench.formulations.solvers.native_output import solver_output
+from uavbench.status import Status as Status  # re-exported: the adapters' status
 
 
 class Capability(str, enum.Enum):
@@ -39,15 +40,6 @@ class Capability(str, enum.Enum):
     TIME_LIMIT = "time_limit"
     GAP_TOLERANCE = "gap_tolerance"
     BENDERS_FRAMEWORK = "benders_framework"  # the solver's own Benders decomposition (solve_benders)
-
-
-class Status(str, enum.Enum):
-    OPTIMAL = "optimal"
-    TIME_LIMIT = "time_limit"  # with or without a solution: see SolverResult.has_solution
-    INFEASIBLE = "infeasible"
-    UNBOUNDED = "unbounded"
-    ERROR = "error"
-    NOT_APPLICABLE = "not_applicable"
 
 
 class SolverUnavailable(RuntimeError):
