@@ -13,7 +13,6 @@ from __future__ import annotations
 import enum
 import importlib.metadata
 import math
-import time
 from abc import ABC, abstractmethod
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -24,7 +23,11 @@ from typing import Any
 import numpy as np
 
 from uavbench.formulations.model import LinearModel, Separator
+from uavbench.formulations.solvers.helpers import finite_or_none, one_line
+from uavbench.formulations.solvers.helpers import round_integers as round_integers  # re-exported
+from uavbench.formulations.solvers.helpers import stopwatch as stopwatch  # re-exported
 from uavbench.formulations.solvers.native_output import solver_output
+from uavbench.status import SOLVER_STATUSES
 from uavbench.status import Status as Status  # re-exported: the adapters' status
 
 
@@ -181,13 +184,24 @@ def _with_solver_output(method: Any) -> Any:
 
 
 class SolverAdapter(ABC):
-    """One solver. Subclasses set ``name``, ``package`` and ``capabilities``; their
-    :data:`NATIVE_METHODS` are wrapped in ``solver_output()`` when the class is defined."""
+    """One solver. Subclasses set ``name``, ``package`` and ``capabilities`` and write only their
+    solver's part, the hooks :meth:`_solve` (and :meth:`_solve_lp`, :meth:`_solve_benders` if they
+    claim :attr:`Capability.LP_DUALS` or :attr:`Capability.BENDERS_FRAMEWORK`).
+
+    The public :meth:`solve`, :meth:`solve_lp` and :meth:`solve_benders` are template methods that
+    hold the adapter contract once (cvxpy's ``Solver.solve`` style): they check the options and the
+    capabilities before the hook runs, turn an exception into one-line ``error``, and enforce the
+    result invariants of :meth:`checked_result` and :meth:`checked_lp_result`. Every method in
+    :data:`NATIVE_METHODS` runs inside ``solver_output()`` (the base's own, and a subclass's when the
+    class is defined). A test stand-in may override :meth:`solve` itself; it then bypasses the contract.
+    """
 
     name: str = ""
     package: str = ""  # distribution whose version is reported
     description: str = ""
     capabilities: frozenset[Capability] = frozenset()
+    #: why the solver cannot reject incumbents, appended to the refusal of a separator
+    lazy_refusal: str = ""
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
@@ -201,7 +215,7 @@ class SolverAdapter(ABC):
         try:
             self._import()
         except Exception as exc:  # any import failure means "not available", with its reason
-            return Availability(False, None, f"{type(exc).__name__}: {exc}".splitlines()[0])
+            return Availability(False, None, one_line(exc))
         return Availability(True, self.version())
 
     def version(self) -> str | None:
@@ -216,7 +230,8 @@ class SolverAdapter(ABC):
         if model.is_integer.any() and Capability.MIP not in caps:
             return f"{self.name} solves no integer programs"
         if lazy and Capability.LAZY_CONSTRAINTS not in caps:
-            return f"{self.name} has no working lazy-constraint callback"
+            why = f" ({self.lazy_refusal})" if self.lazy_refusal else ""
+            return f"{self.name} has no working lazy-constraint callback{why}"
         if Capability.CONTINUOUS not in caps:
             free = ~model.is_integer & ~model.implied_integer
             if free.any():
@@ -235,37 +250,198 @@ class SolverAdapter(ABC):
     def _import(self) -> object:
         """Import the solver's module (raises if missing)."""
 
-    @abstractmethod
-    def solve(self, model: LinearModel, options: SolveOptions, separator: Separator | None = None) -> SolverResult:
-        """Solve the model; with a separator, reject incumbents by its lazy rows."""
+    # -- the template methods: the contract, once ------------------------------------------------
 
+    @_with_solver_output
+    def solve(self, model: LinearModel, options: SolveOptions, separator: Separator | None = None) -> SolverResult:
+        """Solve the model; with a separator, reject incumbents by its lazy rows. Never raises (but
+        :class:`SolverUnavailable`); the answer satisfies :meth:`checked_result`."""
+        reason = self.can_solve(model, lazy=separator is not None)
+        if reason is not None:
+            return SolverResult(Status.NOT_APPLICABLE, message=reason)
+        bad = self.check_options(options, model.num_vars)
+        if bad is not None:
+            return SolverResult(Status.ERROR, message=bad)
+        try:
+            result = self._solve(model, options, separator)
+        except SolverUnavailable:
+            raise
+        except Exception as exc:  # a solver failure is a result, never a traceback
+            return self._failure(exc, model)
+        return self.checked_result(result, model.num_vars)
+
+    @_with_solver_output
     def solve_lp(self, model: LinearModel, options: SolveOptions) -> LPResult:
         """Solve a continuous model and return duals, or a Farkas certificate if it is infeasible
-        (conventions in :class:`LPResult`). Adapters with :attr:`Capability.LP_DUALS` override it."""
-        return LPResult(Status.NOT_APPLICABLE, message=f"{self.name} gives no LP duals through this suite")
+        (conventions in :class:`LPResult`); adapters with :attr:`Capability.LP_DUALS` only."""
+        if Capability.LP_DUALS not in self.capabilities:
+            return LPResult(Status.NOT_APPLICABLE, message=f"{self.name} gives no LP duals through this suite")
+        if model.is_integer.any():
+            return LPResult(Status.NOT_APPLICABLE, message=f"{self.name} solves no integer programs (solve_lp)")
+        reason = self.check_options(options, model.num_vars)
+        if reason is not None:
+            return LPResult(Status.ERROR, message=reason)
+        try:
+            result = self._solve_lp(model, options)
+        except SolverUnavailable:
+            raise
+        except Exception as exc:
+            return LPResult(Status.ERROR, message=self._error_text(exc))
+        return self.checked_lp_result(result, model)
 
+    @_with_solver_output
     def solve_benders(self, problem: object, options: SolveOptions) -> SolverResult:
-        """Solve a :class:`~uavbench.formulations.solvers.scip_benders.BendersProblem` with the solver's
-        own Benders framework. Adapters with :attr:`Capability.BENDERS_FRAMEWORK` override it."""
-        return SolverResult(Status.NOT_APPLICABLE, message=f"{self.name} has no Benders framework of its own")
+        """Solve a :class:`BendersProblem` with the solver's own Benders framework; adapters with
+        :attr:`Capability.BENDERS_FRAMEWORK` only. The answer's x is over the master's columns."""
+        if Capability.BENDERS_FRAMEWORK not in self.capabilities:
+            return SolverResult(Status.NOT_APPLICABLE, message=f"{self.name} has no Benders framework of its own")
+        if not isinstance(problem, BendersProblem):
+            return SolverResult(Status.ERROR, message=f"{self.name}: solve_benders takes a BendersProblem")
+        num_vars = problem.master.num_vars
+        reason = self.check_options(options, num_vars)
+        if reason is not None:
+            return SolverResult(Status.ERROR, message=reason)
+        try:
+            result = self._solve_benders(problem, options)
+        except SolverUnavailable:
+            raise
+        except Exception as exc:
+            return SolverResult(Status.ERROR, message=self._error_text(exc))
+        return self.checked_result(result, num_vars)
+
+    # -- the hooks: each adapter's own solver part -----------------------------------------------
+
+    def _solve(self, model: LinearModel, options: SolveOptions, separator: Separator | None) -> SolverResult:
+        """Run the solver on a model the adapter takes, with valid options; ``separator`` is None
+        unless the adapter claims :attr:`Capability.LAZY_CONSTRAINTS`. May raise."""
+        raise NotImplementedError(f"{type(self).__name__} does not implement _solve")
+
+    def _solve_lp(self, model: LinearModel, options: SolveOptions) -> LPResult:
+        """Solve a continuous model with duals or a Farkas certificate. May raise."""
+        raise NotImplementedError(f"{type(self).__name__} does not implement _solve_lp")
+
+    def _solve_benders(self, problem: BendersProblem, options: SolveOptions) -> SolverResult:
+        """Solve with the solver's own Benders framework. May raise."""
+        raise NotImplementedError(f"{type(self).__name__} does not implement _solve_benders")
+
+    def _error_text(self, exc: BaseException) -> str:
+        """The one line an exception in a hook becomes."""
+        return f"{self.name}: {one_line(exc)}"
+
+    def _failure(self, exc: BaseException, model: LinearModel) -> SolverResult:
+        """The result of an exception in :meth:`_solve` (an adapter may recognise its solver's refusals)."""
+        return SolverResult(Status.ERROR, message=self._error_text(exc))
+
+    # -- the contract ----------------------------------------------------------------------------
+
+    def check_options(self, options: SolveOptions, num_vars: int) -> str | None:
+        """Why the options are invalid for a model of ``num_vars`` columns, or None."""
+        if not isinstance(options.threads, (int, np.integer)) or options.threads < 1:
+            return f"{self.name}: threads must be a positive integer, not {options.threads!r}"
+        if options.time_limit_s is not None and math.isnan(options.time_limit_s):
+            return f"{self.name}: the time limit is NaN"
+        for gap in ("mip_rel_gap", "mip_abs_gap"):
+            value = getattr(options, gap)
+            if not (math.isfinite(value) and value >= 0.0):
+                return f"{self.name}: {gap} must be finite and >= 0, not {value!r}"
+        if options.mip_start is not None:
+            size = np.asarray(options.mip_start, dtype=float).size
+            if np.ndim(options.mip_start) != 1 or size != num_vars:
+                return f"{self.name}: mip_start has {size} values for {num_vars} variables"
+        return None
+
+    def checked_result(self, result: SolverResult, num_vars: int) -> SolverResult:
+        """The hook's answer with the invariants every caller relies on enforced:
+
+        * its status is a solver status (:data:`SOLVER_STATUSES`), else ``error``;
+        * ``infeasible``, ``unbounded`` and ``not_applicable`` carry no point, objective or bound;
+        * a point has one finite value per column, else ``error``;
+        * ``optimal`` has a point, else ``error``;
+        * a bound or objective that is not finite is None (a solver's "none").
+        """
+        if not isinstance(result, SolverResult):
+            what = type(result).__name__
+            return SolverResult(Status.ERROR, message=f"{self.name}: returned {what}, not a SolverResult")
+        broken = _broken_status(result.status)
+        if broken is not None:
+            return _as_error(result, f"{self.name}: {broken}")
+        result.status = Status(result.status)
+        result.bound = finite_or_none(result.bound)
+        result.objective = finite_or_none(result.objective)
+        if result.status in (Status.INFEASIBLE, Status.UNBOUNDED, Status.NOT_APPLICABLE):
+            result.x, result.objective, result.bound = None, None, None
+        if result.x is not None:
+            why = _vector_trouble(result.x, num_vars, "the solution")
+            if why is not None:
+                return _as_error(result, f"{self.name}: {why}")
+            result.x = np.asarray(result.x, dtype=float)
+        if result.status == Status.OPTIMAL and result.x is None:
+            return _as_error(result, f"{self.name}: the solver reported optimal without a solution")
+        return result
+
+    def checked_lp_result(self, result: LPResult, model: LinearModel) -> LPResult:
+        """The LP hook's answer with its invariants enforced: a solver status; ``optimal`` with a
+        point, row duals and column duals of the model's sizes; ``infeasible`` with Farkas rows (and
+        columns, if any) of those sizes and no point; anything wrong is ``error``."""
+        if not isinstance(result, LPResult):
+            return LPResult(Status.ERROR, message=f"{self.name}: returned {type(result).__name__}, not an LPResult")
+        broken = _broken_status(result.status)
+        if broken is not None:
+            return LPResult(Status.ERROR, message=f"{self.name}: {broken}", solve_time_s=result.solve_time_s)
+        result.status = Status(result.status)
+        n, m = model.num_vars, model.num_rows
+        wanted: list[tuple[str, int]] = []
+        if result.status == Status.OPTIMAL:
+            wanted = [("x", n), ("row_duals", m), ("col_duals", n)]
+        elif result.status == Status.INFEASIBLE:
+            result.x, result.objective = None, None
+            wanted = [("farkas_rows", m)] + ([("farkas_cols", n)] if result.farkas_cols is not None else [])
+        for attr, size in wanted:
+            value = getattr(result, attr)
+            why = f"{attr} is missing" if value is None else _vector_trouble(value, size, attr)
+            if why is not None:
+                message = f"{self.name}: {result.status.value} LP answer: {why}"
+                return LPResult(Status.ERROR, message=message, solve_time_s=result.solve_time_s,
+                                build_time_s=result.build_time_s)
+        return result
 
 
-@contextmanager
-def stopwatch() -> Iterator[list[float]]:
-    """``with stopwatch() as t: ...`` leaves the elapsed seconds in ``t[0]``."""
-    box = [0.0]
-    start = time.perf_counter()
+def _broken_status(status: object) -> str | None:
+    """Why ``status`` is not a solver status, or None if it is one."""
     try:
-        yield box
-    finally:
-        box[0] = time.perf_counter() - start
+        value = Status(status)
+    except ValueError:
+        return f"unknown status {status!r}"
+    if value not in SOLVER_STATUSES:
+        return f"{value.value!r} is not a solver status"
+    return None
 
 
-def round_integers(model: LinearModel, x: np.ndarray) -> np.ndarray:
-    """Integer variables rounded to the nearest integer (callback values are not exactly 0/1)."""
-    out = np.array(x, dtype=float)
-    out[model.is_integer] = np.round(out[model.is_integer])
-    return out
+def _vector_trouble(values: object, size: int, what: str) -> str | None:
+    """Why ``values`` is not ``size`` finite numbers, or None."""
+    try:
+        arr = np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        return f"{what} is not numeric"
+    if arr.shape != (size,):
+        return f"{what} has shape {arr.shape}, the model has {size}"
+    if not np.all(np.isfinite(arr)):
+        return f"{what} has values that are not finite"
+    return None
+
+
+def _as_error(result: SolverResult, why: str) -> SolverResult:
+    """``result`` turned into an error that names what broke the contract (and the solver's words)."""
+    message = f"{why} ({result.message})" if result.message else why
+    return SolverResult(
+        Status.ERROR,
+        nodes=result.nodes,
+        solve_time_s=result.solve_time_s,
+        build_time_s=result.build_time_s,
+        message=message,
+        lazy_rows_added=result.lazy_rows_added,
+        extra=result.extra,
+    )
 
 
 @contextmanager

@@ -33,6 +33,7 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -237,6 +238,7 @@ class CbcAdapter(SolverAdapter):
             Capability.GAP_TOLERANCE,
         }
     )
+    lazy_refusal = "the binary takes no callbacks"
 
     def _import(self) -> object:
         import pulp
@@ -244,18 +246,7 @@ class CbcAdapter(SolverAdapter):
         cbc_binary()
         return pulp
 
-    def solve(self, model: LinearModel, options: SolveOptions, separator: Separator | None = None) -> SolverResult:
-        if separator is not None:
-            return SolverResult(
-                Status.NOT_APPLICABLE,
-                message="cbc has no working lazy-constraint callback (the binary takes no callbacks)",
-            )
-        try:
-            return self._solve(model, options)
-        except Exception as exc:  # the adapter's contract: never raise from solve()
-            return SolverResult(Status.ERROR, message=f"{type(exc).__name__}: {exc}".splitlines()[0])
-
-    def _solve(self, model: LinearModel, options: SolveOptions) -> SolverResult:
+    def _solve(self, model: LinearModel, options: SolveOptions, separator: Separator | None) -> SolverResult:
         binary = cbc_binary()
         tmp = tempfile.mkdtemp(prefix="uavbench-cbc-")
         try:
@@ -299,7 +290,7 @@ class CbcAdapter(SolverAdapter):
     ) -> SolverResult:
         facts = parse_log(log)
         extra: dict[str, object] = {k: v for k, v in facts.items() if k in ("cbc_version", "iterations", "result")}
-        base = {"solve_time_s": run_s, "build_time_s": build_s, "extra": extra}
+        base: dict[str, Any] = {"solve_time_s": run_s, "build_time_s": build_s, "extra": extra}
         result = str(facts.get("result", ""))
         if returncode != 0 or not os.path.exists(sol):
             why = result or next(

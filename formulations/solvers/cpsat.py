@@ -32,6 +32,7 @@ on the true objective.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -96,6 +97,7 @@ class CpSatAdapter(SolverAdapter):
             Capability.GAP_TOLERANCE,
         }
     )
+    lazy_refusal = "its solution callback only observes incumbents"
 
     def _import(self) -> object:
         from ortools.sat.python import cp_model
@@ -117,21 +119,7 @@ class CpSatAdapter(SolverAdapter):
             return f"{self.name} needs finite objective coefficients"
         return None
 
-    def solve(self, model: LinearModel, options: SolveOptions, separator: Separator | None = None) -> SolverResult:
-        if separator is not None:
-            return SolverResult(
-                Status.NOT_APPLICABLE,
-                message="cpsat has no lazy constraints: its solution callback only observes incumbents",
-            )
-        reason = self.can_solve(model)
-        if reason is not None:
-            return SolverResult(Status.NOT_APPLICABLE, message=reason)
-        try:
-            return self._solve(model, options)
-        except Exception as exc:  # the adapter's contract: never raise from solve()
-            return SolverResult(Status.ERROR, message=f"{type(exc).__name__}: {exc}".splitlines()[0])
-
-    def _solve(self, model: LinearModel, options: SolveOptions) -> SolverResult:
+    def _solve(self, model: LinearModel, options: SolveOptions, separator: Separator | None) -> SolverResult:
         cp_model = self._import()
         with stopwatch() as build:
             cp = cp_model.CpModel()  # type: ignore[attr-defined]
@@ -214,7 +202,7 @@ class CpSatAdapter(SolverAdapter):
             "objective_rel_precision": rel,
             "objective_abs_error_bound": abs_err,
         }
-        base = {"solve_time_s": run_s, "build_time_s": build_s, "extra": extra}
+        base: dict[str, Any] = {"solve_time_s": run_s, "build_time_s": build_s, "extra": extra}
         name = solver.status_name(code)  # type: ignore[attr-defined]
         nodes = int(solver.num_branches)  # type: ignore[attr-defined]
         limited = options.time_limit_s is not None
@@ -253,7 +241,7 @@ class CpSatAdapter(SolverAdapter):
                 )
 
         if code == cp_model.OPTIMAL:  # type: ignore[attr-defined]
-            status = Status.OPTIMAL if x is not None else Status.ERROR
+            status = Status.OPTIMAL  # the base errs on optimal without a point
         elif code == cp_model.FEASIBLE:  # type: ignore[attr-defined]
             status = Status.TIME_LIMIT if limited else Status.ERROR
         elif code == cp_model.UNKNOWN:  # type: ignore[attr-defined]
@@ -263,8 +251,6 @@ class CpSatAdapter(SolverAdapter):
             status = Status.ERROR
         if status != Status.ERROR:
             message = name
-        elif code == cp_model.OPTIMAL:  # type: ignore[attr-defined]
-            message = "CP-SAT reported OPTIMAL without a solution"
         else:
             message = f"CP-SAT stopped with {name} although no time limit was set"
         return SolverResult(status=status, x=x, objective=objective, bound=bound, nodes=nodes, message=message, **base)

@@ -25,6 +25,7 @@ from uavbench.formulations.solvers.base import (
     round_integers,
     stopwatch,
 )
+from uavbench.formulations.solvers.helpers import one_line
 
 #: what the size-limited (pip) licence accepts; larger models raise error 10010 at optimize()
 SIZE_LIMIT_VARS = 2000
@@ -33,11 +34,6 @@ _SIZE_LIMIT_ERRNO = 10010  # GRB.Error.SIZE_LIMIT_EXCEEDED
 
 #: per process: is the licence size-limited? (None = not yet known)
 _LICENCE_LIMITED: bool | None = None
-
-
-def _one_line(exc: BaseException) -> str:
-    text = f"{type(exc).__name__}: {exc}".strip()
-    return text.splitlines()[0] if text else type(exc).__name__
 
 
 def _row_split(model: LinearModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -115,7 +111,7 @@ class GurobiAdapter(SolverAdapter):
             model.optimize()
             model.dispose()
         except Exception as exc:
-            return Availability(False, self.version(), _one_line(exc))
+            return Availability(False, self.version(), one_line(exc))
         return Availability(True, self.version())
 
     def licence_size_limited(self) -> bool:
@@ -147,7 +143,7 @@ class GurobiAdapter(SolverAdapter):
             try:
                 limited = self.licence_size_limited()
             except Exception as exc:  # not importable or unlicensed: say so
-                return f"gurobi unavailable: {_one_line(exc)}"
+                return f"gurobi unavailable: {one_line(exc)}"
             if limited:
                 return _licence_message(model.num_vars, rows)
         return None
@@ -181,30 +177,18 @@ class GurobiAdapter(SolverAdapter):
         m.update()  # gurobipy adds lazily: make the build time include the real model load
         return m, x
 
-    def solve(
-        self, model: LinearModel, options: SolveOptions, separator: Separator | None = None
-    ) -> SolverResult:
-        try:
-            return self._solve(model, options, separator)
-        except Exception as exc:  # never escapes: one line, status ERROR
-            gp = _gurobipy_or_none()
-            if (
-                gp is not None
-                and isinstance(exc, gp.GurobiError)
-                and exc.errno == _SIZE_LIMIT_ERRNO
-            ):
-                return SolverResult(
-                    Status.NOT_APPLICABLE,
-                    message=_licence_message(model.num_vars, _num_gurobi_rows(model)),
-                )
-            return SolverResult(Status.ERROR, message=f"gurobi: {_one_line(exc)}")
+    def _failure(self, exc: BaseException, model: LinearModel) -> SolverResult:
+        """The licence's size refusal at optimize() is not_applicable with its one message."""
+        gp = _gurobipy_or_none()
+        if gp is not None and isinstance(exc, gp.GurobiError) and exc.errno == _SIZE_LIMIT_ERRNO:
+            return SolverResult(
+                Status.NOT_APPLICABLE, message=_licence_message(model.num_vars, _num_gurobi_rows(model))
+            )
+        return super()._failure(exc, model)
 
     def _solve(
         self, model: LinearModel, options: SolveOptions, separator: Separator | None
     ) -> SolverResult:
-        reason = self.can_solve(model, lazy=separator is not None)
-        if reason is not None:
-            return SolverResult(Status.NOT_APPLICABLE, message=reason)
         gp = self._import()
         grb = gp.GRB
         with stopwatch() as build:
@@ -255,8 +239,6 @@ class GurobiAdapter(SolverAdapter):
         if sol_count > 0 and status not in (Status.INFEASIBLE, Status.UNBOUNDED):
             xv = np.array(x.X, dtype=float)
             objective = float(m.ObjVal)
-        if status == Status.OPTIMAL and xv is None:
-            status, message = Status.ERROR, "gurobi: OPTIMAL without a solution"
         bound = None
         if is_mip:
             try:
@@ -334,7 +316,7 @@ def _lazy_callback(
                 add(m, cut)
                 state["lazy"] = int(state["lazy"]) + 1
         except Exception as exc:
-            state["error"] = _one_line(exc)
+            state["error"] = one_line(exc)
             m.terminate()
 
     return callback

@@ -95,9 +95,7 @@ class HighsAdapter(SolverAdapter):
             hp.Highs.resetGlobalScheduler(True)
             h.run()
 
-    def solve(self, model: LinearModel, options: SolveOptions, separator: Separator | None = None) -> SolverResult:
-        if separator is not None:
-            return SolverResult(Status.NOT_APPLICABLE, message="highs has no working lazy-constraint callback")
+    def _solve(self, model: LinearModel, options: SolveOptions, separator: Separator | None) -> SolverResult:
         hp = self._import()
         h, build_s = self._configured(model, options)
         with stopwatch() as run:
@@ -109,9 +107,7 @@ class HighsAdapter(SolverAdapter):
         x = np.array(h.getSolution().col_value, dtype=float) if has_primal else None
         is_mip = bool(model.is_integer.any())
         objective = float(info.objective_function_value) if x is not None else None
-        bound = float(info.mip_dual_bound) if is_mip else objective
-        if bound is not None and not np.isfinite(bound):
-            bound = None
+        bound = float(info.mip_dual_bound) if is_mip else objective  # the base drops an infinite one
         status_map = {
             ms.kOptimal: Status.OPTIMAL,
             ms.kInfeasible: Status.INFEASIBLE,
@@ -119,11 +115,8 @@ class HighsAdapter(SolverAdapter):
             ms.kUnboundedOrInfeasible: Status.INFEASIBLE,
             ms.kTimeLimit: Status.TIME_LIMIT,
         }
-        status = status_map.get(model_status, Status.ERROR)
-        if status == Status.OPTIMAL and x is None:
-            status = Status.ERROR
         return SolverResult(
-            status=status,
+            status=status_map.get(model_status, Status.ERROR),
             x=x,
             objective=objective,
             bound=bound,
@@ -143,12 +136,10 @@ class HighsAdapter(SolverAdapter):
 
     # -- LP with duals and Farkas rays (Benders subproblems) -------------------------------------
 
-    def solve_lp(self, model: LinearModel, options: SolveOptions) -> LPResult:
+    def _solve_lp(self, model: LinearModel, options: SolveOptions) -> LPResult:
         """Simplex solve of a continuous model; duals are HiGHS' own (its signs already match
         :class:`LPResult`); an infeasible model returns ``getDualRay`` as the Farkas rows, re-solved
         without presolve when presolve found the infeasibility and left no ray."""
-        if model.is_integer.any():
-            return LPResult(Status.NOT_APPLICABLE, message="solve_lp takes continuous models only")
         hp = self._import()
         total_build = 0.0
         total_run = 0.0

@@ -14,23 +14,13 @@ import numpy as np
 import scipy.sparse as sp
 
 from uavbench.formulations.model import LinearModel, Separator
-from uavbench.formulations.solvers.base import LPResult, SolveOptions, SolverAdapter, SolverResult, Status
-
-
-def one_line(exc: BaseException) -> str:
-    text = f"{type(exc).__name__}: {exc}".strip()
-    return text.splitlines()[0] if text else type(exc).__name__
+from uavbench.formulations.solvers.base import LPResult, SolveOptions, SolverAdapter, SolverResult
 
 
 class LpOnlyAdapter(SolverAdapter):
     """An adapter whose solver takes LPs (and more) but no integer variables."""
 
-    def solve(self, model: LinearModel, options: SolveOptions, separator: Separator | None = None) -> SolverResult:
-        if separator is not None:
-            return SolverResult(Status.NOT_APPLICABLE, message=f"{self.name} has no lazy-constraint callback")
-        reason = self.can_solve(model)
-        if reason is not None:
-            return SolverResult(Status.NOT_APPLICABLE, message=reason)
+    def _solve(self, model: LinearModel, options: SolveOptions, separator: Separator | None) -> SolverResult:
         lp = self.solve_lp(model, options)
         return SolverResult(
             status=lp.status,
@@ -43,14 +33,6 @@ class LpOnlyAdapter(SolverAdapter):
             message=lp.message,
             extra={"iterations": lp.iterations, **lp.extra},
         )
-
-    def solve_lp(self, model: LinearModel, options: SolveOptions) -> LPResult:
-        if model.is_integer.any():
-            return LPResult(Status.NOT_APPLICABLE, message=f"{self.name} solves no integer programs")
-        try:
-            return self._solve_lp(model, options)
-        except Exception as exc:  # a solver failure is a result, never a traceback
-            return LPResult(Status.ERROR, message=f"{self.name}: {one_line(exc)}")
 
     @abstractmethod
     def _solve_lp(self, model: LinearModel, options: SolveOptions) -> LPResult:

@@ -36,7 +36,8 @@ from uavbench.formulations.solvers.base import (
     Status,
     stopwatch,
 )
-from uavbench.formulations.solvers.scip import LazyRowBook, _one_line
+from uavbench.formulations.solvers.helpers import one_line
+from uavbench.formulations.solvers.lazy_rows import LazyRowBook
 
 
 def _error_message(exc: BaseException) -> str:
@@ -48,8 +49,8 @@ def _error_message(exc: BaseException) -> str:
         cur = cur.__cause__ or cur.__context__
     for e in reversed(seen):  # the innermost (StatusNotOk) carries the solver's words
         if "canonical_code" not in str(e):
-            return _one_line(e)
-    return _one_line(exc)
+            return one_line(e)
+    return one_line(exc)
 
 
 def _to_proto(model: LinearModel) -> Any:
@@ -105,11 +106,8 @@ class MathOptScipAdapter(SolverAdapter):
 
         return mathopt
 
-    def solve(self, model: LinearModel, options: SolveOptions, separator: Separator | None = None) -> SolverResult:
-        try:
-            return self._solve(model, options, separator)
-        except Exception as exc:  # never let a solver failure escape as a traceback
-            return SolverResult(Status.ERROR, message=f"mathopt: {_error_message(exc)}")
+    def _error_text(self, exc: BaseException) -> str:
+        return f"mathopt: {_error_message(exc)}"
 
     def _solve(self, model: LinearModel, options: SolveOptions, separator: Separator | None) -> SolverResult:
         mo = self._import()
@@ -127,8 +125,6 @@ class MathOptScipAdapter(SolverAdapter):
             model_params = None
             if options.mip_start is not None:
                 start = np.asarray(options.mip_start, dtype=float).ravel()
-                if start.shape[0] != model.num_vars:
-                    raise ValueError(f"mip_start has {start.shape[0]} values for {model.num_vars} variables")
                 hint = {v: float(val) for v, val in zip(variables, start, strict=True) if not math.isnan(val)}
                 model_params = mo.ModelSolveParameters(solution_hints=[mo.SolutionHint(variable_values=hint)])
             book = None
@@ -211,7 +207,7 @@ class MathOptScipAdapter(SolverAdapter):
                         )
                     )
             except Exception as exc:  # an exception must not cross into SCIP
-                book.error = book.error or f"lazy callback failed: {_one_line(exc)}"
+                book.error = book.error or f"lazy callback failed: {one_line(exc)}"
                 res = mo.CallbackResult(terminate=True)
             return res
 
@@ -246,7 +242,7 @@ class MathOptScipAdapter(SolverAdapter):
         if detail:
             message += f": {detail}"
         if reason == tr.OPTIMAL:
-            status = Status.OPTIMAL if has_x else Status.ERROR
+            status = Status.OPTIMAL  # the base errs on optimal without a point
         elif reason == tr.INFEASIBLE:
             status = Status.INFEASIBLE
         elif reason == tr.UNBOUNDED:
@@ -257,8 +253,6 @@ class MathOptScipAdapter(SolverAdapter):
             status = Status.TIME_LIMIT
         else:
             status = Status.ERROR
-        if status in (Status.INFEASIBLE, Status.UNBOUNDED):
-            x, objective, bound = None, None, None
         if book is not None and x is not None and status in (Status.OPTIMAL, Status.TIME_LIMIT):
             # MathOpt never calls back on pseudo solutions: re-check the answer we return
             if not book.judge(x):

@@ -36,23 +36,15 @@ from uavbench.formulations.solvers.base import (
     Status,
     stopwatch,
 )
-
-
-def _one_line(exc: BaseException) -> str:
-    text = f"{type(exc).__name__}: {exc}".strip()
-    return text.splitlines()[0] if text else type(exc).__name__
-
-
-def _finite_or_none(v: float) -> float | None:
-    return float(v) if math.isfinite(v) else None
+from uavbench.formulations.solvers.helpers import finite_or_none, one_line
 
 
 def _pyomo_model(pyo: Any, expr_mod: Any, model: LinearModel) -> tuple[Any, list[int]]:
     """The LinearModel as a Pyomo ConcreteModel; also the rows that are empty (no nonzeros)."""
     LinearExpression = expr_mod.LinearExpression
     n = model.num_vars
-    lb = [_finite_or_none(v) for v in model.lb]
-    ub = [_finite_or_none(v) for v in model.ub]
+    lb = [finite_or_none(v) for v in model.lb]
+    ub = [finite_or_none(v) for v in model.ub]
     integer = model.is_integer.tolist()
     m = pyo.ConcreteModel(name=model.name or "model")
     m.J = pyo.RangeSet(0, n - 1) if n else pyo.Set(initialize=[])
@@ -80,7 +72,7 @@ def _pyomo_model(pyo: Any, expr_mod: Any, model: LinearModel) -> tuple[Any, list
             return pyo.Constraint.Skip
         if low == high:
             return expr == low
-        return (_finite_or_none(low), expr, _finite_or_none(high))
+        return (finite_or_none(low), expr, finite_or_none(high))
 
     m.R = pyo.RangeSet(0, model.num_rows - 1) if model.num_rows else pyo.Set(initialize=[])
     m.rows = pyo.Constraint(m.R, rule=row_rule)
@@ -112,6 +104,7 @@ class PyomoHighsAdapter(SolverAdapter):
             Capability.GAP_TOLERANCE,
         }
     )
+    lazy_refusal = "HiGHS cannot reject incumbents"
 
     def _import(self) -> Any:
         import pyomo.environ as pyo
@@ -128,24 +121,10 @@ class PyomoHighsAdapter(SolverAdapter):
         try:
             import highspy  # noqa: F401  (the solver Pyomo drives)
         except Exception as exc:
-            return Availability(False, avail.version, _one_line(exc))
+            return Availability(False, avail.version, one_line(exc))
         return avail
 
-    def solve(
-        self, model: LinearModel, options: SolveOptions, separator: Separator | None = None
-    ) -> SolverResult:
-        if separator is not None:
-            return SolverResult(
-                Status.NOT_APPLICABLE,
-                message="pyomo-highs has no working lazy-constraint callback "
-                "(HiGHS cannot reject incumbents)",
-            )
-        try:
-            return self._solve(model, options)
-        except Exception as exc:  # never escapes: one line, status ERROR
-            return SolverResult(Status.ERROR, message=f"pyomo-highs: {_one_line(exc)}")
-
-    def _solve(self, model: LinearModel, options: SolveOptions) -> SolverResult:
+    def _solve(self, model: LinearModel, options: SolveOptions, separator: Separator | None) -> SolverResult:
         pyo = self._import()
         import pyomo.core.expr as expr_mod
         from pyomo.common.timing import HierarchicalTimer
@@ -222,11 +201,9 @@ class PyomoHighsAdapter(SolverAdapter):
                 objective = (
                     None if objective is None else float(objective)
                 )  # includes the constant (HiGHS offset)
-        if status == Status.OPTIMAL and x is None:
-            status, message = Status.ERROR, "optimal without a primal solution"
         is_mip = bool(model.is_integer.any())
         bound = results.objective_bound  # mip_dual_bound for a MIP, the objective for a solved LP
-        bound = float(bound) if bound is not None and math.isfinite(bound) else None
+        bound = finite_or_none(bound)
         node_count = getattr(
             results.extra_info, "mip_node_count", None
         )  # exposed by Pyomo's extra_info

@@ -23,142 +23,29 @@ Quirks kept here (see also /work/shared/notes/solver-facts.md):
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 from uavbench.formulations.model import Cut, LinearModel, Separator
 from uavbench.formulations.solvers.base import (
+    BendersProblem,
     Capability,
     SolveOptions,
     SolverAdapter,
     SolverResult,
     Status,
-    round_integers,
     stopwatch,
 )
+from uavbench.formulations.solvers.helpers import one_line
+from uavbench.formulations.solvers.lazy_rows import LazyRowBook
+from uavbench.formulations.solvers.lazy_rows import cut_key as cut_key  # re-exported (moved to lazy_rows)
+from uavbench.formulations.solvers.lazy_rows import cut_violation as cut_violation  # re-exported
+from uavbench.formulations.solvers.lazy_rows import validate_cut as validate_cut  # re-exported
 
 #: constraint-handler priorities: after every model constraint (linear is -1e6), before SCIP's
 #: solution-counting handler (-9999999)
 _HANDLER_PRIORITY = -9_999_000
-#: a candidate whose integer variables are further than this from integral is not shown to the separator
-_INTEGRALITY_TOL = 1e-5
-#: a separator row counts as violated when it is violated by more than this, relative to max(1, |side|)
-_VIOLATION_TOL = 1e-6
-#: how often one row may be re-added while SCIP keeps presenting points that violate it
-_MAX_REPEATS = 20
-
-
-def _one_line(exc: BaseException) -> str:
-    text = f"{type(exc).__name__}: {exc}".strip()
-    return text.splitlines()[0] if text else type(exc).__name__
-
-
-def cut_key(cut: Cut) -> tuple[object, ...]:
-    """A hashable identity of a row (so a re-returned row is recognised)."""
-    return (tuple(int(i) for i in cut.index), tuple(float(c) for c in cut.coefs), float(cut.lower), float(cut.upper))
-
-
-def cut_violation(cut: Cut, x: np.ndarray) -> float:
-    """Violation of a row at x, relative to max(1, |violated side|)."""
-    act = cut.activity(x)
-    if act < cut.lower:
-        return (cut.lower - act) / max(1.0, abs(cut.lower))
-    if act > cut.upper:
-        return (act - cut.upper) / max(1.0, abs(cut.upper))
-    return 0.0
-
-
-def validate_cut(cut: object, num_vars: int) -> Cut:
-    if not isinstance(cut, Cut):
-        raise TypeError(f"separator returned {type(cut).__name__}, not a Cut")
-    if len(cut.index) != len(cut.coefs):
-        raise ValueError("separator returned a Cut whose index and coefs differ in length")
-    if any(not 0 <= int(i) < num_vars for i in cut.index):
-        raise ValueError("separator returned a Cut with a variable index out of range")
-    if math.isnan(cut.lower) or math.isnan(cut.upper) or cut.lower > cut.upper:
-        raise ValueError(f"separator returned a Cut with bounds [{cut.lower}, {cut.upper}]")
-    return cut
-
-
-class _RepeatedRow(RuntimeError):
-    pass
-
-
-class LazyRowBook:
-    """Solver-independent bookkeeping of the lazy path: which rows were given to the solver, which
-    ones the solver still has to receive, how often each came back, and the first error."""
-
-    def __init__(self, model: LinearModel, separator: Separator) -> None:
-        self.model = model
-        self.separator = separator
-        self.added: dict[tuple[object, ...], Cut] = {}
-        self.pending: dict[tuple[object, ...], Cut] = {}
-        self.repeats: dict[tuple[object, ...], int] = {}
-        self.calls = 0
-        self.rejected = 0
-        self.rows_given = 0  # rows handed to the solver (a row re-added after trouble counts again)
-        self.error: str | None = None
-
-    def judge(self, x: np.ndarray) -> bool:
-        """True if the candidate is accepted. If it is rejected, the separator's rows become pending
-        (at least one of them is violated). Raises nothing: an exception (in the separator or here)
-        is stored in ``self.error`` and rejects the point."""
-        if self.error is not None:
-            return False
-        try:
-            model = self.model
-            xr = round_integers(model, x)
-            ints = model.is_integer
-            if ints.any() and float(np.max(np.abs(x[ints] - xr[ints]))) > _INTEGRALITY_TOL:
-                return False  # fractional: not an incumbent, the integrality handler rejects it too
-            for cut in self.pending.values():
-                if cut_violation(cut, xr) > _VIOLATION_TOL:
-                    self.rejected += 1
-                    return False
-            self.calls += 1
-            cuts: Sequence[Cut] = self.separator(xr)
-            violated = False
-            fresh: dict[tuple[object, ...], Cut] = {}
-            for raw in cuts or ():
-                cut = validate_cut(raw, model.num_vars)
-                key = cut_key(cut)
-                rounded_bad = cut_violation(cut, xr) > _VIOLATION_TOL
-                if key in self.added:
-                    # already a solver row: the point satisfies it up to the solver's tolerance unless
-                    # the raw values violate it too
-                    if rounded_bad and cut_violation(cut, x) > _VIOLATION_TOL:
-                        violated = True
-                        self.repeats[key] = self.repeats.get(key, 0) + 1
-                        if self.repeats[key] > _MAX_REPEATS:
-                            raise _RepeatedRow(
-                                f"a lazy row was violated again after being added {_MAX_REPEATS} times "
-                                "(numerical trouble)"
-                            )
-                        fresh[key] = cut
-                    continue
-                fresh.setdefault(key, cut)
-                violated = violated or rounded_bad
-            if violated:
-                # only a rejection hands rows on (a row the point satisfies may not be addable now)
-                self.pending.update(fresh)
-                self.rejected += 1
-            return not violated
-        except _RepeatedRow as exc:
-            self.error = str(exc)
-            return False
-        except Exception as exc:  # the separator is user code: any failure ends the solve as ERROR
-            self.error = f"separator failed: {_one_line(exc)}"
-            return False
-
-    def take_pending(self) -> list[Cut]:
-        """The pending rows, now counted as given to the solver."""
-        cuts = list(self.pending.values())
-        self.added.update(self.pending)
-        self.pending.clear()
-        self.rows_given += len(cuts)
-        return cuts
 
 
 def _make_handler_class(pyscipopt: Any) -> type:
@@ -197,7 +84,7 @@ def _make_handler_class(pyscipopt: Any) -> type:
             try:
                 return {"result": scip_result.CONSADDED if self._flush() else scip_result.DIDNOTFIND}
             except Exception as exc:
-                self.book.error = f"could not add a lazy row: {_one_line(exc)}"
+                self.book.error = f"could not add a lazy row: {one_line(exc)}"
                 self._fail()
                 return {"result": scip_result.DIDNOTRUN}
 
@@ -215,12 +102,12 @@ def _make_handler_class(pyscipopt: Any) -> type:
                 try:
                     return {"result": scip_result.CONSADDED if self._flush() else scip_result.FEASIBLE}
                 except Exception as exc:
-                    book.error = f"could not add a lazy row: {_one_line(exc)}"
+                    book.error = f"could not add a lazy row: {one_line(exc)}"
             if book.error is None:
                 try:
                     accepted = book.judge(self._values(solution))
                 except Exception as exc:  # reading the solution failed
-                    book.error = f"lazy-constraint handler failed: {_one_line(exc)}"
+                    book.error = f"lazy-constraint handler failed: {one_line(exc)}"
                     accepted = False
             else:
                 accepted = False
@@ -231,7 +118,7 @@ def _make_handler_class(pyscipopt: Any) -> type:
                 if self._flush():
                     return {"result": scip_result.CONSADDED}
             except Exception as exc:
-                book.error = f"could not add a lazy row: {_one_line(exc)}"
+                book.error = f"could not add a lazy row: {one_line(exc)}"
                 self._fail()
                 return {"result": scip_result.CUTOFF}
             if not accepted:  # cannot happen (rejection always leaves a pending row); be safe
@@ -244,7 +131,7 @@ def _make_handler_class(pyscipopt: Any) -> type:
                 try:
                     accepted = book.judge(self._values(solution))
                 except Exception as exc:
-                    book.error = f"lazy-constraint handler failed: {_one_line(exc)}"
+                    book.error = f"lazy-constraint handler failed: {one_line(exc)}"
                     accepted = False
             else:
                 accepted = False
@@ -291,7 +178,7 @@ class ScipAdapter(SolverAdapter):
 
     # -- SCIP's own Benders framework (the code lives in scip_benders.py) --------------------------
 
-    def solve_benders(self, problem: Any, options: SolveOptions) -> SolverResult:
+    def _solve_benders(self, problem: BendersProblem, options: SolveOptions) -> SolverResult:
         """Solve a BendersProblem with SCIP's default Benders plugin (``initBendersDefault``)."""
         from uavbench.formulations.solvers.scip_benders import solve_benders_default
 
@@ -372,12 +259,6 @@ class ScipAdapter(SolverAdapter):
 
     # -- solve -------------------------------------------------------------------------------------
 
-    def solve(self, model: LinearModel, options: SolveOptions, separator: Separator | None = None) -> SolverResult:
-        try:
-            return self._solve(model, options, separator)
-        except Exception as exc:  # never let a solver failure escape as a traceback
-            return SolverResult(Status.ERROR, message=f"scip: {_one_line(exc)}")
-
     def _solve(self, model: LinearModel, options: SolveOptions, separator: Separator | None) -> SolverResult:
         ps = self._import()
         with stopwatch() as build:
@@ -433,7 +314,7 @@ class ScipAdapter(SolverAdapter):
                 scip.optimize()
                 crash = None
             except Exception as exc:
-                crash = _one_line(exc)
+                crash = one_line(exc)
         try:
             return self._result(model, scip, variables, book, handler, crash, run[0], build[0], start_note)
         finally:
@@ -503,11 +384,8 @@ class ScipAdapter(SolverAdapter):
             # SCIP's presolve proved "infeasible or unbounded"; with a point in hand it is unbounded
             status = Status.UNBOUNDED if x is not None else Status.INFEASIBLE
             message = "inforunbd (infeasible or unbounded)"
-        if status == Status.OPTIMAL and x is None:
-            status, message = Status.ERROR, f"{scip_status} without a solution"
-        if status in (Status.INFEASIBLE, Status.UNBOUNDED):
-            # an unbounded model's stored point is only a witness of feasibility far along a ray
-            x, objective, bound = None, None, None
+        # the base drops the point of an infeasible or unbounded answer (an unbounded model's stored
+        # point is only a witness of feasibility far along a ray) and errs on optimal without a point
         if status == Status.ERROR:
             message = f"scip stopped with status {scip_status}"
         if book is not None and x is not None and status in (Status.OPTIMAL, Status.TIME_LIMIT):

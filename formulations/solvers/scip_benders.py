@@ -32,11 +32,6 @@ from uavbench.formulations.model import Cut, LinearModel
 from uavbench.formulations.solvers.base import BendersProblem, SolveOptions, SolverResult, Status, stopwatch
 
 
-def _one_line(exc: BaseException) -> str:
-    text = f"{type(exc).__name__}: {exc}".strip()
-    return text.splitlines()[0] if text else type(exc).__name__
-
-
 def _scip_model(ps: Any, model: LinearModel, options: SolveOptions, add_row: Any) -> tuple[Any, list[Any]]:
     scip = ps.Model(model.name or "uavbench")
     scip.hideOutput(not options.verbose)
@@ -102,14 +97,8 @@ def _benders_statistics(scip: Any) -> dict[str, object]:
 
 
 def solve_benders_default(adapter: Any, problem: BendersProblem, options: SolveOptions) -> SolverResult:
-    """Solve with SCIP's default Benders plugin; ``adapter`` is the ScipAdapter (for its row builder)."""
-    try:
-        return _solve(adapter, problem, options)
-    except Exception as exc:  # a solver failure is a result, never a traceback
-        return SolverResult(Status.ERROR, message=f"scip-benders: {_one_line(exc)}")
-
-
-def _solve(adapter: Any, problem: BendersProblem, options: SolveOptions) -> SolverResult:
+    """Solve with SCIP's default Benders plugin; ``adapter`` is the ScipAdapter (for its row builder).
+    May raise: the adapter's :meth:`~SolverAdapter.solve_benders` turns that into an error result."""
     ps = adapter._import()
     master_model = problem.master
     names = set(master_model.var_names)
@@ -145,9 +134,7 @@ def _solve(adapter: Any, problem: BendersProblem, options: SolveOptions) -> Solv
     bound = None if (not math.isfinite(dual_bound) or master.isInfinity(abs(dual_bound))) else dual_bound
     status_map = {"optimal": Status.OPTIMAL, "gaplimit": Status.OPTIMAL, "infeasible": Status.INFEASIBLE,
                   "timelimit": Status.TIME_LIMIT}
-    status = status_map.get(scip_status, Status.ERROR)
-    if status == Status.OPTIMAL and x is None:
-        status = Status.ERROR
+    status = status_map.get(scip_status, Status.ERROR)  # the base errs on optimal without a point
     nodes = int(master.getNTotalNodes())
     try:
         with warnings.catch_warnings():  # deprecated (freed with the master) in PySCIPOpt 6, needed before
