@@ -12,6 +12,12 @@ from uavbench.status import Status, in_order
 
 #: outcomes counted as failures on the progress line (the suite's one definition)
 FAILURES = in_order(FAILED)
+#: the closing summary's status columns, in order, with their short headings: one per stored status
+SUMMARY_COLUMNS = {
+    "optimal": "solved", "feasible": "feas", "time_limit": "limit", "not_applicable": "n/a", "infeasible": "infeas",
+    "unbounded": "unbdd", "error": "error", "crashed": "crash", "killed": "killed", "memory": "memory",
+    "mismatch": "mismatch",
+}
 
 
 def _clock(seconds: float) -> str:
@@ -104,11 +110,7 @@ def summary_table(rows: list[dict[str, Any]]) -> str:
             never[route[0]].append(route[1])
         else:
             shown[route] = cells
-    columns = ("optimal", "feasible", "time_limit", "not_applicable", "infeasible", "error", "crashed",
-               "killed", "memory", "mismatch")
-    short = {"optimal": "solved", "feasible": "feas", "time_limit": "limit", "not_applicable": "n/a",
-             "infeasible": "infeas", "error": "error", "crashed": "crash", "killed": "killed",
-             "memory": "memory", "mismatch": "mismatch"}
+    columns, short = tuple(SUMMARY_COLUMNS), SUMMARY_COLUMNS
     present = [c for c in columns if any(r["status"] == c for cells in shown.values() for r in cells)]
     head = f"{'formulation':<18} {'solver':<13} {'cells':>5} " + " ".join(f"{short[c]:>8}" for c in present)
     head += f" {'median s':>9} {'max s':>8}"

@@ -73,6 +73,7 @@ def test_store_rerun_set_and_report_failure_set_are_one_definition():
     assert set(store.FAILED_STATUSES) == set(store_data.FAILURE_STATUSES) == FAILURES
     assert store.FAILED_STATUSES == store_data.FAILURE_STATUSES == in_order(FAILURES)
     assert set(progress.FAILURES) == FAILURES  # the progress line counts the same cells
+    assert set(progress.SUMMARY_COLUMNS) == MATRIX_STATUSES  # the closing summary shows every status
     assert set(fronts.FAILED) == BROKEN  # a front cell makes no claim a checker could refute
 
 
