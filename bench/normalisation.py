@@ -20,8 +20,9 @@ How they are obtained (``Normalisation.method``, and ``exact``):
 
 from __future__ import annotations
 
+import math
 import time
-from dataclasses import replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -32,12 +33,54 @@ from uavbench.formulations.model import Cut
 from uavbench.formulations.solvers import SolveOptions, SolverAdapter, Status
 from uavbench.instances.evaluation import Trips, Weights, evaluate
 from uavbench.instances.instance import Instance
-from uavbench.solve import Normalisation
 
 #: up to this K the extremes come from the exact dynamic program (about 2 s at K = 14)
 DP_NORMALISATION_MAX_K = 14
 ENERGY = Weights(1.0, 0.0)
 AOI = Weights(0.0, 1.0)
+
+
+@dataclass(frozen=True)
+class Normalisation:
+    """The lexicographic extremes of the front, which fix the paper's P2 scalarisation.
+
+    (a_min, e_max): minimum average AoI, then minimum energy among those; (e_min, a_max): minimum
+    energy, then minimum AoI among those. A range of 0 (K = 1, say) is replaced by 1.
+    """
+
+    e_min: float
+    e_max: float
+    a_min: float
+    a_max: float
+    method: str = ""
+    time_s: float = 0.0
+    #: False for ``--normalisation approx`` (extremes not proven)
+    exact: bool = True
+    #: how the extremes were proven (certificates of the stages), for the JSON output
+    details: dict[str, object] = field(default_factory=dict)
+
+    def weights(self, lam: float, num_sensors: int) -> Weights:
+        if not 0.0 <= lam <= 1.0 or math.isnan(lam):
+            raise UserError(f"lambda must lie in [0, 1], got {lam}")
+        e_range = (self.e_max - self.e_min) or 1.0
+        a_range = (self.a_max - self.a_min) or 1.0
+        return Weights(
+            energy=(1.0 - lam) / e_range,
+            aoi_sum=lam / (num_sensors * a_range),
+            constant=-lam * self.a_min / a_range - (1.0 - lam) * self.e_min / e_range,
+        )
+
+    def to_dict(self) -> dict[str, object]:
+        return {
+            "e_min": self.e_min,
+            "e_max": self.e_max,
+            "a_min": self.a_min,
+            "a_max": self.a_max,
+            "method": self.method,
+            "time_s": self.time_s,
+            "exact": self.exact,
+            "details": self.details,
+        }
 
 
 def _lexicographic_milp(

@@ -6,9 +6,7 @@ checker does not reproduce (to 1e-6 relative) is reported as ``mismatch``, never
 
 from __future__ import annotations
 
-import math
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -27,6 +25,7 @@ from uavbench.formulations.solvers import SolveOptions, SolverAdapter, Status, U
 from uavbench.formulations.solvers.base import SolverResult
 from uavbench.instances.evaluation import SolutionError, Weights, evaluate, relative_difference
 from uavbench.instances.instance import Instance
+from uavbench.normalisation import Normalisation, compute_normalisation
 from uavbench.result import RunResult
 from uavbench.user_input import check_threads, check_weights
 
@@ -36,49 +35,6 @@ NO_SOLVER = "none"
 #: formulations that need an adapter but have a default one: ``auto`` only uses the solver above
 #: K = 12 (else it answers by the dynamic program), so it should not need the user to name one
 DEFAULT_SOLVERS = {"auto": "highs"}
-
-
-@dataclass(frozen=True)
-class Normalisation:
-    """The lexicographic extremes of the front, which fix the paper's P2 scalarisation.
-
-    (a_min, e_max): minimum average AoI, then minimum energy among those; (e_min, a_max): minimum
-    energy, then minimum AoI among those. A range of 0 (K = 1, say) is replaced by 1.
-    """
-
-    e_min: float
-    e_max: float
-    a_min: float
-    a_max: float
-    method: str = ""
-    time_s: float = 0.0
-    #: False for ``--normalisation approx`` (extremes not proven)
-    exact: bool = True
-    #: how the extremes were proven (certificates of the stages), for the JSON output
-    details: dict[str, object] = field(default_factory=dict)
-
-    def weights(self, lam: float, num_sensors: int) -> Weights:
-        if not 0.0 <= lam <= 1.0 or math.isnan(lam):
-            raise UserError(f"lambda must lie in [0, 1], got {lam}")
-        e_range = (self.e_max - self.e_min) or 1.0
-        a_range = (self.a_max - self.a_min) or 1.0
-        return Weights(
-            energy=(1.0 - lam) / e_range,
-            aoi_sum=lam / (num_sensors * a_range),
-            constant=-lam * self.a_min / a_range - (1.0 - lam) * self.e_min / e_range,
-        )
-
-    def to_dict(self) -> dict[str, object]:
-        return {
-            "e_min": self.e_min,
-            "e_max": self.e_max,
-            "a_min": self.a_min,
-            "a_max": self.a_max,
-            "method": self.method,
-            "time_s": self.time_s,
-            "exact": self.exact,
-            "details": self.details,
-        }
 
 
 def resolve_formulation(name: str) -> Formulation:
@@ -349,8 +305,6 @@ def run_solve(
     heuristic's search budget and seed (given iterations, the clock no longer ends its search).
     ``normalisation_method`` (``exact`` or ``approx``) says how the P2 extremes are found for
     ``lam``; the solver given normalises even when the formulation itself needs none (heuristic, dp)."""
-    from uavbench.normalisation import compute_normalisation
-
     if (weights is None) == (lam is None):
         raise UserError("give exactly one of --weights A,B and --lambda L")
     check_threads(threads)

@@ -37,7 +37,7 @@ from uavbench.instances.evaluation import Weights, evaluate
 from uavbench.instances.fileformat import import_coefficients, save
 from uavbench.instances.generate import generate
 from uavbench.instances.instance import Instance
-from uavbench.solve import Normalisation
+from uavbench.normalisation import Normalisation
 
 REFERENCE = Path(__file__).resolve().parents[2] / "tests" / "data" / "reference" / "BDforUavPath"
 MASTERS = ["highs", "scip", "mathopt-scip", "gurobi"]

@@ -45,7 +45,8 @@ from uavbench.formulations.heuristic_tour import symmetrise
 from uavbench.instances.evaluation import Weights, evaluate
 from uavbench.instances.generate import generate
 from uavbench.instances.instance import Instance
-from uavbench.solve import Normalisation, run_solve
+from uavbench.normalisation import Normalisation
+from uavbench.solve import run_solve
 
 LAMBDAS = (0.0, 0.1, 0.5, 0.9, 1.0)
 SCALE = 1000.0  # peers take integers: 1e-3 J

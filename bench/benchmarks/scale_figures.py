@@ -47,8 +47,8 @@ from uavbench.formulations.solvers import SolveOptions, get_solver
 from uavbench.instances.evaluation import Weights, evaluate
 from uavbench.instances.generate import generate
 from uavbench.instances.instance import Instance
-from uavbench.normalisation import DP_NORMALISATION_MAX_K, compute_normalisation
-from uavbench.solve import Normalisation, run_solve, solve_with_weights
+from uavbench.normalisation import DP_NORMALISATION_MAX_K, Normalisation, compute_normalisation
+from uavbench.solve import run_solve, solve_with_weights
 
 SIZES = (10, 15, 20, 25, 30, 40, 50, 100, 200)
 LAMBDA = 0.5

@@ -342,7 +342,7 @@ class _Context:
 
 
 def _weights_of(cell: Cell, ctx: _Context) -> dict[str, float] | None:
-    from uavbench.solve import Normalisation
+    from uavbench.normalisation import Normalisation
 
     if cell.lam is None:
         assert cell.weights_ab is not None

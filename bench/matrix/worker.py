@@ -304,7 +304,8 @@ def _refine_cell(task: dict[str, Any], instance: Any, base: Any) -> dict[str, An
 
 def cell(task: dict[str, Any]) -> dict[str, Any]:
     from uavbench.errors import UserError
-    from uavbench.solve import Normalisation, run_solve
+    from uavbench.normalisation import Normalisation
+    from uavbench.solve import run_solve
 
     instance = _instance(task)
     norm = Normalisation(**task["normalisation"]) if task.get("normalisation") else None
