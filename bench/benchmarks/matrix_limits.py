@@ -51,11 +51,12 @@ def plan_figures(cells: int, folder: Path) -> dict[str, float]:
     from uavbench.errors import UserError
     from uavbench.matrix.cellcount import check_cap, count_cells
     from uavbench.matrix.config import parse_config
-    from uavbench.matrix.runner import expand_instances, plan_cells, resolve_routes
+    from uavbench.matrix.planning import expand_instances, plan_cells, resolve_routes
     from uavbench.matrix.store import Store
+    from uavbench.matrix.tasks import ProbeTask
     from uavbench.matrix.worker import probe
 
-    answer = probe({"kind": "probe", "extra_solvers": {}, "conic_solvers": [], "threads": 1})
+    answer = probe(ProbeTask())
     out: dict[str, float] = {}
     t0, c0 = time.perf_counter(), time.process_time()
     cfg = parse_config(LAMBDA_CONFIG.format(cells=cells, step=1.0 / (cells - 1)), "plan.toml", folder)

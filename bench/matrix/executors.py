@@ -15,7 +15,8 @@ from concurrent.futures import Future, ThreadPoolExecutor
 from typing import Any
 
 from uavbench.errors import UserError
-from uavbench.matrix.isolation import Limits, LiveProcesses, fork_available, run_isolated
+from uavbench.matrix.isolation import LiveProcesses, fork_available, run_isolated
+from uavbench.matrix.tasks import Limits, Task, TaskOutcome
 from uavbench.matrix.zygote import Zygote
 
 
@@ -35,15 +36,15 @@ class Executor:
         """Tasks it runs at once (the runner leases about twice as many cells)."""
         return int(getattr(self, "jobs", 1))
 
-    def submit(self, tag: Any, task: dict[str, Any], limits: Limits, priority: int = 0) -> None:
+    def submit(self, tag: Any, task: Task, limits: Limits, priority: int = 0) -> None:
         raise NotImplementedError
 
-    def _collect(self, tag: Any, future: Any) -> tuple[Any, dict[str, Any]]:
+    def _collect(self, tag: Any, future: Any) -> tuple[Any, TaskOutcome]:
         raise NotImplementedError
 
-    def done(self, timeout: float) -> list[tuple[Any, dict[str, Any]]]:
+    def done(self, timeout: float) -> list[tuple[Any, TaskOutcome]]:
         """Finished tasks as (tag, outcome); waits up to ``timeout`` for the first."""
-        out: list[tuple[Any, dict[str, Any]]] = []
+        out: list[tuple[Any, TaskOutcome]] = []
         try:
             item = self._done.get(timeout=timeout)
         except queue.Empty:
@@ -64,12 +65,8 @@ class Executor:
         """Release the executor's resources."""
 
 
-def _failed(tag: Any, exc: BaseException, host: str = "") -> tuple[Any, dict[str, Any]]:
-    return tag, {
-        "outcome": "crashed", "payload": None, "exit_code": None, "signal": None, "wall_time_s": 0.0,
-        "peak_rss_mb": 0.0, "log_tail": f"{type(exc).__name__}: {exc}", "host": host, "worker_pid": None,
-        "harness": True,
-    }
+def _failed(tag: Any, exc: BaseException, host: str = "") -> tuple[Any, TaskOutcome]:
+    return tag, TaskOutcome.harness_failure(exc, host)
 
 
 class LocalExecutor(Executor):
@@ -82,23 +79,23 @@ class LocalExecutor(Executor):
         if fork_available():
             Zygote.get()  # start the fork server now, while the probe is being prepared
 
-    def submit(self, tag: Any, task: dict[str, Any], limits: Limits, priority: int = 0) -> None:
+    def submit(self, tag: Any, task: Task, limits: Limits, priority: int = 0) -> None:
         future = self.pool.submit(self._run, task, limits)
         self._pending[tag] = future
 
-        def finished(f: Future[dict[str, Any]], t: Any = tag) -> None:
+        def finished(f: Future[TaskOutcome], t: Any = tag) -> None:
             self._done.put((t, f))
 
         future.add_done_callback(finished)
 
-    def _run(self, task: dict[str, Any], limits: Limits) -> dict[str, Any]:
+    def _run(self, task: Task, limits: Limits) -> TaskOutcome:
         if self.live.stopping.is_set():
-            return {"outcome": "interrupted", "payload": None}
+            return TaskOutcome.interrupted()
         return run_isolated(task, limits, self.live)
 
-    def _collect(self, tag: Any, future: Future[dict[str, Any]]) -> tuple[Any, dict[str, Any]]:
+    def _collect(self, tag: Any, future: Future[TaskOutcome]) -> tuple[Any, TaskOutcome]:
         if future.cancelled():
-            return tag, {"outcome": "interrupted", "payload": None}
+            return tag, TaskOutcome.interrupted()
         try:
             return tag, future.result()
         except BaseException as exc:  # a failure of the harness itself, not of the task
@@ -115,7 +112,7 @@ class LocalExecutor(Executor):
 # --------------------------------------------------------------------------- Dask
 
 
-def _dask_task(task: dict[str, Any], limits: dict[str, Any], stop_event: str) -> dict[str, Any]:
+def _dask_task(task: Task, limits: dict[str, Any], stop_event: str) -> TaskOutcome:
     """Runs inside a Dask worker: the same isolation as locally, plus a cluster-wide stop flag."""
     from distributed import Event
 
@@ -128,7 +125,7 @@ def _dask_task(task: dict[str, Any], limits: dict[str, Any], stop_event: str) ->
             return False
 
     if stopped():
-        return {"outcome": "interrupted", "payload": None}
+        return TaskOutcome.interrupted()
     return run_isolated(task, Limits(**limits), stop_check=stopped)
 
 
@@ -268,17 +265,17 @@ class DaskExecutor(Executor):
         except Exception:  # a scheduler that cannot be asked: a guess is enough here
             return max(1, self.jobs)
 
-    def submit(self, tag: Any, task: dict[str, Any], limits: Limits, priority: int = 0) -> None:
+    def submit(self, tag: Any, task: Task, limits: Limits, priority: int = 0) -> None:
         future = self.client.submit(
             _dask_task, task, limits.to_dict(), self.stop_name, pure=False, priority=priority,
-            key=f"uavbench-{task.get('kind', 'task')}-{uuid.uuid4().hex}",
+            key=f"uavbench-{task.kind}-{uuid.uuid4().hex}",
         )
         self._pending[tag] = future
         future.add_done_callback(lambda f, t=tag: self._done.put((t, f)))
 
-    def _collect(self, tag: Any, future: Any) -> tuple[Any, dict[str, Any]]:
+    def _collect(self, tag: Any, future: Any) -> tuple[Any, TaskOutcome]:
         if future.cancelled():
-            return tag, {"outcome": "interrupted", "payload": None}
+            return tag, TaskOutcome.interrupted()
         try:
             return tag, future.result()
         except BaseException as exc:  # a worker lost for good (KilledWorker), ...

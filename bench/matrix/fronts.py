@@ -18,7 +18,7 @@ from typing import Any, TextIO
 from uavbench.errors import UserError
 from uavbench.matrix import front_store
 from uavbench.matrix.config import FrontSpec, MatrixConfig
-from uavbench.matrix.isolation import Limits
+from uavbench.matrix.tasks import FrontTask, Limits, TaskOutcome
 
 KEY_VERSION = 1
 FAILED = ("error", "crashed", "killed", "memory")
@@ -62,7 +62,7 @@ def _cell(spec: FrontSpec, method: str, set_name: str, inst: Any, config: Matrix
                      spec.lambda_step)
 
 
-def front_task(task: dict[str, Any]) -> dict[str, Any]:
+def front_task(task: FrontTask) -> dict[str, Any]:
     """Worker side: build the front, every point checked, each with the time it was found."""
     from uavbench.formulations import FormulationError
     from uavbench.formulations.pareto import build_front, resolve_formulation_name
@@ -70,9 +70,9 @@ def front_task(task: dict[str, Any]) -> dict[str, Any]:
     from uavbench.instances.fileformat import instance_from_dict
     from uavbench.solve import resolve_formulation, resolve_solver
 
-    instance = instance_from_dict(task["instance"], name=task.get("instance_name", "instance"))
-    method = task["method"]
-    solver = task.get("solver")
+    instance = instance_from_dict(task.instance, name=task.instance_name)
+    method = task.method
+    solver = task.solver
     adapter = None
     try:
         if method in ("exact", "certified"):
@@ -80,12 +80,12 @@ def front_task(task: dict[str, Any]) -> dict[str, Any]:
             if method == "exact" and exact_route(instance.num_sensors) != "pareto-dp":
                 adapter = resolve_solver(solver or "highs")
         else:
-            name = resolve_formulation_name(instance, method, task.get("route"), solver)
+            name = resolve_formulation_name(instance, method, task.route, solver)
             form = resolve_formulation(name)
             if name not in ("dp", "dp-hamiltonian") and getattr(form.info, "kind", "") != "direct":
                 adapter = resolve_solver(solver or "highs")
-        front = build_front(instance, method, form, adapter, time_limit_s=task["time_limit_s"],
-                            threads=int(task.get("threads", 1)), lambda_step=float(task.get("lambda_step", 0.01)))
+        front = build_front(instance, method, form, adapter, time_limit_s=task.time_limit_s,
+                            threads=int(task.threads), lambda_step=float(task.lambda_step))
     except (UserError, FormulationError) as exc:
         return {"result": None, "status": "error", "message": str(exc)}
     data = front.to_dict()
@@ -95,9 +95,9 @@ def front_task(task: dict[str, Any]) -> dict[str, Any]:
     return {"result": data}
 
 
-def _row(cell: FrontCell, run_id: str, config: MatrixConfig, revision: str, outcome: dict[str, Any]
+def _row(cell: FrontCell, run_id: str, config: MatrixConfig, revision: str, outcome: TaskOutcome
          ) -> tuple[dict[str, Any], list[dict[str, Any]]]:
-    payload = outcome.get("payload") or {}
+    payload = outcome.answer
     res = payload.get("result")
     row: dict[str, Any] = {
         "front_key": cell.key, "run_id": run_id, "config_name": config.name, "code_revision": revision,
@@ -106,16 +106,16 @@ def _row(cell: FrontCell, run_id: str, config: MatrixConfig, revision: str, outc
         "solver": cell.solver or "", "time_limit_s": cell.time_limit_s, "threads": cell.threads,
         "finished_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
     }
-    if outcome.get("outcome") == "ok" and res is not None:
+    if outcome.outcome == "ok" and res is not None:
         row.update({"status": res["status"], "complete": bool(res["complete"]), "time_s": res["time_s"],
                     "points": len(res["points"]), "hv_gap": res.get("hv_gap"),
                     "lower_bound_set": res.get("lower_bound_set"), "message": res.get("message", ""),
                     "route": res.get("formulation", row["route"]), "solver": res.get("solver", row["solver"]),
                     "extra": res.get("extra", {})})
         return row, res["points"]
-    status = payload.get("status") if outcome.get("outcome") == "ok" else outcome.get("outcome")
-    row.update({"status": status or "error", "complete": False, "time_s": outcome.get("wall_time_s"),
-                "points": 0, "message": payload.get("message") or (outcome.get("log_tail") or "")[-300:],
+    status = payload.get("status") if outcome.outcome == "ok" else outcome.outcome
+    row.update({"status": status or "error", "complete": False, "time_s": outcome.wall_time_s,
+                "points": 0, "message": payload.get("message") or (outcome.log_tail or "")[-300:],
                 "extra": {}})
     return row, []
 
@@ -133,15 +133,14 @@ def run_fronts(config: MatrixConfig, store: Any, executor: Any, instances: list[
           file=stream)
     by_key = {c.key: c for c in todo}
     for c in todo:
-        task = {"kind": "front", "instance": c.instance.data, "instance_hash": c.instance.hash,
-                "instance_name": c.instance.name, "method": c.method, "route": c.route, "solver": c.solver,
-                "time_limit_s": c.time_limit_s, "threads": c.threads, "lambda_step": c.lambda_step,
-                "extra_solvers": config.extra_solvers}
+        task = FrontTask(instance=c.instance.data, instance_hash=c.instance.hash, instance_name=c.instance.name,
+                         method=c.method, route=c.route, solver=c.solver, time_limit_s=c.time_limit_s,
+                         threads=c.threads, lambda_step=c.lambda_step, extra_solvers=dict(config.extra_solvers))
         executor.submit(("front", c.key), task, Limits(c.time_limit_s, config.grace_s, config.memory_mb))
     stored = 0
     while executor.pending:
         for tag, outcome in executor.done(timeout=0.5):
-            if tag[0] != "front" or outcome.get("outcome") == "interrupted":
+            if tag[0] != "front" or outcome.outcome == "interrupted":
                 continue
             cell = by_key[tag[1]]
             row, points = _row(cell, run_id, config, revision, outcome)

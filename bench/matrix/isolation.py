@@ -24,8 +24,9 @@ import tempfile
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
+
+from uavbench.matrix.tasks import Launch, Limits, Task, TaskOutcome
 
 try:
     import psutil
@@ -35,22 +36,6 @@ except ImportError:  # the sampled memory check is skipped without it; the addre
 #: the worker's stderr mentions one of these when an allocation failed in native code
 _MEMORY_WORDS = re.compile(r"bad_alloc|MemoryError|out of memory|Cannot allocate memory|memory exhausted", re.I)
 LOG_TAIL_CHARS = 3000
-
-
-@dataclass(frozen=True)
-class Limits:
-    """The solver's own time limit, the grace after which the process is killed, the memory cap."""
-
-    time_limit_s: float
-    grace_s: float = 10.0
-    memory_mb: int | None = 4096
-
-    @property
-    def hard_limit_s(self) -> float:
-        return self.time_limit_s + self.grace_s
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"time_limit_s": self.time_limit_s, "grace_s": self.grace_s, "memory_mb": self.memory_mb}
 
 
 class LiveProcesses:
@@ -217,12 +202,12 @@ def _stopped(live: LiveProcesses | None, stop_check: Callable[[], bool] | None) 
 
 
 def run_isolated(
-    task: dict[str, Any],
+    task: Task,
     limits: Limits,
     live: LiveProcesses | None = None,
     stop_check: Callable[[], bool] | None = None,
     mode: str = "auto",
-) -> dict[str, Any]:
+) -> TaskOutcome:
     """Run one task in a worker process of its own and report how it ended (never raises for the
     task's own failures). ``mode``: ``fork`` (from the fork server), ``spawn`` (a fresh interpreter)
     or ``auto`` (the environment variable UAVBENCH_ISOLATION if set, else fork where possible)."""
@@ -234,11 +219,8 @@ def run_isolated(
     task_path = os.path.join(workdir, "task.json")
     result_path = os.path.join(workdir, "result.json")
     log_path = os.path.join(workdir, "log.txt")
-    threads = int(task.get("threads", 1))
-    full = dict(task, parent_pid=os.getpid() if mode == "spawn" else None, hard_limit_s=limits.hard_limit_s,
-                memory_mb=limits.memory_mb, isolation=mode)
-    with open(task_path, "w") as fh:
-        json.dump(full, fh)
+    threads = int(task.threads)
+    _write_task(task_path, task, limits, mode)
     outcome = "ok"
     peak_sampled = 0
     start = time.monotonic()
@@ -250,9 +232,7 @@ def run_isolated(
             worker = _Forked(task_path, result_path, log_path)
         except ZygoteLost:
             mode = "spawn"
-            full.update(parent_pid=os.getpid(), isolation=mode)
-            with open(task_path, "w") as fh:
-                json.dump(full, fh)
+            _write_task(task_path, task, limits, mode)
     if mode == "spawn":
         worker = _Spawned(task_path, result_path, log_path, workdir, threads)
     if live is not None:
@@ -318,16 +298,24 @@ def run_isolated(
     if payload is not None:
         peak_child = max(peak_child, float((payload.get("worker_timing") or {}).get("max_rss_mb") or 0.0))
     shutil.rmtree(workdir, ignore_errors=True)
-    return {
-        "outcome": outcome,
-        "payload": payload,
-        "exit_code": exit_code,
-        "signal": sig,
-        "wall_time_s": wall,
-        "peak_rss_mb": max(peak_child, peak_sampled / (1024.0 * 1024.0)),
-        "log_tail": log_tail,
-        "host": socket.gethostname(),
-        "worker_pid": worker.pid,
-        "isolation": mode,
-        "limits": limits.to_dict(),
-    }
+    return TaskOutcome(
+        outcome=outcome,
+        payload=payload,
+        exit_code=exit_code,
+        signal=sig,
+        wall_time_s=wall,
+        peak_rss_mb=max(peak_child, peak_sampled / (1024.0 * 1024.0)),
+        log_tail=log_tail,
+        host=socket.gethostname(),
+        worker_pid=worker.pid,
+        isolation=mode,
+        limits=limits.to_dict(),
+    )
+
+
+def _write_task(path: str, task: Task, limits: Limits, mode: str) -> None:
+    """The task file the worker reads: the task with how it is launched."""
+    launch = Launch(hard_limit_s=limits.hard_limit_s, memory_mb=limits.memory_mb, isolation=mode,
+                    parent_pid=os.getpid() if mode == "spawn" else None)
+    with open(path, "w") as fh:
+        json.dump(task.with_launch(launch).to_dict(), fh)

@@ -22,22 +22,34 @@ import time
 import traceback
 from typing import Any
 
+from uavbench.matrix.tasks import (
+    CellTask,
+    FrontTask,
+    InstanceTask,
+    PrepareTask,
+    ProbeTask,
+    Task,
+    TaskSchemaError,
+    task_from_dict,
+)
+
 _T0 = time.perf_counter()
 
 
-def _limit_self(task: dict[str, Any]) -> None:
+def _limit_self(task: Task) -> None:
     import resource
 
-    memory_mb = task.get("memory_mb")
+    launch = task.launch
+    memory_mb = launch.memory_mb if launch is not None else None
     if memory_mb:
         cap = int(memory_mb) * 1024 * 1024
         try:
             resource.setrlimit(resource.RLIMIT_AS, (cap, cap))
         except (ValueError, OSError):
             pass
-    hard = task.get("hard_limit_s")
+    hard = launch.hard_limit_s if launch is not None else None
     if hard:
-        cpu = int(max(1, task.get("threads", 1)) * hard + 30)
+        cpu = int(max(1, task.threads) * hard + 30)
         try:
             resource.setrlimit(resource.RLIMIT_CPU, (cpu, cpu + 5))
         except (ValueError, OSError):
@@ -94,11 +106,11 @@ def register_extra_solvers(extra: dict[str, str]) -> None:
         SOLVER_PATHS[name] = f"{module}:{cls}"
 
 
-def _instance(task: dict[str, Any]) -> Any:
+def _instance(task: InstanceTask) -> Any:
     from uavbench.instances.fileformat import instance_from_dict
 
-    instance = instance_from_dict(task["instance"], name=task.get("instance_name", "instance"))
-    expected = task.get("instance_hash")
+    instance = instance_from_dict(task.instance, name=task.instance_name)
+    expected = task.instance_hash
     if expected and instance.content_hash() != expected:
         raise RuntimeError(f"instance {instance.name} arrived with hash {instance.content_hash()[:12]}, "
                            f"expected {expected[:12]}")
@@ -108,7 +120,7 @@ def _instance(task: dict[str, Any]) -> Any:
 # --------------------------------------------------------------------------- probe
 
 
-def probe(task: dict[str, Any]) -> dict[str, Any]:
+def probe(task: ProbeTask) -> dict[str, Any]:
     from uavbench.formulations import formulation_names, get_formulation
     from uavbench.formulations.base import DecompositionFormulation, DirectFormulation, MilpFormulation
     from uavbench.formulations.solvers import get_solver, solver_names
@@ -146,7 +158,7 @@ def probe(task: dict[str, Any]) -> dict[str, Any]:
             "capabilities": sorted(c.value for c in adapter.capabilities),
         }
     conic: dict[str, Any] = {}
-    for name in task.get("conic_solvers", []):
+    for name in task.conic_solvers:
         try:
             from uavbench.formulations.sca import conic_solver_info
 
@@ -188,7 +200,7 @@ def _formulation_reason(form: Any, adapter: Any, built: Any) -> str | None:
     return None
 
 
-def prepare(task: dict[str, Any]) -> dict[str, Any]:
+def prepare(task: PrepareTask) -> dict[str, Any]:
     """Normalisation of one instance (if any lambda needs it) and which (formulation, solver) pairs
     cannot take it, with the reason."""
     from uavbench.formulations import FormulationError, get_formulation
@@ -199,21 +211,21 @@ def prepare(task: dict[str, Any]) -> dict[str, Any]:
 
     instance = _instance(task)
     out: dict[str, Any] = {"normalisation": None, "normalisation_error": None, "applicability": {}, "models": {}}
-    if task.get("need_normalisation"):
+    if task.need_normalisation:
         try:
-            name = task.get("normalisation_solver")
+            name = task.normalisation_solver
             adapter = get_solver(name) if (name and instance.num_sensors > 12) else None
-            options = SolveOptions(time_limit_s=task.get("time_limit_s"), threads=task.get("threads", 1))
-            norm = compute_normalisation(instance, None, adapter, options, task.get("normalisation_method", "exact"))
+            options = SolveOptions(time_limit_s=task.time_limit_s, threads=task.threads)
+            norm = compute_normalisation(instance, None, adapter, options, task.normalisation_method)
             out["normalisation"] = norm.to_dict()
         except Exception as exc:  # recorded with every lambda cell of this instance
             out["normalisation_error"] = f"{type(exc).__name__}: {exc}".splitlines()[0]
     adapters: dict[str, Any] = {}
-    for solver in task.get("solvers", []):
+    for solver in task.solvers:
         adapter = get_solver(solver)
         availability = adapter.probe()
         adapters[solver] = adapter if availability.available else availability.reason or "not available"
-    for fname, solvers in task.get("routes", {}).items():
+    for fname, solvers in task.routes.items():
         built = None
         try:
             form = get_formulation(fname)
@@ -248,22 +260,23 @@ def prepare(task: dict[str, Any]) -> dict[str, Any]:
 # --------------------------------------------------------------------------- cell
 
 
-def _refine_cell(task: dict[str, Any], instance: Any, base: Any) -> dict[str, Any]:
+def _refine_cell(task: CellTask, instance: Any, base: Any) -> dict[str, Any]:
     """SCA refinement of the base route's trips; the refined route is checked independently."""
     from uavbench.formulations.sca import RefinementError, refine_route
 
     result = base.to_dict()
-    refine = task["refine"]
+    refine = task.refine
+    assert refine is not None
     base_summary = {k: result.get(k) for k in ("formulation", "solver", "status", "objective", "energy_j",
                                                 "avg_aoi_s", "solve_time_s", "build_time_s", "trips")}
     result["formulation"] = "sca"
-    result["solver"] = refine["solver"]
+    result["solver"] = refine.solver
     result["extra"] = {"base_route": base_summary}
     result["build_time_s"] = 0.0
     result["bound"] = result["gap"] = result["nodes"] = None
     if base.trips is None or base.status not in ("optimal", "feasible", "time_limit"):
         result["status"] = "error"
-        result["message"] = f"the base route {refine['route']} ended {base.status}: {base.message}"
+        result["message"] = f"the base route {refine.route} ended {base.status}: {base.message}"
         return result
     if instance.layout is None:
         result["status"] = "not_applicable"
@@ -274,7 +287,7 @@ def _refine_cell(task: dict[str, Any], instance: Any, base: Any) -> dict[str, An
         ref = refine_route(
             instance.layout, base.trips, w["energy"], w["aoi_sum"],
             energy_before_j=base.energy_j, avg_aoi_before_s=base.avg_aoi_s,
-            objective_constant=w.get("constant", 0.0), solver=refine["solver"],
+            objective_constant=w.get("constant", 0.0), solver=refine.solver,
         )
     except RefinementError as exc:
         result["status"] = "mismatch"
@@ -302,25 +315,25 @@ def _refine_cell(task: dict[str, Any], instance: Any, base: Any) -> dict[str, An
     return result
 
 
-def cell(task: dict[str, Any]) -> dict[str, Any]:
+def cell(task: CellTask) -> dict[str, Any]:
     from uavbench.errors import UserError
     from uavbench.normalisation import Normalisation
     from uavbench.solve import run_solve
 
     instance = _instance(task)
-    norm = Normalisation(**task["normalisation"]) if task.get("normalisation") else None
-    lam = task.get("lam")
-    weights = task.get("weights_ab") or ()
+    norm = Normalisation(**task.normalisation) if task.normalisation else None
+    lam = task.lam
+    weights = task.weights_ab or ()
     kwargs: dict[str, Any] = (
         {"lam": lam, "normalisation": norm} if lam is not None else {"weights": tuple(weights)}
     )
-    refine = task.get("refine")
-    formulation = refine["route"] if refine else task["formulation"]
-    solver = refine.get("route_solver") if refine else task.get("solver")
+    refine = task.refine
+    formulation = refine.route if refine else task.formulation
+    solver = refine.route_solver if refine else task.solver
     try:
         result = run_solve(
             instance, formulation, solver if solver not in (None, "none") else None,
-            time_limit_s=task.get("time_limit_s"), threads=int(task.get("threads", 1)), **kwargs,
+            time_limit_s=task.time_limit_s, threads=int(task.threads), **kwargs,
         )
     except UserError as exc:
         return {"result": None, "status": "error", "message": str(exc)}
@@ -360,13 +373,23 @@ def _jsonable(value: Any) -> Any:
     return repr(value)
 
 
-def front(task: dict[str, Any]) -> dict[str, Any]:
+def front(task: FrontTask) -> dict[str, Any]:
     from uavbench.matrix.fronts import front_task
 
     return front_task(task)
 
 
-KINDS = {"probe": probe, "prepare": prepare, "cell": cell, "front": front}
+def run_task(task: Task) -> dict[str, Any]:
+    """The worker's answer to one task (its kind decides what runs)."""
+    if isinstance(task, ProbeTask):
+        return probe(task)
+    if isinstance(task, PrepareTask):
+        return prepare(task)
+    if isinstance(task, CellTask):
+        return cell(task)
+    if isinstance(task, FrontTask):
+        return front(task)
+    raise TaskSchemaError(f"no worker for matrix task kind {task.kind!r}")
 
 
 def _max_rss_mb() -> float:
@@ -398,32 +421,25 @@ def forked_entry(task_path: str, result_path: str, log_path: str) -> None:
     main([task_path, result_path])
 
 
-def main(argv: list[str]) -> None:
-    from uavbench.formulations.solvers.native_output import set_mode
-
-    set_mode("inherit")  # fd 1 and 2 are the cell's log: solver output is stored there, not captured
-    task_path, result_path = argv[0], argv[1]
-    with open(task_path) as fh:
-        task = json.load(fh)
-    _limit_self(task)
-    threading.Thread(
-        target=_watchdog, args=(task.get("parent_pid"), task.get("hard_limit_s")), daemon=True
-    ).start()
-    payload: dict[str, Any]
-    started = time.perf_counter()
+def _answer(task: Task | None, schema_error: str | None) -> dict[str, Any]:
+    """Run the task; every failure becomes an answer of its own (``error`` or ``memory``)."""
+    if task is None:
+        return {"status": "error", "message": schema_error}
     try:
-        if task.get("extra_solvers"):
-            register_extra_solvers(task["extra_solvers"])
-        payload = KINDS[task["kind"]](task)
+        if task.extra_solvers:
+            register_extra_solvers(task.extra_solvers)
+        payload = run_task(task)
         payload.setdefault("status", "ok")
+        return payload
     except MemoryError:
-        payload = {"status": "memory", "message": "the task ran out of memory (MemoryError)"}
+        return {"status": "memory", "message": "the task ran out of memory (MemoryError)"}
     except BaseException as exc:  # everything else becomes an 'error' with its traceback tail
         tb = traceback.format_exc()
-        payload = {"status": "error", "message": f"{type(exc).__name__}: {exc}".splitlines()[0],
-                   "traceback": tb[-4000:]}
-    payload["worker_timing"] = {"startup_s": started - _T0, "task_s": time.perf_counter() - started,
-                                "max_rss_mb": _max_rss_mb(), "isolation": task.get("isolation")}
+        return {"status": "error", "message": f"{type(exc).__name__}: {exc}".splitlines()[0], "traceback": tb[-4000:]}
+
+
+def _add_context(payload: dict[str, Any]) -> None:
+    """Where the answer was computed: machine, packages, source revision."""
     try:
         from uavbench.matrix import sysinfo
 
@@ -432,6 +448,34 @@ def main(argv: list[str]) -> None:
         payload["code_revision"] = sysinfo.code_revision()
     except Exception:  # never lose a result over its context
         pass
+
+
+def main(argv: list[str]) -> None:
+    from uavbench.formulations.solvers.native_output import set_mode
+
+    set_mode("inherit")  # fd 1 and 2 are the cell's log: solver output is stored there, not captured
+    task_path, result_path = argv[0], argv[1]
+    with open(task_path) as fh:
+        raw = json.load(fh)
+    task: Task | None = None
+    schema_error = None
+    try:
+        task = task_from_dict(raw)
+    except TaskSchemaError as exc:  # answered at once, in one line
+        schema_error = str(exc)
+    if task is not None:
+        _limit_self(task)
+        launch = task.launch
+        threading.Thread(
+            target=_watchdog, args=(launch.parent_pid if launch else None, launch.hard_limit_s if launch else None),
+            daemon=True,
+        ).start()
+    started = time.perf_counter()
+    payload = _answer(task, schema_error)
+    isolation = task.launch.isolation if task is not None and task.launch is not None else None
+    payload["worker_timing"] = {"startup_s": started - _T0, "task_s": time.perf_counter() - started,
+                                "max_rss_mb": _max_rss_mb(), "isolation": isolation}
+    _add_context(payload)
     try:
         _write(result_path, payload)
     except MemoryError:

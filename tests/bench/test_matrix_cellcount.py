@@ -14,14 +14,10 @@ import pytest
 from uavbench.errors import UserError
 from uavbench.matrix.cellcount import DEFAULT_MAX_CELLS, check_cap, count_cells
 from uavbench.matrix.config import LambdaRange, parse_config
-from uavbench.matrix.runner import (
-    KEY_VERSION,
-    _cell_key,
-    _KeyTemplate,
-    expand_instances,
-    plan_cells,
-    resolve_routes,
-)
+from uavbench.matrix.planning import KEY_VERSION, expand_instances, plan_cells, resolve_routes
+from uavbench.matrix.planning import KeyTemplate as _KeyTemplate
+from uavbench.matrix.planning import cell_key as _cell_key
+from uavbench.matrix.tasks import ProbeTask
 from uavbench.matrix.worker import probe as run_probe
 
 MIXED = """
@@ -86,7 +82,7 @@ seeds = "0..999999"
 @pytest.fixture(scope="module")
 def probe() -> dict:
     """The real probe of this machine's solvers and formulations (what the runner asks a worker)."""
-    answer = run_probe({"kind": "probe", "extra_solvers": {}, "conic_solvers": ["clarabel", "ecos"], "threads": 1})
+    answer = run_probe(ProbeTask(conic_solvers=("clarabel", "ecos")))
     assert answer["solvers"]["highs"]["available"] and "dp" in answer["formulations"]
     return answer
 
