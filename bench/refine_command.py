@@ -75,7 +75,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _options(args: argparse.Namespace, initial_speed: float | None = None) -> Any:
-    from uavbench.formulations.sca import SCAOptions
+    from uavbench.formulations.refinement.loop import SCAOptions
 
     try:
         kwargs: dict[str, Any] = {
@@ -93,7 +93,7 @@ def _options(args: argparse.Namespace, initial_speed: float | None = None) -> An
 
 
 def _discretisation(args: argparse.Namespace, radius_m: float) -> Any:
-    from uavbench.formulations.sca import Discretisation
+    from uavbench.formulations.refinement.discretisation import Discretisation
 
     try:
         if args.segments is None:
@@ -105,7 +105,7 @@ def _discretisation(args: argparse.Namespace, radius_m: float) -> Any:
 
 def _conic(name: str | None, json_out: bool) -> tuple[str | None, int | None]:
     """Resolve the conic solver; (name, None) if usable, else (None, exit code) after reporting."""
-    from uavbench.formulations.sca import CONIC_SOLVERS, conic_solver_info
+    from uavbench.formulations.refinement.conic import CONIC_SOLVERS, conic_solver_info
 
     key = (name or "clarabel").strip().lower()
     if key not in CONIC_SOLVERS:
@@ -120,7 +120,7 @@ def _conic(name: str | None, json_out: bool) -> tuple[str | None, int | None]:
 
 
 def _list_solvers(json_out: bool) -> int:
-    from uavbench.formulations.sca import conic_solver_table
+    from uavbench.formulations.refinement.conic import conic_solver_table
 
     rows = [i.to_dict() for i in conic_solver_table()]
     if json_out:
@@ -151,7 +151,8 @@ def _pass_lines(p: Any, indent: str = "") -> list[str]:
 
 
 def _run_reference(args: argparse.Namespace) -> int:
-    from uavbench.formulations.sca import DiscretisationTooShort, RefinementError, refine_pass
+    from uavbench.formulations.refinement.errors import DiscretisationTooShort, RefinementError
+    from uavbench.formulations.refinement.loop import refine_pass
     from uavbench.reference_case import load_reference_case
 
     if args.instance or args.formulation or args.lam is not None or args.weights is not None:
@@ -200,7 +201,8 @@ def _plot_pass(result: Any, spec: Any, path: str, title: str) -> None:
 
 def _run_route(args: argparse.Namespace) -> int:
     from uavbench.cli import solve_time_limit
-    from uavbench.formulations.sca import DiscretisationTooShort, RefinementError, refine_route
+    from uavbench.formulations.refinement.errors import DiscretisationTooShort, RefinementError
+    from uavbench.formulations.refinement.route import refine_route
     from uavbench.instances.fileformat import load
     from uavbench.solve import run_solve
 

@@ -7,7 +7,7 @@ q_0..q_N (metres) and the durations T_0..T_{N-1} of the straight segments betwee
 constant speed ``|q_{m+1} - q_m| / T_m`` (a segment of length 0 is a hover).
 
 Everything here is recomputed from the waypoints and durations alone; it knows nothing of how they
-were found (the successive convex approximation lives in ``uavbench.formulations.sca``):
+were found (the successive convex approximation lives in ``uavbench.formulations.refinement``):
 
 * :func:`verify_pass` recomputes data collected (the exact integral of R along each straight segment
   by Gauss-Legendre quadrature, and the one-point midpoint rule for comparison), maximum speed,

@@ -169,7 +169,9 @@ def compute_fronts(sc: pd.DataFrame, time_limit_s: float = FRONT_TIME_LIMIT_S,
 def compute_trajectories(rc: pd.DataFrame,
                          progress: Callable[[str], None] | None = None) -> tuple[list[Trajectory], list[str]]:
     """Re-run each stored SCA refinement (annotated refine cells ``rc``) to get its waypoints."""
-    from uavbench.formulations.sca import RefinementError, conic_solver_info, refine_route
+    from uavbench.formulations.refinement.conic import conic_solver_info
+    from uavbench.formulations.refinement.errors import RefinementError
+    from uavbench.formulations.refinement.route import refine_route
 
     out: list[Trajectory] = []
     notes: list[str] = []

@@ -160,7 +160,7 @@ def probe(task: ProbeTask) -> dict[str, Any]:
     conic: dict[str, Any] = {}
     for name in task.conic_solvers:
         try:
-            from uavbench.formulations.sca import conic_solver_info
+            from uavbench.formulations.refinement.conic import conic_solver_info
 
             info = conic_solver_info(name)
             conic[name] = {"available": info.available, "reason": info.reason}
@@ -262,7 +262,8 @@ def prepare(task: PrepareTask) -> dict[str, Any]:
 
 def _refine_cell(task: CellTask, instance: Any, base: Any) -> dict[str, Any]:
     """SCA refinement of the base route's trips; the refined route is checked independently."""
-    from uavbench.formulations.sca import RefinementError, refine_route
+    from uavbench.formulations.refinement.errors import RefinementError
+    from uavbench.formulations.refinement.route import refine_route
 
     result = base.to_dict()
     refine = task.refine

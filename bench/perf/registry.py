@@ -283,7 +283,7 @@ def _reference_spec() -> PassSpec:
 
 @cache
 def _generated_pass(sensors: int, seed: int) -> PassSpec:
-    from uavbench.formulations.sca import pass_specs
+    from uavbench.formulations.refinement.route import pass_specs
 
     layout = instance_for(sensors, seed).layout
     assert layout is not None
@@ -431,7 +431,8 @@ def _prepare_check(spec: BenchSpec) -> Callable[[], Measurement]:
 
 
 def _prepare_sca(spec: BenchSpec) -> Callable[[], Measurement]:
-    from uavbench.formulations.sca import conic_solver_info, refine_pass
+    from uavbench.formulations.refinement.conic import conic_solver_info
+    from uavbench.formulations.refinement.loop import refine_pass
 
     solver = spec.solver
     assert solver is not None
