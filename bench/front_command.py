@@ -128,7 +128,6 @@ def _format(front: Any) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from uavbench.formulations import DecompositionFormulation, MilpFormulation
     from uavbench.formulations.pareto import DP_FORMULATIONS, FrontSolveError, build_front, resolve_formulation_name
     from uavbench.formulations.solvers.base import native_stdout_to_stderr
     from uavbench.instances.fileformat import load
@@ -144,7 +143,7 @@ def run(args: argparse.Namespace) -> int:
     name = resolve_formulation_name(instance, args.method, args.formulation, args.solver)
     form = resolve_formulation(name)
     adapter = None
-    if isinstance(form, (MilpFormulation, DecompositionFormulation)) and name not in DP_FORMULATIONS:
+    if form.required_solver is not None and name not in DP_FORMULATIONS:
         adapter = resolve_solver(args.solver or DEFAULT_SOLVER)
     elif args.solver is not None:
         raise UserError(f"formulation {name!r} needs no solver: drop --solver {args.solver}")

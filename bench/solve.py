@@ -6,23 +6,15 @@ checker does not reproduce (to 1e-6 relative) is reported as ``mismatch``, never
 
 from __future__ import annotations
 
-import time
-
-import numpy as np
-
 from uavbench.errors import UserError
 from uavbench.formulations import (
-    DecompositionFormulation,
-    DirectFormulation,
     Formulation,
     FormulationError,
-    MilpFormulation,
     UnknownFormulation,
     get_formulation,
 )
-from uavbench.formulations.base import DirectResult, optimised_weights
-from uavbench.formulations.solvers import SolveOptions, SolverAdapter, Status, UnknownSolver, get_solver
-from uavbench.formulations.solvers.base import SolverResult
+from uavbench.formulations.base import DirectResult, Route, optimised_weights
+from uavbench.formulations.solvers import SolveOptions, SolverAdapter, UnknownSolver, get_solver
 from uavbench.instances.evaluation import SolutionError, Weights, evaluate, relative_difference
 from uavbench.instances.instance import Instance
 from uavbench.normalisation import Normalisation, compute_normalisation
@@ -55,7 +47,7 @@ def resolve_solver(name: str) -> SolverAdapter:
     return adapter
 
 
-def _base_result(instance: Instance, formulation: Formulation, solver: str, weights: Weights) -> RunResult:
+def _base_result(instance: Instance, formulation: Route, solver: str, weights: Weights) -> RunResult:
     return RunResult(
         status="error",
         formulation=formulation.info.name,
@@ -149,7 +141,7 @@ def _energy_only_bound(
 
 def solve_with_weights(
     instance: Instance,
-    formulation: Formulation,
+    formulation: Route,
     adapter: SolverAdapter | None,
     weights: Weights,
     options: SolveOptions,
@@ -164,121 +156,58 @@ def solve_with_weights(
     optimises_request = not formulation.info.energy_only or (weights.energy == 1.0 and weights.aoi_sum == 0.0)
     if adapter is not None:
         result.solver_version = adapter.version()
+    if adapter is None and formulation.required_solver is not None:
+        raise UserError(f"formulation {formulation.info.name!r} needs {formulation.required_solver} (--solver)")
     try:
-        if isinstance(formulation, MilpFormulation):
-            if adapter is None:
-                raise UserError(f"formulation {formulation.info.name!r} needs a MILP solver (--solver)")
-            return _solve_milp(result, instance, formulation, adapter, weights, optimised, options, optimises_request)
-        if isinstance(formulation, DecompositionFormulation):
-            if adapter is None:
-                raise UserError(f"formulation {formulation.info.name!r} needs a solver (--solver)")
-            own_check = getattr(formulation, "can_use", None)  # as the matrix asks it, before any work
-            reason = own_check(adapter) if callable(own_check) else None
-            if reason is not None:
-                raise FormulationError(reason)
-            direct = formulation.solve(instance, optimised, adapter, options)
-        else:
-            assert isinstance(formulation, DirectFormulation)
-            direct = formulation.solve(instance, optimised, options.time_limit_s)
+        answer = formulation.solve_route(instance, optimised, adapter, options)
     except FormulationError as exc:
         result.status = "not_applicable"
         result.message = str(exc)
         return result
-    return _finish_direct(result, instance, direct, weights, optimised, optimises_request)
+    return _finish(result, instance, answer, weights, optimised, optimises_request)
 
 
-def _finish_direct(
+#: what a route that found no trips may say of itself; anything else is an error
+_STATUSES_WITHOUT_TRIPS = ("time_limit", "error", "not_applicable", "infeasible", "unbounded")
+
+
+def _finish(
     result: RunResult,
     instance: Instance,
-    direct: DirectResult,
+    answer: DirectResult,
     requested: Weights,
     optimised: Weights,
     optimises_request: bool,
 ) -> RunResult:
-    result.solve_time_s = direct.solve_time_s
-    result.message = direct.message
-    result.extra.update(direct.extra)
-    if isinstance(direct.extra.get("nodes"), int):
-        result.nodes = int(direct.extra["nodes"])
-    if direct.trips is None:
-        result.status = direct.status if direct.status in ("time_limit", "error", "not_applicable") else "error"
+    """The route's answer, checked: trips recomputed, claims compared, the final status."""
+    result.solve_time_s = answer.solve_time_s
+    result.build_time_s = answer.build_time_s
+    result.message = answer.message
+    result.extra.update(answer.extra)
+    counted = answer.extra.get("nodes")
+    if answer.nodes is not None:
+        result.nodes = answer.nodes
+    elif isinstance(counted, int):
+        result.nodes = counted
+    if answer.trips is None:
+        result.status = answer.status if answer.status in _STATUSES_WITHOUT_TRIPS else "error"
+        if answer.bound_without_trips and answer.bound is not None and optimises_request:
+            result.bound = requested.constant + answer.bound
         return result
     result.status = "feasible"
     checked = _check(
         result,
         instance,
-        direct.trips,
+        answer.trips,
         requested,
         optimised,
-        direct.objective,
-        direct.bound,
-        proven=direct.status == "optimal",
+        answer.objective,
+        answer.bound,
+        proven=answer.status == "optimal",
         optimises_request=optimises_request,
     )
-    if direct.status == "time_limit" and checked.status == "feasible":
+    if answer.status == "time_limit" and checked.status == "feasible":
         checked.status = "time_limit"  # a time-limited method's best answer, checked
-    return checked
-
-
-def _solve_milp(
-    result: RunResult,
-    instance: Instance,
-    formulation: MilpFormulation,
-    adapter: SolverAdapter,
-    requested: Weights,
-    optimised: Weights,
-    options: SolveOptions,
-    optimises_request: bool,
-) -> RunResult:
-    t0 = time.perf_counter()
-    built = formulation.build(instance, optimised)
-    formulation_build_s = time.perf_counter() - t0
-    lazy = built.separator is not None
-    reason = adapter.can_solve(built.model, lazy=lazy)
-    result.extra["formulation_build_s"] = formulation_build_s
-    result.extra["model_size"] = {
-        "variables": built.model.num_vars,
-        "integer": built.model.num_integer,
-        "rows": built.model.num_rows,
-        "nonzeros": int(built.model.matrix.nnz),
-    }
-    if reason is not None:
-        result.status = "not_applicable"
-        result.message = reason
-        return result
-    sres: SolverResult = adapter.solve(built.model, options, built.separator)
-    result.build_time_s = formulation_build_s + sres.build_time_s
-    result.extra["solver_build_s"] = sres.build_time_s
-    result.solve_time_s = sres.solve_time_s
-    result.nodes = sres.nodes
-    result.message = sres.message
-    if sres.lazy_rows_added:
-        result.extra["lazy_rows_added"] = sres.lazy_rows_added
-    result.extra.update(sres.extra)
-    if sres.status in (Status.NOT_APPLICABLE, Status.ERROR, Status.INFEASIBLE, Status.UNBOUNDED):
-        result.status = sres.status.value
-        return result
-    if sres.x is None:
-        result.status = "time_limit" if sres.status == Status.TIME_LIMIT else "error"
-        if sres.bound is not None and optimises_request:
-            result.bound = requested.constant + sres.bound - built.model.objective_constant
-        return result
-    result.status = "time_limit" if sres.status == Status.TIME_LIMIT else "feasible"
-    claimed = None if sres.objective is None else sres.objective - built.model.objective_constant
-    bound = None if sres.bound is None else sres.bound - built.model.objective_constant
-    checked = _check(
-        result,
-        instance,
-        built.decode(np.asarray(sres.x)),
-        requested,
-        optimised,
-        claimed,
-        bound,
-        proven=sres.status == Status.OPTIMAL,
-        optimises_request=optimises_request,
-    )
-    if sres.status == Status.TIME_LIMIT and checked.status == "feasible":
-        checked.status = "time_limit"
     return checked
 
 
@@ -322,14 +251,14 @@ def run_solve(
             form.iterations = int(iterations)
         if seed is not None:
             form.seed = int(seed)
-    needs_solver = isinstance(form, (MilpFormulation, DecompositionFormulation))
+    needs_solver = form.required_solver is not None
     if solver is None:
         solver = DEFAULT_SOLVERS.get(form.info.name)
     adapter = resolve_solver(solver) if (needs_solver and solver not in (None, NO_SOLVER)) else None
     if needs_solver and adapter is None:
         raise UserError(f"formulation {formulation!r} needs a solver: give --solver")
     if subproblem_solver is not None:
-        if not isinstance(form, DecompositionFormulation):
+        if form.route_kind != "decomposition":
             raise UserError(f"--subproblem-solver applies to decomposition formulations only, not {formulation!r}")
         if subproblem_solver != "closed-form":
             resolve_solver(subproblem_solver)

@@ -122,7 +122,6 @@ def _instance(task: InstanceTask) -> Any:
 
 def probe(task: ProbeTask) -> dict[str, Any]:
     from uavbench.formulations import formulation_names, get_formulation
-    from uavbench.formulations.base import DecompositionFormulation, DirectFormulation, MilpFormulation
     from uavbench.formulations.solvers import get_solver, solver_names
     from uavbench.matrix import sysinfo
 
@@ -134,11 +133,7 @@ def probe(task: ProbeTask) -> dict[str, Any]:
             forms[name] = {"error": f"{type(exc).__name__}: {exc}".splitlines()[0]}
             continue
         info = form.info
-        kind = (
-            "milp" if isinstance(form, MilpFormulation)
-            else "decomposition" if isinstance(form, DecompositionFormulation)
-            else "direct" if isinstance(form, DirectFormulation) else info.kind
-        )
+        kind = form.route_kind
         forms[name] = {
             "kind": kind,
             "mode": info.mode,
@@ -162,8 +157,8 @@ def probe(task: ProbeTask) -> dict[str, Any]:
         try:
             from uavbench.formulations.refinement.conic import conic_solver_info
 
-            info = conic_solver_info(name)
-            conic[name] = {"available": info.available, "reason": info.reason}
+            conic_info = conic_solver_info(name)
+            conic[name] = {"available": conic_info.available, "reason": conic_info.reason}
         except Exception as exc:  # no SCA module, or an unknown conic solver
             conic[name] = {"available": False, "reason": f"{type(exc).__name__}: {exc}".splitlines()[0]}
     return {
@@ -296,6 +291,7 @@ def _refine_cell(task: CellTask, instance: Any, base: Any) -> dict[str, Any]:
         return result
     data = ref.to_dict(include_history=True)
     passes = data.pop("passes")
+    assert isinstance(passes, list)
     result["trace"] = [
         {
             "sensor": p.get("sensor"), "status": p.get("status"), "iterations": p.get("iterations"),
