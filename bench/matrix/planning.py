@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -112,57 +113,76 @@ def expand_instances(config: MatrixConfig) -> list[tuple[str, InstanceRef]]:
     return out
 
 
+def _check_formulation(name: str, forms: dict[str, Any]) -> None:
+    if name not in forms:
+        raise UserError(f"unknown formulation {name!r}: choose from {', '.join(forms)}")
+    if "error" in forms[name]:
+        raise UserError(f"formulation {name!r} does not load: {forms[name]['error']}")
+
+
+def _check_solver(name: str, solvers_info: dict[str, Any]) -> None:
+    if name not in solvers_info:
+        raise UserError(f"unknown solver {name!r}: choose from {', '.join(solvers_info)}")
+
+
+def _note(notes: list[str], note: str) -> None:
+    if note not in notes:
+        notes.append(note)
+
+
+def _listed_routes(
+    listed: Sequence[tuple[str, str | None]], forms: dict[str, Any], solvers_info: dict[str, Any], installed: list[str]
+) -> list[tuple[str, str]]:
+    """The routes written out as FORMULATION[/SOLVER] (no solver: every installed one)."""
+    pairs: list[tuple[str, str]] = []
+    for form, solver in listed:
+        _check_formulation(form, forms)
+        if not forms[form]["needs_solver"]:
+            if solver not in (None, "none"):
+                raise UserError(f"route {form}/{solver}: formulation {form!r} takes no solver")
+            pairs.append((form, "none"))
+        elif solver is None:
+            pairs += [(form, s) for s in installed]
+        else:
+            _check_solver(solver, solvers_info)
+            pairs.append((form, solver))
+    return list(dict.fromkeys(pairs))
+
+
+def _chosen_formulations(routes: Routes, forms: dict[str, Any], notes: list[str]) -> list[str]:
+    """The formulations named, else every one that loads (a note names those that do not)."""
+    if routes.formulations is not None:
+        for n in routes.formulations:
+            _check_formulation(n, forms)
+        return list(routes.formulations)
+    for n, f in forms.items():
+        if "error" in f:
+            _note(notes, f"formulation {n} left out: it does not load ({f['error']})")
+    return [n for n, f in forms.items() if "error" not in f]
+
+
+def _chosen_solvers(routes: Routes, solvers_info: dict[str, Any], installed: list[str], notes: list[str]) -> list[str]:
+    """The solvers named, else every installed one (a note names those that are not)."""
+    if routes.solvers is not None:
+        for n in routes.solvers:
+            _check_solver(n, solvers_info)
+        return list(routes.solvers)
+    missing = [f"{n} ({s['reason']})" for n, s in solvers_info.items() if not s["available"]]
+    if missing:
+        _note(notes, "solvers not installed, left out: " + "; ".join(missing))
+    return installed
+
+
 def _resolve_routes(
     routes: Routes, forms: dict[str, Any], solvers_info: dict[str, Any], notes: list[str]
 ) -> list[tuple[str, str]]:
     """(formulation, solver) pairs; solver "none" for formulations that need none."""
     installed = [n for n, s in solvers_info.items() if s["available"]]
-
-    def check_form(name: str) -> None:
-        if name not in forms:
-            raise UserError(f"unknown formulation {name!r}: choose from {', '.join(forms)}")
-        if "error" in forms[name]:
-            raise UserError(f"formulation {name!r} does not load: {forms[name]['error']}")
-
-    def check_solver(name: str) -> None:
-        if name not in solvers_info:
-            raise UserError(f"unknown solver {name!r}: choose from {', '.join(solvers_info)}")
-
-    pairs: list[tuple[str, str]] = []
     if routes.routes is not None:
-        for form, solver in routes.routes:
-            check_form(form)
-            if not forms[form]["needs_solver"]:
-                if solver not in (None, "none"):
-                    raise UserError(f"route {form}/{solver}: formulation {form!r} takes no solver")
-                pairs.append((form, "none"))
-            elif solver is None:
-                pairs += [(form, s) for s in installed]
-            else:
-                check_solver(solver)
-                pairs.append((form, solver))
-        return list(dict.fromkeys(pairs))
-    if routes.formulations is None:
-        names = [n for n, f in forms.items() if "error" not in f]
-        for n, f in forms.items():
-            if "error" in f:
-                note = f"formulation {n} left out: it does not load ({f['error']})"
-                if note not in notes:
-                    notes.append(note)
-    else:
-        for n in routes.formulations:
-            check_form(n)
-        names = list(routes.formulations)
-    if routes.solvers is None:
-        solvers = installed
-        missing = [f"{n} ({s['reason']})" for n, s in solvers_info.items() if not s["available"]]
-        note = "solvers not installed, left out: " + "; ".join(missing)
-        if missing and note not in notes:
-            notes.append(note)
-    else:
-        for n in routes.solvers:
-            check_solver(n)
-        solvers = list(routes.solvers)
+        return _listed_routes(routes.routes, forms, solvers_info, installed)
+    names = _chosen_formulations(routes, forms, notes)
+    solvers = _chosen_solvers(routes, solvers_info, installed, notes)
+    pairs: list[tuple[str, str]] = []
     for form in names:
         if forms[form]["needs_solver"]:
             pairs += [(form, s) for s in solvers]

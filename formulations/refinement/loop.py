@@ -162,6 +162,64 @@ def _run_sca(
     return full, durations, converged, loose, compile_total, solve_total
 
 
+def _start_point(
+    spec: PassSpec, disc: Discretisation, opts: SCAOptions, details: dict[str, object]
+) -> tuple[np.ndarray, np.ndarray]:
+    """The initial trajectory ``opts.initial`` names (how the tuned one was chosen goes to ``details``)."""
+    if opts.initial == "straight":
+        return initial_straight(spec, disc, opts.initial_speed_mps)
+    if opts.initial == "fly-hover-tuned":
+        full, durations, how = initial_tuned(spec, disc)
+        details.update(how)
+        return full, durations
+    return initial_fly_hover(spec, disc, opts.initial_speed_mps)
+
+
+def _check_reach(spec: PassSpec, disc: Discretisation) -> None:
+    chord = math.dist(spec.entry_xy, spec.exit_xy)
+    if chord > disc.max_length_m:
+        raise DiscretisationTooShort(
+            f"{disc.segments} segments of at most {disc.delta_max_m:g} m cannot reach from the entry to the exit "
+            f"({chord:.6g} m apart)"
+        )
+
+
+@dataclass
+class _Stages:
+    """What the stages of one pass's SCA have added up to."""
+
+    history: list[SCAIteration] = field(default_factory=list)
+    compile_s: float = 0.0
+    solve_s: float = 0.0
+    initial_details: dict[str, object] = field(default_factory=dict)
+
+
+def _coarse_stage(
+    spec: PassSpec, disc: Discretisation, opts: SCAOptions, solver: str, scale: float, cache: bool, stages: _Stages
+) -> tuple[np.ndarray, np.ndarray, dict[str, object]]:
+    """Coarse-to-fine: solve on ``opts.coarse_segments`` segments (same length cap), then resample
+    onto the fine grid; the fine start and what the coarse stage did."""
+    cdisc = Discretisation(opts.coarse_segments, disc.max_length_m / opts.coarse_segments)
+    cmodel = get_model(cdisc, spec.params.rotor, spec.radius_m, spec.v_max_mps, solver, opts.scheme, cache)
+    full, durations = _start_point(spec, cdisc, opts, stages.initial_details)
+    t0 = time.perf_counter()
+    full, durations, c_conv, _, c_c, c_s = _run_sca(
+        cmodel, spec, full, durations, opts.coarse_tol, opts.max_iterations, 0.0, scale, "coarse", stages.history
+    )
+    stages.compile_s += c_c
+    stages.solve_s += c_s
+    coarse_info: dict[str, object] = {
+        "discretisation": cdisc.to_dict(),
+        "iterations": len(stages.history),
+        "converged": c_conv,
+        "tol": opts.coarse_tol,
+        "objective": true_objective(spec, full, durations),
+        "wall_time_s": time.perf_counter() - t0,
+    }
+    full, durations = resample_trajectory(full, durations, disc.segments)
+    return full, durations, coarse_info
+
+
 def refine_pass(
     spec: PassSpec,
     solver: str = "clarabel",
@@ -179,63 +237,27 @@ def refine_pass(
     info = conic_solver_info(solver)
     if not info.available:
         raise RefinementError(f"conic solver {solver!r}: {info.reason}")
-    chord = math.dist(spec.entry_xy, spec.exit_xy)
-    if chord > disc.max_length_m:
-        raise DiscretisationTooShort(
-            f"{disc.segments} segments of at most {disc.delta_max_m:g} m cannot reach from the entry to the exit "
-            f"({chord:.6g} m apart)"
-        )
+    _check_reach(spec, disc)
     fh_speed = fly_hover_speed_mps or opts.initial_speed_mps
     fh_time, fh_energy = fly_hover_pass(spec, fh_speed, fly_hover_power_w)
     fh_obj = spec.objective(fh_time, fh_energy)
     scale = fh_obj if fh_obj > 0 else 1.0
-    history: list[SCAIteration] = []
+    stages = _Stages()
     coarse_info: dict[str, object] | None = None
-    compile_total = solve_total = 0.0
-
-    initial_details: dict[str, object] = {}
-
-    def start_point(d: Discretisation) -> tuple[np.ndarray, np.ndarray]:
-        if opts.initial == "straight":
-            return initial_straight(spec, d, opts.initial_speed_mps)
-        if opts.initial == "fly-hover-tuned":
-            full, durations, how = initial_tuned(spec, d)
-            initial_details.update(how)
-            return full, durations
-        return initial_fly_hover(spec, d, opts.initial_speed_mps)
-
     if opts.coarse_segments and opts.coarse_segments < disc.segments:
-        cdisc = Discretisation(opts.coarse_segments, disc.max_length_m / opts.coarse_segments)
-        cmodel = get_model(cdisc, spec.params.rotor, spec.radius_m, spec.v_max_mps, info.cvxpy_name, opts.scheme, cache)
-        full, durations = start_point(cdisc)
-        t0 = time.perf_counter()
-        full, durations, c_conv, _, c_c, c_s = _run_sca(
-            cmodel, spec, full, durations, opts.coarse_tol, opts.max_iterations, 0.0, scale, "coarse", history
-        )
-        compile_total += c_c
-        solve_total += c_s
-        coarse_info = {
-            "discretisation": cdisc.to_dict(),
-            "iterations": len(history),
-            "converged": c_conv,
-            "tol": opts.coarse_tol,
-            "objective": true_objective(spec, full, durations),
-            "wall_time_s": time.perf_counter() - t0,
-        }
-        full, durations = resample_trajectory(full, durations, disc.segments)
-        initial_obj = true_objective(spec, full, durations)
+        full, durations, coarse_info = _coarse_stage(spec, disc, opts, info.cvxpy_name, scale, cache, stages)
         initial_name = f"coarse-to-fine ({opts.coarse_segments} segments from {opts.initial})"
     else:
-        full, durations = start_point(disc)
-        initial_obj = true_objective(spec, full, durations)
+        full, durations = _start_point(spec, disc, opts, stages.initial_details)
         initial_name = opts.initial
+    initial_obj = true_objective(spec, full, durations)
     model = get_model(disc, spec.params.rotor, spec.radius_m, spec.v_max_mps, info.cvxpy_name, opts.scheme, cache)
-    n_before = len(history)
+    n_before = len(stages.history)
     full, durations, converged, loose, f_c, f_s = _run_sca(
-        model, spec, full, durations, opts.tol, opts.max_iterations, opts.loose_tol, scale, "fine", history
+        model, spec, full, durations, opts.tol, opts.max_iterations, opts.loose_tol, scale, "fine", stages.history
     )
-    compile_total += f_c
-    solve_total += f_s
+    stages.compile_s += f_c
+    stages.solve_s += f_s
     if loose is not None and coarse_info is not None:
         loose["iteration"] = int(loose["iteration"]) + n_before  # type: ignore[call-overload]
     check = verify_pass(spec, full, durations, data_rtol=opts.data_rtol, max_segment_m=disc.delta_max_m)
@@ -251,12 +273,12 @@ def refine_pass(
         objective=check.objective,
         energy_j=check.energy_j,
         time_s=check.time_s,
-        iterations=len(history),
+        iterations=len(stages.history),
         wall_time_s=wall,
-        compile_time_s=compile_total,
-        solve_time_s=solve_total,
+        compile_time_s=stages.compile_s,
+        solve_time_s=stages.solve_s,
         check=check,
-        history=history,
+        history=stages.history,
         initial=initial_name,
         initial_objective=initial_obj,
         fly_hover={"speed_mps": fh_speed, "time_s": fh_time, "energy_j": fh_energy, "objective": fh_obj},
@@ -264,5 +286,5 @@ def refine_pass(
         coarse=coarse_info,
         time_weight=spec.time_weight,
         energy_weight=spec.energy_weight,
-        extra={"initial_details": initial_details, "scheme": opts.scheme},
+        extra={"initial_details": stages.initial_details, "scheme": opts.scheme},
     )

@@ -45,10 +45,16 @@ class RouteRefinement:
         return {
             "trips": self.trips,
             "passes": [p.to_dict(include_history) for p in self.passes],
-            "before": {"energy_j": self.energy_before_j, "avg_aoi_s": self.avg_aoi_before_s,
-                       "objective": self.objective_before},
-            "after": {"energy_j": self.energy_after_j, "avg_aoi_s": self.avg_aoi_after_s,
-                      "objective": self.objective_after},
+            "before": {
+                "energy_j": self.energy_before_j,
+                "avg_aoi_s": self.avg_aoi_before_s,
+                "objective": self.objective_before,
+            },
+            "after": {
+                "energy_j": self.energy_after_j,
+                "avg_aoi_s": self.avg_aoi_after_s,
+                "objective": self.objective_after,
+            },
             "change": {
                 "energy": self.energy_after_j / self.energy_before_j - 1 if self.energy_before_j else None,
                 "avg_aoi": self.avg_aoi_after_s / self.avg_aoi_before_s - 1 if self.avg_aoi_before_s else None,
@@ -128,8 +134,9 @@ def refine_route(
         res.sensor = sensor
         results.append(res)
         trajectories[sensor] = (res.waypoints, res.durations_s)
-    ev = evaluate_refined_route(layout, trips, trajectories, radius_m=radius_m, v_max_mps=v_max_mps,
-                                data_rtol=opts.data_rtol)
+    ev = evaluate_refined_route(
+        layout, trips, trajectories, radius_m=radius_m, v_max_mps=v_max_mps, data_rtol=opts.data_rtol
+    )
     if not ev.ok:
         raise RefinementError("the refined route fails the checker: " + "; ".join(ev.failures))
     k = len(layout.sensors_xy)
