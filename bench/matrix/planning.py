@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from uavbench.errors import UserError
-from uavbench.matrix.config import MatrixConfig, Routes
+from uavbench.matrix.config import InstanceSet, MatrixConfig, Routes
 from uavbench.matrix.store import FAILED_STATUSES
 from uavbench.matrix.tasks import RefineRoute
 
@@ -60,57 +60,50 @@ def cell_key(payload: dict[str, Any]) -> str:
 
 
 def expand_instances(config: MatrixConfig) -> list[tuple[str, InstanceRef]]:
+    """Every instance of every set, generated or loaded, as (set name, reference)."""
+    out: list[tuple[str, InstanceRef]] = []
+    for iset in config.instance_sets:
+        out += [(iset.name, ref) for ref in _generated(iset)]
+        out += [(iset.name, ref) for ref in _from_files(iset)]
+    return out
+
+
+def _generated(iset: InstanceSet) -> list[InstanceRef]:
+    from uavbench.instances.fileformat import instance_to_dict
+    from uavbench.instances.instance import InstanceError
+
+    refs: list[InstanceRef] = []
+    for gen in iset.generators:
+        try:
+            inst = gen.build()
+        except InstanceError as exc:
+            raise UserError(f"instance set {iset.name!r}: {exc}") from None
+        name = inst.name
+        if gen.depot != "centre":
+            name += f"-{gen.depot}"
+        if gen.speed != "MR":
+            name += f"-{gen.speed}"
+        data = instance_to_dict(inst)
+        data["name"] = name
+        spec = {"generator": gen.to_dict()}
+        refs.append(InstanceRef(name, inst.content_hash(), data, spec, inst.num_sensors, inst.layout is not None))
+    return refs
+
+
+def _from_files(iset: InstanceSet) -> list[InstanceRef]:
     from uavbench.instances.fileformat import instance_to_dict, load
     from uavbench.instances.instance import InstanceError
 
-    out: list[tuple[str, InstanceRef]] = []
-    for iset in config.instance_sets:
-        for gen in iset.generators:
-            try:
-                inst = gen.build()
-            except InstanceError as exc:
-                raise UserError(f"instance set {iset.name!r}: {exc}") from None
-            name = inst.name
-            if gen.depot != "centre":
-                name += f"-{gen.depot}"
-            if gen.speed != "MR":
-                name += f"-{gen.speed}"
-            data = instance_to_dict(inst)
-            data["name"] = name
-            out.append(
-                (
-                    iset.name,
-                    InstanceRef(
-                        name,
-                        inst.content_hash(),
-                        data,
-                        {"generator": gen.to_dict()},
-                        inst.num_sensors,
-                        inst.layout is not None,
-                    ),
-                )
-            )
-        for path in iset.files:
-            try:
-                inst = load(path)
-            except InstanceError as exc:
-                raise UserError(f"instance set {iset.name!r}: {exc}") from None
-            digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()
-            data = instance_to_dict(inst)
-            out.append(
-                (
-                    iset.name,
-                    InstanceRef(
-                        inst.name,
-                        inst.content_hash(),
-                        data,
-                        {"file": path, "sha256": digest},
-                        inst.num_sensors,
-                        inst.layout is not None,
-                    ),
-                )
-            )
-    return out
+    refs: list[InstanceRef] = []
+    for path in iset.files:
+        try:
+            inst = load(path)
+        except InstanceError as exc:
+            raise UserError(f"instance set {iset.name!r}: {exc}") from None
+        spec = {"file": path, "sha256": hashlib.sha256(Path(path).read_bytes()).hexdigest()}
+        data = instance_to_dict(inst)
+        refs.append(InstanceRef(inst.name, inst.content_hash(), data, spec, inst.num_sensors, inst.layout is not None))
+    return refs
 
 
 def _check_formulation(name: str, forms: dict[str, Any]) -> None:
