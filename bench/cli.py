@@ -272,7 +272,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
 def cmd_solvers(args: argparse.Namespace) -> int:
     from uavbench.formulations.solvers import get_solver, solver_names
 
-    rows = []
+    rows: list[dict[str, Any]] = []
     for name in solver_names():
         adapter = get_solver(name)
         probe = adapter.probe()

@@ -222,6 +222,7 @@ def _run_route(args: argparse.Namespace) -> int:
     if route.status not in ("optimal", "feasible", "time_limit") or not route.trips:
         raise UserError(f"the route solve ended '{route.status}' without a route to refine: {route.message}")
     w = route.weights
+    assert route.energy_j is not None and route.avg_aoi_s is not None  # set with the route's trips
     try:
         refined = refine_route(
             instance.layout,

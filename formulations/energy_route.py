@@ -41,7 +41,7 @@ def split_order(instance: Instance, problem: TourProblem, order: list[int]) -> T
     free = [k + 1 for k, (a, b) in enumerate(legs) if problem.tie[a, b]]
     points = sorted({0, len(order), *forced, *free})
     must = {0, len(order), *forced}
-    best = {0: (0.0, [])}
+    best: dict[int, tuple[float, list[list[int]]]] = {0: (0.0, [])}
     for j in points[1:]:
         options = []
         for i in points:

@@ -17,6 +17,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
+from numpy.typing import ArrayLike  # noqa: E402
 
 FLY_HOVER_COLOUR = "tab:blue"
 REFINED_COLOUR = "tab:red"
@@ -78,10 +79,10 @@ def plot_pass(
 
 
 def plot_route(
-    depot_xy: Sequence[float],
-    sensors_xy: Sequence[Sequence[float]],
+    depot_xy: ArrayLike,
+    sensors_xy: ArrayLike,
     trips: Sequence[Sequence[int]],
-    passes: Mapping[int, Sequence[Sequence[float]]],
+    passes: Mapping[int | None, ArrayLike],
     radius_m: float,
     path: str | Path,
     *,

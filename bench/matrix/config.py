@@ -132,7 +132,7 @@ def sequence_size(values: Sequence[Any]) -> int:
     if isinstance(values, range) and values.step == 1:
         return max(0, values.stop - values.start)
     if isinstance(values, LambdaRange):
-        return values.count
+        return values.size
     return len(values)
 
 
@@ -353,39 +353,39 @@ class LambdaRange(Sequence[float]):
     a range of a billion values costs nothing until cells are planned (and the cell cap refuses it)."""
 
     def __init__(self, start: float, step: float, count: int) -> None:
-        self.start, self.step, self.count = start, step, count
+        self.start, self.step, self.size = start, step, count
 
     def __len__(self) -> int:
-        return self.count
+        return self.size
 
     def __getitem__(self, index: Any) -> Any:
         if isinstance(index, slice):
-            return tuple(self[i] for i in range(*index.indices(self.count)))
+            return tuple(self[i] for i in range(*index.indices(self.size)))
         if index < 0:
-            index += self.count
-        if not 0 <= index < self.count:
+            index += self.size
+        if not 0 <= index < self.size:
             raise IndexError("lambda index out of range")
         return round(self.start + index * self.step, 12)
 
     def __iter__(self) -> Iterator[float]:
         start, step = self.start, self.step
-        return (round(start + i * step, 12) for i in range(self.count))
+        return (round(start + i * step, 12) for i in range(self.size))
 
     def __eq__(self, other: object) -> bool:
         if isinstance(other, LambdaRange):
-            return (self.start, self.step, self.count) == (other.start, other.step, other.count)
-        return isinstance(other, tuple) and len(other) == self.count and tuple(self) == other
+            return (self.start, self.step, self.size) == (other.start, other.step, other.size)
+        return isinstance(other, tuple) and len(other) == self.size and tuple(self) == other
 
     def __hash__(self) -> int:
-        return hash((self.start, self.step, self.count))
+        return hash((self.start, self.step, self.size))
 
     def indices_near(self, value: float, tol: float = 1e-12) -> set[int]:
         """The indices whose lambda lies within ``tol`` of ``value`` (at most a few)."""
         centre = round((value - self.start) / self.step)
-        return {i for i in range(centre - 1, centre + 2) if 0 <= i < self.count and abs(self[i] - value) < tol}
+        return {i for i in range(centre - 1, centre + 2) if 0 <= i < self.size and abs(self[i] - value) < tol}
 
     def __repr__(self) -> str:
-        return f"LambdaRange(start={self.start}, step={self.step}, count={self.count})"
+        return f"LambdaRange(start={self.start}, step={self.step}, count={self.size})"
 
 
 #: a {start, stop, step} range of more lambdas than this stays lazy (a LambdaRange)

@@ -134,7 +134,7 @@ def _dask_task(task: dict[str, Any], limits: dict[str, Any], stop_event: str) ->
 
 #: what no HTTP server of a cluster uavbench starts may serve (Dask would serve worker pages, metrics
 #: and JSON on the scheduler's port 8787 even with its dashboard off)
-_NO_HTTP = {"distributed.scheduler.http.routes": [], "distributed.worker.http.routes": []}
+_NO_HTTP: dict[str, list[str]] = {"distributed.scheduler.http.routes": [], "distributed.worker.http.routes": []}
 DASHBOARD_ADDRESS = "127.0.0.1:8787"
 
 

@@ -183,7 +183,7 @@ def claim(db: sqlite3.Connection, run_id: str, keys: list[str], expected: dict[s
                 "AND l.run_id != ? AND l.expires_at > ? AND r.state = 'running'", (*chunk, run_id, now))}
             stored = {r[0]: r[1] for r in db.execute(
                 f"SELECT cell_key, run_id FROM cells WHERE cell_key IN ({marks})", chunk)}
-            take = []
+            take: list[str] = []
             for key in chunk:
                 if key in stored and stored[key] != expected.get(key):
                     gone.append(key)

@@ -6,7 +6,7 @@ the Benders cuts and steer the solvers: measured here, ``solve.benders-bc-strong
 682 nodes and 23 subtour cuts with the Haswell kernel and 680 nodes and 22 with the Nehalem one, same
 versions, same code. So the work counts are recorded, and compared, with one kernel
 (:data:`KERNEL`, which every x86-64 CPU with AVX2 and FMA runs); :func:`pin` sets it through
-``OPENBLAS_CORETYPE`` and must run before numpy is imported (``bench/perf/conftest.py`` does).
+``OPENBLAS_CORETYPE`` and must run before numpy is imported (``tests/perf/conftest.py`` does).
 This module imports nothing that loads numpy.
 """
 

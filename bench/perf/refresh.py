@@ -40,7 +40,7 @@ from uavbench.perf.workcounts import (
     write_baseline,
 )
 
-TEST_FILE = "bench/perf/test_perf.py"
+TEST_FILE = "tests/perf/test_perf.py"
 
 
 class RefreshError(RuntimeError):
@@ -49,7 +49,7 @@ class RefreshError(RuntimeError):
 
 def _node_ids(names: list[str] | None) -> list[str]:
     if not names:
-        return ["bench/perf"]
+        return ["tests/perf"]
     return [f"{TEST_FILE}::{test}[{name}]" for name in names for test in ("test_timing", "test_work_counts")]
 
 
@@ -201,6 +201,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", action="append", metavar="SPEC", help="refresh only this spec (repeatable)")
     ap.add_argument("--runs", type=int, default=3, help="suite runs; the timing baseline is their median (3)")
     args = ap.parse_args(argv)
+    if not (REPO_ROOT / TEST_FILE).is_file():
+        print(f"refresh: error: no {TEST_FILE} under {REPO_ROOT}: the baselines are refreshed from a checkout "
+              "installed with pip install -e, not from an installed wheel", file=sys.stderr)
+        return 2
     reason = " ".join(args.reason.split())
     if not reason:
         ap.error("--reason must say why")
@@ -232,7 +236,7 @@ def main(argv: list[str] | None = None) -> int:
     missing = [n for n in wanted if n not in entries]
     for name in missing:
         print(f"refresh: {name} did not run here (skipped); its old baseline, if any, is kept", file=sys.stderr)
-    keep = None
+    keep: dict[str, object] | None = None
     if old_counts is not None:
         old_specs = old_counts["specs"]
         assert isinstance(old_specs, dict)

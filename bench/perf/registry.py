@@ -38,6 +38,8 @@ TIME_LIMIT_S = 300.0
 #: the objective of the routing specs (``uavbench solve --weights 1,30``)
 WEIGHTS = (1.0, 30.0)
 
+#: the checkout this package is installed from (pip install -e); in an installed wheel, a folder without
+#: tests/ (the reference spec is then skipped, and refresh refuses in one line)
 REPO_ROOT = Path(__file__).resolve().parents[2]
 #: where the authors' SCA case lives (a sibling of the repository, as for the core tests)
 REFERENCE_ENV = "UAVBENCH_REFERENCE_DIR"

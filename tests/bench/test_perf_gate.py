@@ -1,6 +1,6 @@
 """The performance gates of ``bench/perf`` (issue 8) catch what they are meant to catch.
 
-The suite itself runs apart from the unit tests (``python -m pytest bench/perf ...``); here only its
+The suite itself runs apart from the unit tests (``python -m pytest tests/perf ...``); here only its
 comparison is exercised: one deliberately slower route against the committed work-count baseline
 (about a second), the comparison's messages on made-up measurements, and the committed timing
 baseline's shape (that pytest-benchmark finds its entries on any machine).
@@ -105,7 +105,7 @@ def test_every_spec_has_baselines_that_pytest_benchmark_finds_anywhere(baseline:
     timings = json.loads(TIMINGS_PATH.read_text(encoding="utf-8"))
     # compared by fullname (the node id from the repository root) ...
     fullnames = {b["fullname"] for b in timings["benchmarks"]}
-    assert {f"bench/perf/test_perf.py::test_timing[{n}]" for n in spec_names()} <= fullnames
+    assert {f"tests/perf/test_perf.py::test_timing[{n}]" for n in spec_names()} <= fullnames
     # ... and with machine_info reduced to fixed fields, so another machine raises no mismatch
     assert timings["machine_info"]["suite"] == "uavbench bench/perf"
     assert all("data" not in b["stats"] and b["stats"]["min"] > 0 for b in timings["benchmarks"])

@@ -1,4 +1,4 @@
-"""pytest wiring of the performance suite (``python -m pytest bench/perf ...``).
+"""pytest wiring of the performance suite (``python -m pytest tests/perf ...``).
 
 Options of this suite:
 
@@ -42,7 +42,7 @@ STRICT_ENV = "UAVBENCH_PERF_STRICT"
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:
-    group = parser.getgroup("uavbench-perf", "uavbench performance gates (bench/perf)")
+    group = parser.getgroup("uavbench-perf", "uavbench performance gates (tests/perf)")
     group.addoption(
         "--perf-record",
         metavar="PATH",
