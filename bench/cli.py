@@ -297,10 +297,14 @@ def cmd_solvers(args: argparse.Namespace) -> int:
 
 
 def cmd_formulations(args: argparse.Namespace) -> int:
-    from uavbench.formulations import formulation_names, get_formulation
+    from uavbench.formulations import FormulationError, formulation_names, get_formulation
 
     for name in formulation_names():
-        info = get_formulation(name).info
+        try:
+            info = get_formulation(name).info
+        except FormulationError as exc:  # a plugin that fails to load is listed with its reason
+            print(f"{name:<15} unavailable ({exc})")
+            continue
         print(f"{name:<15} {info.kind:<13} {info.mode:<7} {info.description}")
     return EXIT_OK
 

@@ -1,4 +1,9 @@
-"""Formulations: each builds a solver-neutral model (or solves directly), looked up by name."""
+"""Formulations: each builds a solver-neutral model (or solves directly), looked up by name.
+
+Other installed packages add formulations through the ``uavbench.formulations`` entry-point group
+(:mod:`uavbench.formulations.plugins`); a plugin that fails to load raises :class:`FormulationError`
+with one line.
+"""
 
 from __future__ import annotations
 
@@ -12,6 +17,7 @@ from uavbench.formulations.base import (
     FormulationInfo,
     MilpFormulation,
 )
+from uavbench.formulations.plugins import FORMULATION_GROUP, PluginError, load_plugin, plugin_paths
 
 Formulation: TypeAlias = MilpFormulation | DirectFormulation | DecompositionFormulation
 
@@ -43,19 +49,39 @@ FORMULATION_PATHS: dict[str, str] = {
 
 class UnknownFormulation(KeyError):
     def __str__(self) -> str:
-        return f"unknown formulation {self.args[0]!r}: choose one of {', '.join(FORMULATION_PATHS)}"
+        return f"unknown formulation {self.args[0]!r}: choose one of {', '.join(formulation_names())}"
+
+
+def _plugins() -> dict[str, str]:
+    """The entry-point formulations whose names no built-in formulation takes."""
+    return {name: path for name, path in plugin_paths(FORMULATION_GROUP).items() if name not in FORMULATION_PATHS}
 
 
 def formulation_names() -> list[str]:
-    return list(FORMULATION_PATHS)
+    """The built-in formulations, then those of installed plugins."""
+    return [*FORMULATION_PATHS, *_plugins()]
 
 
 def get_formulation(name: str) -> Formulation:
-    if name not in FORMULATION_PATHS:
+    if name in FORMULATION_PATHS:
+        module_name, class_name = FORMULATION_PATHS[name].split(":")
+        formulation: Formulation = getattr(importlib.import_module(module_name), class_name)()
+        return formulation
+    path = _plugins().get(name)
+    if path is None:
         raise UnknownFormulation(name)
-    module_name, class_name = FORMULATION_PATHS[name].split(":")
-    formulation: Formulation = getattr(importlib.import_module(module_name), class_name)()
-    return formulation
+    try:
+        cls = load_plugin(FORMULATION_GROUP, name, path)
+    except PluginError as exc:
+        raise FormulationError(str(exc)) from None
+    if not (isinstance(cls, type) and issubclass(cls, MilpFormulation | DirectFormulation | DecompositionFormulation)):
+        raise FormulationError(f"plugin {name!r} ({FORMULATION_GROUP} = {path!r}) is not a formulation class")
+    try:
+        plugin: Formulation = cls()
+    except Exception as exc:  # the plugin's constructor
+        text = f"{type(exc).__name__}: {exc}".strip().splitlines()[0]
+        raise FormulationError(f"plugin {name!r} ({FORMULATION_GROUP} = {path!r}) failed to start: {text}") from None
+    return plugin
 
 
 __all__ = [
