@@ -84,7 +84,9 @@ def _with_sets(model: LinearModel, tails: np.ndarray, heads: np.ndarray, sets: l
     )
 
 
-def _aggregate(n: int, tails: np.ndarray, heads: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, ...]:
+def _aggregate(
+    n: int, tails: np.ndarray, heads: np.ndarray, x: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     key = tails * n + heads
     total = np.bincount(key, weights=x, minlength=n * n)
     nz = np.nonzero(total > CUT_TOL)[0]
@@ -130,10 +132,10 @@ def solve_position_bc(instance: Instance, weights: Weights, adapter: object, opt
         return finish(status, trips, cost, None if bound is None else scale * bound, "")
     heuristic_s = HEURISTIC_MAX_S if limit is None else min(HEURISTIC_MAX_S, HEURISTIC_SHARE * limit)
     iterations = min(default_iterations(k), 20 * k)
-    trips, ub, stats = solve_heuristic(instance, weights, deadline=start + heuristic_s, iterations=iterations)
+    trips, ub, heuristic = solve_heuristic(instance, weights, deadline=start + heuristic_s, iterations=iterations)
     extra["heuristic_cost"] = ub
     extra["heuristic_time_s"] = time.perf_counter() - start
-    pool = sorted(stats.pool)
+    pool = sorted(heuristic.pool)
     lb = lower_bound(instance, weights, time_limit_s=None if limit is None else BOUND_SHARE * limit, incumbent=pool)
     extra["qroute_bound"] = lb.value
     extra["qroute_time_s"] = lb.time_s
@@ -152,7 +154,7 @@ def solve_position_bc(instance: Instance, weights: Weights, adapter: object, opt
     seen: set[bytes] = set()
     rounds = 0
     lp_bound = None
-    caps = getattr(adapter, "capabilities", frozenset())
+    caps: frozenset[Capability] = getattr(adapter, "capabilities", frozenset())
     if Capability.LP_DUALS in caps:
         relaxed = replace(base, is_integer=np.zeros(len(tails), dtype=bool))
         for rounds in range(1, MAX_ROUNDS + 1):  # noqa: B007 (rounds is reported)

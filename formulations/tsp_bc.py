@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -70,7 +71,7 @@ class TourResult:
     order: list[int]  # sensors in tour order from the depot (the arcs' orientation if directed)
     cost: float  # tour cost in the problem's (shifted) costs
     bound: float | None
-    stats: dict[str, object] = field(default_factory=dict)
+    stats: dict[str, Any] = field(default_factory=dict)
 
 
 def two_opt(cost: np.ndarray, order: list[int], max_moves: int = 5000) -> list[int]:
@@ -102,7 +103,10 @@ def or_opt(cost: np.ndarray, order: list[int], max_moves: int = 5000) -> list[in
         if m < 5:
             break
         t = np.array(tour)
-        best = (-1e-12 * max(1.0, float(cost[t, np.roll(t, -1)].sum())), None)
+        best: tuple[float, tuple[int, int, int, bool] | None] = (
+            -1e-12 * max(1.0, float(cost[t, np.roll(t, -1)].sum())),
+            None,
+        )
         for length in (1, 2, 3):
             for i in range(1, m - length + 1):
                 seg = t[i : i + length]
@@ -116,15 +120,15 @@ def or_opt(cost: np.ndarray, order: list[int], max_moves: int = 5000) -> list[in
                 j = int(np.argmin(np.minimum(fwd, bwd)))
                 delta = min(fwd[j], bwd[j]) - gain
                 if delta < best[0]:
-                    best = (delta, (i, length, j, bwd[j] < fwd[j]))
+                    best = (float(delta), (i, length, j, bool(bwd[j] < fwd[j])))
         if best[1] is None:
             break
         i, length, j, rev = best[1]
-        seg = tour[i : i + length]
-        rest = tour[:i] + tour[i + length :]
-        rest[j + 1 : j + 1] = seg[::-1] if rev else seg
-        k = rest.index(0)
-        tour = rest[k:] + rest[:k]
+        moved = tour[i : i + length]
+        others = tour[:i] + tour[i + length :]
+        others[j + 1 : j + 1] = moved[::-1] if rev else moved
+        k = others.index(0)
+        tour = others[k:] + others[:k]
     return tour[1:]
 
 
@@ -184,7 +188,7 @@ class TourBranchAndCut:
         self._seen: set[bytes] = set()
         self.extra_rows: list[Cut] = []  # rows over the full edge index (no-goods, cutoffs)
         self.comb_rows: list[Cut] = []  # blossom rows over the full edge index
-        self.stats: dict[str, object] = {
+        self.stats: dict[str, Any] = {
             "lp_rounds": 0,
             "fractional_cuts": 0,
             "integral_cuts": 0,
@@ -196,7 +200,7 @@ class TourBranchAndCut:
         }
         from uavbench.formulations.solvers import Capability
 
-        caps = getattr(adapter, "capabilities", frozenset())
+        caps: frozenset[Capability] = getattr(adapter, "capabilities", frozenset())
         self.has_duals = Capability.LP_DUALS in caps
         self.has_lp = Capability.CONTINUOUS in caps
         self.has_lazy = Capability.LAZY_CONSTRAINTS in caps
@@ -231,7 +235,7 @@ class TourBranchAndCut:
             self._seen.add(key)
             self.cut_sets.append(side)
             added += 1
-        self.stats[kind] = int(self.stats[kind]) + added  # type: ignore[call-overload]
+        self.stats[kind] = int(self.stats[kind]) + added
         return added
 
     def add_blossoms(self, cols: np.ndarray, x: np.ndarray) -> int:
@@ -243,7 +247,7 @@ class TourBranchAndCut:
             self.comb_rows.append(
                 Cut(tuple(cross.tolist()), tuple(coefs.tolist()), lower=1.0 - len(teeth), kind="blossom")
             )
-        self.stats["blossom_cuts"] = int(self.stats["blossom_cuts"]) + len(found)  # type: ignore[call-overload]
+        self.stats["blossom_cuts"] = int(self.stats["blossom_cuts"]) + len(found)
         return len(found)
 
     def model(self, integer: bool) -> tuple[LinearModel, np.ndarray]:
@@ -261,7 +265,7 @@ class TourBranchAndCut:
             cidx = np.concatenate([j, j])
             deg_rows, rhs = n, np.full(n, 2.0)
         vals = np.ones(len(rows))
-        lower, upper = list(rhs), list(rhs)
+        lower, upper = [float(v) for v in rhs], [float(v) for v in rhs]
         names = [f"deg_{r}" for r in range(deg_rows)]
         blocks = [sp.csr_matrix((vals, (rows, cidx)), shape=(deg_rows, m))]
         if self.cut_sets:
@@ -355,7 +359,7 @@ class TourBranchAndCut:
                 lp = self.adapter.solve_lp(model, opts)  # type: ignore[attr-defined]
             else:
                 lp = self.adapter.solve(model, opts)  # type: ignore[attr-defined]
-            self.stats["lp_rounds"] = int(self.stats["lp_rounds"]) + 1  # type: ignore[call-overload]
+            self.stats["lp_rounds"] = int(self.stats["lp_rounds"]) + 1
             if lp.x is None:
                 from uavbench.formulations.solvers import Status
 
@@ -381,7 +385,7 @@ class TourBranchAndCut:
             if len(negative):
                 take = negative[np.argsort(rc[negative])[: PRICE_PER_NODE * self.n]]
                 self.active[take] = True
-                self.stats["priced_edges"] = int(self.stats["priced_edges"]) + len(take)  # type: ignore[call-overload]
+                self.stats["priced_edges"] = int(self.stats["priced_edges"]) + len(take)
                 continue
             lb = float(lp.objective)
             self.root_rc = rc
@@ -463,16 +467,16 @@ class TourBranchAndCut:
                         rows.append(
                             Cut(tuple(int(i) for i in idx), (1.0,) * len(idx), lower=1.0 if self.directed else 2.0)
                         )
-                    self.stats["integral_cuts"] = int(self.stats["integral_cuts"]) + len(rows)  # type: ignore[call-overload]
+                    self.stats["integral_cuts"] = int(self.stats["integral_cuts"]) + len(rows)
                     return rows
 
             res = self.adapter.solve(model, opts, separator)  # type: ignore[attr-defined]
-            self.stats["mip_rounds"] = int(self.stats["mip_rounds"]) + 1  # type: ignore[call-overload]
-            self.stats["mip_time_s"] = float(self.stats.get("mip_time_s", 0.0)) + res.solve_time_s  # type: ignore[arg-type]
-            self.stats.setdefault("mip_log", []).append(  # type: ignore[union-attr]
+            self.stats["mip_rounds"] = int(self.stats["mip_rounds"]) + 1
+            self.stats["mip_time_s"] = float(self.stats.get("mip_time_s", 0.0)) + res.solve_time_s
+            self.stats.setdefault("mip_log", []).append(
                 (model.num_vars, model.num_rows, round(res.solve_time_s, 3), res.nodes, res.status.value)
             )
-            self.stats["nodes"] = int(self.stats["nodes"]) + int(res.nodes or 0)  # type: ignore[call-overload]
+            self.stats["nodes"] = int(self.stats["nodes"]) + int(res.nodes or 0)
             if res.bound is not None:
                 bound = float(res.bound) if bound is None else max(bound, float(res.bound))
             if res.status == Status.INFEASIBLE:
@@ -525,10 +529,10 @@ def solve_tour(
     x_inc = np.zeros(len(bc.all_tails))
     ub = np.inf
     if incumbent is not None:
-        order = improve_tour(problem.cost, incumbent) if problem.symmetric else list(incumbent)
-        x = bc.edge_vector(order)
+        start_order = improve_tour(problem.cost, incumbent) if problem.symmetric else list(incumbent)
+        x = bc.edge_vector(start_order)
         if not any(r.violation(x) > 1e-9 for r in bc.extra_rows):
-            x_inc, ub = x, problem.tour_cost(order)
+            x_inc, ub = x, problem.tour_cost(start_order)
     fix_ub = ub if cutoff is None else min(ub, cutoff)
     try:
         if not bc.active.any():
