@@ -46,7 +46,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -76,10 +76,16 @@ __all__ = [
 ]
 
 DEFAULT_TIME_LIMIT_S = 10.0
-#: share of the time budget given to the lower bound (the rest to the search)
+#: at the energy end: share of the budget kept for the (Held-Karp) bound, at most TOUR_BOUND_MAX_S
 BOUND_SHARE = 0.4
-#: at the energy end the bound (Held-Karp only) gets at most this many seconds
+#: the Held-Karp tour bound gets at most this many seconds
 TOUR_BOUND_MAX_S = 1.5
+#: at b > 0, most of the budget the q-route bound and the tour bound may take (before the search;
+#: a converged q-route bound gives the rest of its share to the search)
+QROUTE_SHARE = 0.55
+TOUR_BOUND_SHARE = 0.08
+#: with an iteration budget the clock stops the run only past this many times the time limit
+SAFETY_FACTOR = 10.0
 #: start and end temperature of the annealing, relative to the best cost
 TEMPERATURES = (1e-3, 1e-5)
 #: most sensors removed by one ruin step
@@ -150,10 +156,18 @@ def solve_heuristic(
     deadline: float | None = None,
     seed: int = 0,
     iterations: int | None = None,
+    on_start: Callable[[Trips], None] | None = None,
+    safety_deadline: float | None = None,
 ) -> tuple[Trips, float, HeuristicStats]:
     """Best trips found, their cost (weighted, without constant), and search statistics.
     ``iterations``: the search budget (module docstring); ``deadline`` a ``time.perf_counter()``
-    value that may end it earlier (None: the iterations alone decide, deterministically)."""
+    value that may end it earlier (None: the iterations alone decide, deterministically).
+    ``safety_deadline``: a last-resort clock stop for the count-driven run (``stopped_by`` then says
+    ``"safety clock"``: the answer is no longer reproducible). ``on_start(trips)`` is called once
+    with the start solution, before the iterated local search (the formulation computes its bounds
+    there, so that the search gets whatever time they leave)."""
+    stop_at = deadline if deadline is not None else safety_deadline
+    stop_reason = "time" if deadline is not None else "safety clock"
     start_clock = time.perf_counter()
     arcs = Arcs(instance, weights)
     n = arcs.n
@@ -170,13 +184,13 @@ def solve_heuristic(
             kicks = default_tour_iterations(n) if iterations is None else iterations
         else:
             kicks = start_tour_iterations(n)
-        tour, _, stats.tour_kicks = improve_tour(dist, [0, *nn], kicks, seed=seed, deadline=deadline)
+        tour, _, stats.tour_kicks = improve_tour(dist, [0, *nn], kicks, seed=seed, deadline=stop_at)
         stats.tour_exact = tour_only
         at = tour.index(0)
         giant = tour[at + 1 :] + tour[:at]
         starts += [("tour", giant), ("tour reversed", giant[::-1])]
-        if tour_only and deadline is not None and time.perf_counter() > deadline:
-            stats.stopped_by = "time"
+        if stats.tour_kicks < kicks and stop_at is not None and time.perf_counter() > stop_at:
+            stats.stopped_by = stop_reason
     starts += [("nearest-neighbour", nn), ("nearest-neighbour reversed", nn[::-1])]
     sweep = sweep_tour(instance)
     if sweep is not None:
@@ -192,6 +206,8 @@ def solve_heuristic(
     best = search.snapshot()
     best_cost = search.total
     current_cost = best_cost
+    if on_start is not None:
+        on_start(search.solution())
     if tour_only:
         cap = 0  # the tour engine had the budget; the local search below only polishes
     else:
@@ -200,8 +216,8 @@ def solve_heuristic(
     _pool(stats.pool, search.trips, pool_cap)
     t0, t1 = TEMPERATURES  # simulated-annealing temperatures, relative to the best cost
     for it in range(cap):
-        if deadline is not None and time.perf_counter() > deadline:
-            stats.stopped_by = "time"
+        if stop_at is not None and time.perf_counter() > stop_at:
+            stats.stopped_by = stop_reason
             break
         stats.iterations = it + 1
         before = search.snapshot()
@@ -258,42 +274,65 @@ class HeuristicFormulation(DirectFormulation):
         start = time.perf_counter()
         budget = DEFAULT_TIME_LIMIT_S if time_limit_s is None else float(time_limit_s)
         energy_end = weights.aoi_sum == 0
-        if not self.with_bound:
-            bound_budget = 0.0
-        elif energy_end:
-            bound_budget = min(TOUR_BOUND_MAX_S, BOUND_SHARE * budget)
-        else:
-            bound_budget = BOUND_SHARE * budget
         reproducible = self.iterations is not None
-        deadline = None if reproducible else start + budget - bound_budget
+        extra: dict[str, object] = {}
+        bound: list[float | None] = [None]
+        if not self.with_bound:
+            search_end = start + budget
+            on_start = None
+        elif energy_end:
+            # the tour engine is the search: the (Held-Karp) bound comes after it, on its answer
+            search_end = start + budget - min(TOUR_BOUND_MAX_S, BOUND_SHARE * budget)
+            on_start = None
+        else:
+            # b > 0: the bounds first, on the start solution (a converged q-route bound ends
+            # early and leaves its time to the search), then the search until the budget ends
+            search_end = start + budget
+
+            def on_start(trips: Trips) -> None:
+                bound[0] = self._bound(instance, weights, trips, budget, extra)
+
         trips, cost, stats = solve_heuristic(
-            instance, weights, deadline=deadline, seed=self.seed, iterations=self.iterations
+            instance,
+            weights,
+            deadline=None if reproducible else search_end,
+            seed=self.seed,
+            iterations=self.iterations,
+            on_start=on_start,
+            safety_deadline=start + SAFETY_FACTOR * budget if reproducible else None,
         )
-        extra: dict[str, object] = {
-            "iterations": stats.iterations,
-            "tour_kicks": stats.tour_kicks,
-            "tour_exact": stats.tour_exact,
-            "improvements": stats.improvements,
-            "start_cost": stats.start_cost,
-            "start_method": stats.start_method,
-            "search_time_s": stats.search_time_s,
-            "stopped_by": stats.stopped_by,
-            "seed": self.seed,
-            "reproducible": reproducible,
-        }
-        bound: float | None = None
-        if self.with_bound:
+        extra.update(
+            {
+                "iterations": stats.iterations,
+                "tour_kicks": stats.tour_kicks,
+                "tour_exact": stats.tour_exact,
+                "improvements": stats.improvements,
+                "start_cost": stats.start_cost,
+                "start_method": stats.start_method,
+                "search_time_s": stats.search_time_s,
+                "stopped_by": stats.stopped_by,
+                "seed": self.seed,
+                "reproducible": reproducible and stats.stopped_by != "safety clock",
+            }
+        )
+        if self.with_bound and energy_end:
             left = budget - (time.perf_counter() - start)
-            remaining = max(left, bound_budget) if reproducible else max(0.0, left)
-            bound = self._bound(instance, weights, cost, stats, trips, remaining, extra)
-        proven = bound is not None and cost - bound <= 1e-9 * max(abs(cost), 1e-10)
+            bound[0] = self._bound(instance, weights, trips, max(left, 0.05), extra, upper=cost)
+        value = None if bound[0] is None else min(bound[0], cost)
+        proven = value is not None and cost - value <= 1e-9 * max(abs(cost), 1e-10)
+        message = "" if proven else "heuristic answer; gap to the lower bound reported"
+        if stats.stopped_by == "safety clock":
+            message += (
+                f"; the safety clock ({SAFETY_FACTOR:g} x the time limit) stopped the iteration "
+                "budget early: this answer is not reproducible"
+            )
         return DirectResult(
             status="optimal" if proven else "feasible",
             trips=trips,
             objective=cost,
-            bound=bound,
+            bound=value,
             solve_time_s=time.perf_counter() - start,
-            message="" if proven else "heuristic answer; gap to the lower bound reported",
+            message=message.lstrip("; "),
             extra=extra,
         )
 
@@ -301,38 +340,72 @@ class HeuristicFormulation(DirectFormulation):
     def _bound(
         instance: Instance,
         weights: Weights,
-        cost: float,
-        stats: HeuristicStats,
         trips: Trips,
-        remaining: float,
+        budget: float,
         extra: dict[str, object],
+        upper: float | None = None,
     ) -> float | None:
-        """max(tour bound, q-route bound when b > 0), capped at the answer's cost; parts in extra."""
+        """max(tour bound, q-route bound when b > 0); parts and their times in extra. At b > 0 the
+        q-route bound gets at most ``QROUTE_SHARE * budget`` seconds, started from the duals that
+        share each trip's cost of ``trips`` among its sensors (:func:`start_duals`), and the tour
+        bound at most ``TOUR_BOUND_SHARE * budget`` (``TOUR_BOUND_MAX_S``); at b = 0 the tour bound
+        gets ``budget``."""
         from uavbench.formulations.tour_bound import tour_lower_bound
-        from uavbench.formulations.walk_bound import lower_bound
+        from uavbench.formulations.walk_bound import QRoutePricer, lower_bound
 
         clock = time.perf_counter()
-        tour_share = remaining if weights.aoi_sum == 0 else min(TOUR_BOUND_MAX_S, 0.3 * remaining)
-        tb = tour_lower_bound(instance, weights, upper=cost, time_limit_s=tour_share)
-        values = [tb.value]
-        extra["bound_tour"] = tb.value
-        extra["bound_tour_method"] = tb.method
-        extra["bound_tour_time_s"] = tb.time_s
-        extra["bound_aoi_min_s"] = tb.aoi_min_s
-        methods = ["tour"]
+        values: list[float] = []
+        methods: list[str] = []
         if weights.aoi_sum > 0:
-            left = max(0.0, remaining - (time.perf_counter() - clock))
-            columns = [list(t) for t in sorted(stats.pool)] + trips
-            lb = lower_bound(instance, weights, time_limit_s=left, incumbent=columns)
+            pricer = QRoutePricer(instance, weights)
+            if upper is None:
+                upper = float(sum(pricer.walk_cost(t) for t in trips if t))
+            lb = lower_bound(
+                instance,
+                weights,
+                time_limit_s=QROUTE_SHARE * budget,
+                incumbent=trips,
+                initial_duals=start_duals(pricer, trips),
+            )
             extra["bound_qroute"] = lb.value
             extra["bound_method"] = lb.method
             extra["bound_rounds"] = lb.iterations
             extra["bound_converged"] = lb.converged
             extra["bound_columns"] = lb.columns
+            extra["bound_qroute_time_s"] = lb.time_s
             if lb.value is not None:
                 values.append(lb.value)
                 methods.append("q-route")
+            tour_share = min(TOUR_BOUND_MAX_S, TOUR_BOUND_SHARE * budget)
+        else:
+            tour_share = budget
+        tb = tour_lower_bound(instance, weights, upper=upper, time_limit_s=tour_share)
+        values.append(tb.value)
+        methods.append("tour")
+        extra["bound_tour"] = tb.value
+        extra["bound_tour_method"] = tb.method
+        extra["bound_tour_time_s"] = tb.time_s
+        extra["bound_aoi_min_s"] = tb.aoi_min_s
         best = max(values)
         extra["bound_from"] = methods[values.index(best)]
         extra["bound_time_s"] = time.perf_counter() - clock
-        return min(best, cost) if math.isfinite(best) else None
+        return best if math.isfinite(best) else None
+
+
+def start_duals(pricer: object, trips: Trips) -> np.ndarray:
+    """Duals for the q-route bound's first round: each trip's cost shared among its sensors in
+    proportion to what removing each saves (any duals give a valid Lagrangian bound; these make the
+    first one close to the answer instead of far below it)."""
+    walk_cost = pricer.walk_cost  # type: ignore[attr-defined]
+    k = int(pricer.k)  # type: ignore[attr-defined]
+    u = np.zeros(k)
+    for t in trips:
+        if not t:
+            continue
+        c = walk_cost(t)
+        if len(t) == 1:
+            u[t[0] - 1] = c
+            continue
+        save = np.maximum([c - walk_cost([x for x in t if x != j]) for j in t], 1e-300)
+        u[np.asarray(t) - 1] = c * save / save.sum()
+    return u

@@ -336,6 +336,8 @@ def lower_bound(
     max_rounds: int = 100000,
     two_cycle_free: bool = True,
     smoothing: float = 0.7,
+    columns_per_length: int = COLUMNS_PER_ROUND,
+    initial_duals: np.ndarray | None = None,
 ) -> BoundResult:
     """The q-route bound within a time budget: the best valid Lagrangian value reached.
 
@@ -361,6 +363,14 @@ def lower_bound(
     master_value: float | None = None
     rounds = 0
     converged = False
+    if initial_duals is not None:
+        u0 = np.asarray(initial_duals, dtype=float)
+        best, walks = pricer.price(u0, columns_per_length)
+        rounds += 1
+        best_lb, centre = lagrangian_value(u0, best), u0
+        best_duals = u0 + (best_lb - float(u0.sum())) / k
+        for _, walk in walks:
+            master.add(pricer.walk_cost(walk), walk)
     while rounds < max_rounds:
         now = time.perf_counter()
         if deadline is not None and now > deadline:
@@ -378,7 +388,7 @@ def lower_bound(
         while True:
             u = duals if alpha == 0.0 else alpha * centre + (1 - alpha) * duals  # type: ignore[operator]
             rounds += 1
-            best, walks = pricer.price(u)
+            best, walks = pricer.price(u, columns_per_length)
             value = lagrangian_value(u, best)
             if value > best_lb:
                 best_lb, centre = value, u
