@@ -351,7 +351,7 @@ class HeuristicFormulation(DirectFormulation):
         bound at most ``TOUR_BOUND_SHARE * budget`` (``TOUR_BOUND_MAX_S``); at b = 0 the tour bound
         gets ``budget``."""
         from uavbench.formulations.tour_bound import tour_lower_bound
-        from uavbench.formulations.walk_bound import QRoutePricer, lower_bound
+        from uavbench.formulations.walk_bound import MAX_COLUMNS_PER_ROUND, QRoutePricer, lower_bound
 
         clock = time.perf_counter()
         values: list[float] = []
@@ -364,8 +364,8 @@ class HeuristicFormulation(DirectFormulation):
                 instance,
                 weights,
                 time_limit_s=QROUTE_SHARE * budget,
-                incumbent=trips,
                 initial_duals=start_duals(pricer, trips),
+                max_columns=MAX_COLUMNS_PER_ROUND,
             )
             extra["bound_qroute"] = lb.value
             extra["bound_method"] = lb.method

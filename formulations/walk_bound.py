@@ -48,6 +48,9 @@ STOP_RTOL = 1e-7
 CONVERGED_RTOL = 1e-5
 #: columns added per pricing round, at most this many per sensor count
 COLUMNS_PER_ROUND = 1
+#: a cap on the columns of a round (those of the least reduced cost per visit) that the heuristic
+#: uses: long walks of a slightly negative reduced cost only slow the master (K = 200)
+MAX_COLUMNS_PER_ROUND = 20
 
 
 @dataclass
@@ -135,7 +138,11 @@ class QRoutePricer:
         return layers, closes, best
 
     def price(
-        self, u: np.ndarray, columns_per_length: int = COLUMNS_PER_ROUND, only_negative: bool = True
+        self,
+        u: np.ndarray,
+        columns_per_length: int = COLUMNS_PER_ROUND,
+        only_negative: bool = True,
+        max_columns: int | None = None,
     ) -> tuple[np.ndarray, list[tuple[float, list[int]]]]:
         """Per visit count p = 1..K the least reduced cost of a closed walk, and the walks of the
         least reduced costs, ``columns_per_length`` per p at most (only negative ones if asked).
@@ -152,14 +159,17 @@ class QRoutePricer:
             # min(0, r*): record that lower bound so that L(u) stays valid
             ratio = min(0.0, float((best[:done] / np.arange(1, done + 1)).min()))
             best[done:] = ratio * np.arange(done + 1, self.k + 1)
-        walks: list[tuple[float, list[int]]] = []
+        chosen: list[tuple[float, int, int]] = []  # (reduced cost per visit, p, last sensor)
         for p in range(1, len(closes) + 1):
             close = closes[p - 1]
             order = np.argsort(close, kind="stable")[:columns_per_length]
             for j in order:
                 if only_negative and close[j] >= 0:
                     break
-                walks.append((float(close[j]), self._walk(layers, p, int(j))))
+                chosen.append((float(close[j]) / p, p, int(j)))
+        if max_columns is not None and len(chosen) > max_columns:
+            chosen = sorted(chosen)[:max_columns]
+        walks = [(float(closes[p - 1][j]), self._walk(layers, p, j)) for _, p, j in chosen]
         return best, walks
 
     def _min_longer(self, p: int, f_min: float, u_max: float) -> float:
@@ -338,13 +348,17 @@ def lower_bound(
     smoothing: float = 0.7,
     columns_per_length: int = COLUMNS_PER_ROUND,
     initial_duals: np.ndarray | None = None,
+    max_columns: int | None = None,
 ) -> BoundResult:
     """The q-route bound within a time budget: the best valid Lagrangian value reached.
 
     Column generation with Wentges smoothing: the pricing runs at ``alpha * centre + (1 - alpha) *
     master duals`` (the centre being the duals of the best bound so far); when that finds no
     column of negative reduced cost for the master's own duals, the round is repeated at the
-    master's duals."""
+    master's duals. ``initial_duals``: a first centre (any duals give a valid bound; good ones
+    shorten the start); ``max_columns``: most columns added per round (None: every length's best).
+    Incumbent trips as first columns make the master degenerate at their value: measured at K =
+    200, lambda 0.5, they slowed the convergence (6 s instead of 5 s from good initial duals)."""
     start = time.perf_counter()
     deadline = None if time_limit_s is None else start + time_limit_s
     pricer = QRoutePricer(instance, weights, two_cycle_free)
@@ -365,7 +379,7 @@ def lower_bound(
     converged = False
     if initial_duals is not None:
         u0 = np.asarray(initial_duals, dtype=float)
-        best, walks = pricer.price(u0, columns_per_length)
+        best, walks = pricer.price(u0, columns_per_length, max_columns=max_columns)
         rounds += 1
         best_lb, centre = lagrangian_value(u0, best), u0
         best_duals = u0 + (best_lb - float(u0.sum())) / k
@@ -388,7 +402,7 @@ def lower_bound(
         while True:
             u = duals if alpha == 0.0 else alpha * centre + (1 - alpha) * duals  # type: ignore[operator]
             rounds += 1
-            best, walks = pricer.price(u, columns_per_length)
+            best, walks = pricer.price(u, columns_per_length, max_columns=max_columns)
             value = lagrangian_value(u, best)
             if value > best_lb:
                 best_lb, centre = value, u
