@@ -46,8 +46,9 @@ MAX_OR_SEGMENT = 3
 KICK_SPAN = 30
 #: a move must gain more than this fraction of the tour's cost
 GAIN_RTOL = 1e-12
-#: a kicked tour worse by up to this share of an average arc (times a uniform draw) is accepted
-ACCEPT_WORSE = 0.0
+#: a kicked tour worse by up to this multiple of the neighbour spread (times a uniform draw) is
+#: accepted as the current one (the best is kept apart); measured at K = 200 (uniform, clustered)
+ACCEPT_WORSE = 1.0
 #: share of kicks whose cut points are a node and three of its neighbours
 GEOMETRIC_KICKS = 0.5
 
@@ -369,6 +370,13 @@ class TourSearch:
             if deadline is not None and steps & 255 == 0 and time.perf_counter() > deadline:
                 break
 
+    def neighbour_spread(self) -> float:
+        """The median over nodes of d(a, its 5th nearest neighbour) - d(a, its nearest): the scale
+        of a local detour, blind to a constant added to every arc at a node (the hover energy)."""
+        d = self.d
+        rows = [d[a][nb[min(4, len(nb) - 1)]] - d[a][nb[0]] for a, nb in enumerate(self.neigh) if nb]
+        return float(np.median(rows)) if rows else 0.0
+
     def optimise(self, deadline: float | None = None) -> None:
         self.push(*self.tour)
         self.local_search(deadline)
@@ -433,7 +441,7 @@ def improve_tour(
     done = 0
     n = search.n
     best_tour, best_cost = list(search.tour), search.cost
-    slack = ACCEPT_WORSE * search.cost / n
+    slack = ACCEPT_WORSE * search.neighbour_spread()
     for _ in range(iterations):
         if deadline is not None and time.perf_counter() > deadline:
             break
