@@ -84,8 +84,10 @@ TOUR_BOUND_MAX_S = 1.5
 #: a converged q-route bound gives the rest of its share to the search)
 QROUTE_SHARE = 0.55
 TOUR_BOUND_SHARE = 0.08
-#: with an iteration budget the clock stops the run only past this many times the time limit
+#: with an iteration budget the clock stops the run only past this many times the time limit, and
+#: not before SAFETY_MIN_S (a safety stop, reported: the answer is then not reproducible)
 SAFETY_FACTOR = 10.0
+SAFETY_MIN_S = 120.0
 #: start and end temperature of the annealing, relative to the best cost
 TEMPERATURES = (1e-3, 1e-5)
 #: most sensors removed by one ruin step
@@ -290,7 +292,9 @@ class HeuristicFormulation(DirectFormulation):
             search_end = start + budget
 
             def on_start(trips: Trips) -> None:
-                bound[0] = self._bound(instance, weights, trips, budget, extra)
+                # never more than what the start left of the budget
+                left = max(0.05, start + budget - time.perf_counter())
+                bound[0] = self._bound(instance, weights, trips, budget, extra, left=left)
 
         trips, cost, stats = solve_heuristic(
             instance,
@@ -299,7 +303,7 @@ class HeuristicFormulation(DirectFormulation):
             seed=self.seed,
             iterations=self.iterations,
             on_start=on_start,
-            safety_deadline=start + SAFETY_FACTOR * budget if reproducible else None,
+            safety_deadline=start + max(SAFETY_FACTOR * budget, SAFETY_MIN_S) if reproducible else None,
         )
         extra.update(
             {
@@ -323,8 +327,8 @@ class HeuristicFormulation(DirectFormulation):
         message = "" if proven else "heuristic answer; gap to the lower bound reported"
         if stats.stopped_by == "safety clock":
             message += (
-                f"; the safety clock ({SAFETY_FACTOR:g} x the time limit) stopped the iteration "
-                "budget early: this answer is not reproducible"
+                f"; the safety clock (max({SAFETY_FACTOR:g} x the time limit, {SAFETY_MIN_S:g} s)) "
+                "stopped the iteration budget early: this answer is not reproducible"
             )
         return DirectResult(
             status="optimal" if proven else "feasible",
@@ -344,6 +348,7 @@ class HeuristicFormulation(DirectFormulation):
         budget: float,
         extra: dict[str, object],
         upper: float | None = None,
+        left: float | None = None,
     ) -> float | None:
         """max(tour bound, q-route bound when b > 0); parts and their times in extra. At b > 0 the
         q-route bound gets at most ``QROUTE_SHARE * budget`` seconds, started from the duals that
@@ -363,7 +368,7 @@ class HeuristicFormulation(DirectFormulation):
             lb = lower_bound(
                 instance,
                 weights,
-                time_limit_s=QROUTE_SHARE * budget,
+                time_limit_s=min(QROUTE_SHARE * budget, 0.8 * (left if left is not None else budget)),
                 initial_duals=start_duals(pricer, trips),
                 max_columns=MAX_COLUMNS_PER_ROUND,
             )
@@ -377,6 +382,8 @@ class HeuristicFormulation(DirectFormulation):
                 values.append(lb.value)
                 methods.append("q-route")
             tour_share = min(TOUR_BOUND_MAX_S, TOUR_BOUND_SHARE * budget)
+            if left is not None:
+                tour_share = max(0.01, min(tour_share, left - (time.perf_counter() - clock)))
         else:
             tour_share = budget
         tb = tour_lower_bound(instance, weights, upper=upper, time_limit_s=tour_share)

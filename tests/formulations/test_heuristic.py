@@ -240,3 +240,32 @@ def test_long_trip_granular_moves_keep_the_state_consistent():
     assert search.total == pytest.approx(arcs.solution_cost(search.solution()), rel=1e-9)
     assert search.total < arcs.trip_cost(list(range(1, 91)))
     assert sorted(s for t in search.trips for s in t) == list(range(1, 91))
+
+
+#: the paper's P2 weights at K = 200 are of this size (1 / energy range, 1 / (K * AoI range))
+P2_LIKE = [Weights(6.9e-7, 1.8e-7), Weights(3.9e-7, 9.0e-7), Weights(7.7e-8, 1.6e-6), Weights(7.7e-7, 0.0)]
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_bound_valid_at_p2_sized_weights_against_dp(seed):
+    """The bound (start duals, column cap, tour bound) stays below the DP optimum at weights as
+    small as P2's, where absolute solver tolerances could otherwise matter."""
+    inst = generate(8, seed=300 + seed, layout=("uniform", "clustered")[seed % 2])
+    for weights in P2_LIKE:
+        result = HeuristicFormulation(iterations=40, seed=seed).solve(inst, weights, time_limit_s=30)
+        optimum = cost(inst, weights, solve_dp(inst, weights))
+        assert result.bound is not None
+        assert result.bound <= optimum * (1 + 1e-9) <= cost(inst, weights, result.trips) * (1 + 2e-9), weights
+        assert result.bound >= 0.9 * optimum, weights  # useful, not only valid
+
+
+def test_the_safety_clock_stops_an_iteration_budget_and_says_so(monkeypatch):
+    import uavbench.formulations.heuristic as heuristic
+
+    monkeypatch.setattr(heuristic, "SAFETY_FACTOR", 0.0)
+    monkeypatch.setattr(heuristic, "SAFETY_MIN_S", 0.0)
+    inst = generate(30, seed=4)
+    result = HeuristicFormulation(iterations=10**6).solve(inst, LAMBDA_LIKE, time_limit_s=1.0)
+    assert result.extra["stopped_by"] == "safety clock" and not result.extra["reproducible"]
+    assert "not reproducible" in result.message
+    assert sorted(s for t in result.trips for s in t) == list(range(1, 31))
