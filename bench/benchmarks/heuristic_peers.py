@@ -23,6 +23,9 @@ Not a test; needs the optional peers (``pip install uavbench[peers]``, i.e. ``el
   the triangle inequality). The weights are then those of P2; the gap is the suite's reported gap
   (total, weighted cost without P2's constant), and "flight" the same gap after removing the
   constant hover part ``w_E * hover`` from cost and bound.
+* ``--iterations N``: the heuristic's reproducible variant (its iteration budget, not the clock,
+  decides its routes; the bound still has the time budget). Every record holds the load (1, 5,
+  15 min) and the heuristic's CPU seconds (``cpu_s``) beside its wall time.
 
 One thread per solve (the suite's heuristic is single-threaded; elkai and PyVRP run one thread). The
 machine is shared: state its load next to any figure. Every record is one JSON line (``--out``), so
@@ -108,10 +111,22 @@ def run_pyvrp(instance: Instance, budget: float, seed: int) -> dict[str, object]
     return {"trips": trips, "time_s": took, "feasible": bool(result.best.is_feasible())}
 
 
+#: the heuristic's iteration budget (None: the clock decides; set by --iterations for reproducibility)
+ITERATIONS: int | None = None
+
+
+def ours_solve(instance: Instance, weights: tuple[float, float], budget: float) -> tuple[object, float]:
+    """The suite's heuristic through the pipeline, and the CPU seconds it took (core shared)."""
+    cpu = time.process_time()
+    kw = {} if ITERATIONS is None else {"iterations": ITERATIONS, "seed": 0}
+    res = run_solve(instance, "heuristic", None, weights=weights, time_limit_s=budget, **kw)
+    return res, time.process_time() - cpu
+
+
 def energy_record(instance: Instance, k: int, layout: str, seed: int, budget: float) -> dict[str, object]:
     hover = hover_energy(instance)
     rec: dict[str, object] = {"kind": "energy", "k": k, "layout": layout, "seed": seed, "hover_j": hover}
-    ours = run_solve(instance, "heuristic", None, weights=(1.0, 0.0), time_limit_s=budget)
+    ours, cpu = ours_solve(instance, (1.0, 0.0), budget)
     assert ours.checker.get("agrees"), ours.message
     rec["ours"] = {
         "energy_j": ours.energy_j,
@@ -119,6 +134,8 @@ def energy_record(instance: Instance, k: int, layout: str, seed: int, budget: fl
         "bound": ours.bound,
         "gap": ours.gap,
         "time_s": ours.solve_time_s,
+        "cpu_s": cpu,
+        "iterations": ITERATIONS,
         "tour_kicks": ours.extra.get("tour_kicks"),
         "stopped_by": ours.extra.get("stopped_by"),
     }
@@ -130,6 +147,10 @@ def energy_record(instance: Instance, k: int, layout: str, seed: int, budget: fl
             continue
         ev = evaluate(instance, got["trips"])  # type: ignore[arg-type]
         rec[name] = {"energy_j": ev.energy_j, "aoi_sum_s": ev.aoi_sum_s, "time_s": got["time_s"]}
+    lk = rec.get("lkh3", {})
+    if "energy_j" in lk:  # type: ignore[operator]
+        flight_lk = float(lk["energy_j"]) - hover  # type: ignore[index]
+        rec["flight_gap_vs_lkh3"] = (ours.energy_j - float(lk["energy_j"])) / flight_lk  # type: ignore[index]
     return rec
 
 
@@ -154,7 +175,7 @@ def sweep_records(instance: Instance, energy: dict[str, object], budget: float) 
     out = []
     for lam in LAMBDAS:
         w = norm.weights(lam, k)
-        res = run_solve(instance, "heuristic", None, weights=(w.energy, w.aoi_sum), time_limit_s=budget)
+        res, cpu = ours_solve(instance, (w.energy, w.aoi_sum), budget)
         assert res.checker.get("agrees"), res.message
         cost = Weights(w.energy, w.aoi_sum).cost(res.energy_j, res.aoi_sum_s)
         bound = None if res.bound is None else float(res.bound)
@@ -172,7 +193,12 @@ def sweep_records(instance: Instance, energy: dict[str, object], budget: float) 
                 "gap": res.gap,
                 "flight_gap": flight_gap,
                 "bound_from": res.extra.get("bound_from"),
+                "bound_converged": res.extra.get("bound_converged"),
+                "bound_qroute_time_s": res.extra.get("bound_qroute_time_s"),
+                "stopped_by": res.extra.get("stopped_by"),
                 "time_s": res.solve_time_s,
+                "cpu_s": cpu,
+                "iterations": ITERATIONS,
                 "trips": len(res.trips or []),
             }
         )
@@ -245,13 +271,23 @@ def main() -> None:
     ap.add_argument("--budget", type=float, default=10.0, help="seconds for the heuristic and PyVRP")
     ap.add_argument("--sweep-sizes", default="200", help="K values of the lambda sweep ('' for none)")
     ap.add_argument("--out", default="heuristic_peers.jsonl")
-    ap.add_argument("--table-only", action="store_true")
+    ap.add_argument(
+        "--iterations",
+        type=int,
+        default=None,
+        help="the heuristic's iteration budget (reproducible: the same routes whatever the load)",
+    )
+    ap.add_argument("--table-only", action="store_true", help="only print the tables of the records in --out")
     args = ap.parse_args()
+    global ITERATIONS
+    ITERATIONS = args.iterations
     path = Path(args.out)
     if not args.table_only:
         sweep_sizes = {int(s) for s in args.sweep_sizes.split(",") if s}
         with path.open("a") as fh:
-            fh.write(json.dumps({"kind": "meta", "machine": platform.platform(), "load": os.getloadavg()}) + "\n")
+            meta = {"kind": "meta", "machine": platform.platform(), "load": os.getloadavg()}
+            meta.update(budget_s=args.budget, iterations=args.iterations)
+            fh.write(json.dumps(meta) + "\n")
             for k in (int(s) for s in args.sizes.split(",")):
                 for layout in args.layouts.split(","):
                     for seed in range(args.seeds):
