@@ -38,8 +38,11 @@ the depot with a visit count, arc costs a E + b p T, 2-cycles forbidden; Christo
 Toth 1981), at least as strong as the ``position`` LP, by column generation
 (:mod:`uavbench.formulations.walk_bound`; master LP by HiGHS, pricing by an exact O(K^3) dynamic
 program; every round a valid Lagrangian bound, ``extra['bound_converged']`` whether it finished),
-strong in the middle of the trade-off. The search gets ``1 - BOUND_SHARE`` of the budget (at the
-energy end all but ``TOUR_BOUND_MAX_S``), the bounds the rest.
+strong in the middle of the trade-off. At b > 0 the bounds run first, on the start solution (the
+q-route bound at most ``QROUTE_SHARE`` of the budget, from duals sharing each start trip's cost
+among its sensors, no incumbent columns, at most ``MAX_COLUMNS_PER_ROUND`` columns a round; the
+tour bound at most ``TOUR_BOUND_SHARE``), then the search gets what is left; at the energy end the
+tour engine gets all but ``min(TOUR_BOUND_MAX_S, BOUND_SHARE * budget)``, the bound comes after.
 """
 
 from __future__ import annotations

@@ -17,7 +17,8 @@ symmetric matrix is priced exactly.
 * **Iteration**: a double bridge (A B C D -> A C B D; half the time its cut points are a random
   node and three of its nearest neighbours, otherwise two consecutive segments of at most
   ``KICK_SPAN`` nodes), then the local search from the touched nodes; the kicked tour replaces the
-  current one when it is not worse (ties accepted, which lets the search walk along plateaus). A run
+  current one when it is worse by at most ``ACCEPT_WORSE`` neighbour spreads times a uniform draw
+  (the best tour is kept apart; the spread is blind to a constant added at a node, the hover). A run
   of ``iterations`` kicks from a seed is deterministic whatever the machine's load; a ``deadline``
   (``time.perf_counter()`` value) can stop it earlier.
 """
