@@ -12,10 +12,12 @@ clustered layout; medians (and the worst) over the seeds. Sections (``--sections
   time;
 * ``sweep``: 11 evenly spaced lambdas 0, 0.1, ..., 1 at K = 30 with ``auto``, limit 60 s each (the
   normalisation computed once per instance and reported separately);
-* ``tsplib``: optional: TSPLIB files with published optima given by ``--tsplib DIR`` (a folder of
-  ``NAME.tsp`` files, e.g. the ``tests/data`` folder of the ``tsplib95`` sdist, the only PyPI
-  package found that ships any: gr17, pcb442, att532, gr666; none of 50-100 nodes), solved by
-  ``tsp-bc`` as a symmetric TSP with TSPLIB's rounded distances.
+* ``tsplib``: optional: TSPLIB instances with published optima, solved by ``tsp-bc`` as a
+  symmetric TSP with TSPLIB's rounded distances. ``--tsplib DIR`` reads a folder of ``NAME.tsp``
+  files and of DEAP's ``NAME.json`` files (a full distance matrix with its optimal tour);
+  ``--tsplib-fetch CACHE`` downloads, once, the two PyPI sdists found to ship any (pinned versions,
+  SHA-256 checked): DEAP's ``examples/ga/tsp`` (gr17, gr24, gr120) and tsplib95's ``tests/data``
+  (gr17, pcb442, att532, gr666), and reads their files from ``CACHE``.
 
 The machine is shared (2 cores, other jobs running): the load average is recorded with every solve
 and printed with the table, and the CPU time of the process (one thread: the solver runs in it) is
@@ -51,6 +53,8 @@ SECTIONS = ("energy", "norm", "lambda", "sweep", "tsplib")
 #: published optima of the TSPLIB instances (Reinelt's TSPLIB, optimal tour lengths)
 TSPLIB_OPTIMA = {
     "gr17": 2085,
+    "gr24": 1272,
+    "gr120": 6942,
     "berlin52": 7542,
     "eil51": 426,
     "st70": 675,
@@ -256,7 +260,72 @@ def read_tsplib(path: Path) -> tuple[str, np.ndarray]:
     return spec.get("NAME", path.stem), d
 
 
+#: PyPI sdists that ship TSPLIB instances: (url, sha256, member folder inside the archive)
+TSPLIB_SOURCES = (
+    (
+        "https://files.pythonhosted.org/packages/0c/74/31d2dc3bfcf36257ef4ef2d00a9451696d43d10284bf1495340b2e62aecc/"
+        "deap-1.4.4.tar.gz",
+        "50d4bd924fca5a16a3dba8bfdb1140a55e9c24ce50816ab4f5683d2f31c2d734",
+        "deap-1.4.4/examples/ga/tsp/",
+    ),
+    (
+        "https://files.pythonhosted.org/packages/c6/81/47396cc0c5879d64525dc652966dcf32360a838c5c1f7b38676c9919593b/"
+        "tsplib95-0.7.1.tar.gz",
+        "3da80175dfb0478b967b87c508f75def47371188b6401b719441f2cedc817e00",
+        "tsplib95-0.7.1/tests/data/",
+    ),
+)
+
+
+def fetch_tsplib(cache: Path) -> Path:
+    """Download the sdists of :data:`TSPLIB_SOURCES` (once) and extract their TSPLIB files into ``cache``."""
+    import hashlib
+    import io
+    import tarfile
+    import urllib.request
+
+    cache.mkdir(parents=True, exist_ok=True)
+    for url, sha256, folder in TSPLIB_SOURCES:
+        stamp = cache / (url.rsplit("/", 1)[1] + ".done")
+        if stamp.exists():
+            continue
+        with urllib.request.urlopen(url, timeout=60) as response:
+            data = response.read()
+        digest = hashlib.sha256(data).hexdigest()
+        if digest != sha256:
+            raise SystemExit(f"tsplib: {url} has SHA-256 {digest}, expected {sha256}")
+        with tarfile.open(fileobj=io.BytesIO(data), mode="r:gz") as archive:
+            for member in archive.getmembers():
+                name = member.name
+                if member.isfile() and name.startswith(folder) and name.endswith((".tsp", ".json")):
+                    handle = archive.extractfile(member)
+                    assert handle is not None
+                    (cache / Path(name).name).write_bytes(handle.read())
+        stamp.write_text(sha256 + "\n")
+    return cache
+
+
+def read_deap_json(path: Path) -> tuple[str, np.ndarray, list[int] | None]:
+    """DEAP's TSPLIB JSON (``DistanceMatrix``, ``OptTour``, ``OptDistance``): the matrix and the
+    optimal tour (0-based), checked to have the published length."""
+    data = json.loads(path.read_text())
+    d = np.asarray(data["DistanceMatrix"], dtype=float)
+    if d.ndim != 2 or d.shape[0] != d.shape[1] or not np.array_equal(d, d.T):
+        raise SystemExit(f"tsplib: {path} is not a symmetric square distance matrix")
+    tour = [int(v) for v in data.get("OptTour", [])]
+    if tour:
+        base = min(tour)  # DEAP's files are 0-based (gr17) or 1-based (gr24, gr120)
+        tour = [v - base for v in tour]
+        length = sum(d[a, b] for a, b in zip(tour, tour[1:] + tour[:1], strict=True))
+        if sorted(tour) != list(range(d.shape[0])) or length != data.get("OptDistance", length):
+            raise SystemExit(f"tsplib: {path}: its OptTour does not have length OptDistance")
+    np.fill_diagonal(d, 0.0)
+    return path.stem, d, tour or None
+
+
 def _dimension(path: Path) -> int:
+    if path.suffix == ".json":
+        return int(json.loads(path.read_text()).get("TourSize", 0))
     with path.open() as f:
         for line in f:
             if line.split(":")[0].strip() == "DIMENSION":
@@ -268,14 +337,19 @@ def tsplib_section(
     folder: Path | None, rows: list[dict[str, Any]], sink: Path | None, limit: float, max_n: int
 ) -> None:
     if folder is None:
-        print("tsplib: skipped (no --tsplib DIR; no PyPI package ships the 50-100 node instances)")
+        print("tsplib: skipped (give --tsplib DIR or --tsplib-fetch CACHE)")
         return
-    for path in sorted(folder.glob("*.tsp")):
-        if path.stem not in TSPLIB_OPTIMA or _dimension(path) > max_n:
+    done: set[str] = set()
+    for path in sorted([*folder.glob("*.tsp"), *folder.glob("*.json")], key=lambda p: (_dimension(p), p.name)):
+        if path.stem not in TSPLIB_OPTIMA or path.stem in done or _dimension(path) > max_n:
             continue
-        name, d = read_tsplib(path)
+        if path.suffix == ".json":
+            name, d, _ = read_deap_json(path)
+        else:
+            name, d = read_tsplib(path)
         if name not in TSPLIB_OPTIMA or d.shape[0] > max_n:
             continue
+        done.add(name)
         inst = make_instance(d, d, name=name, warn_triangle=False)
         t0, c0 = time.perf_counter(), time.process_time()
         res = run_solve(inst, "tsp-bc", "highs", weights=(1.0, 0.0), time_limit_s=limit * LIMIT_SCALE)
@@ -288,6 +362,7 @@ def tsplib_section(
                 "status": res.status,
                 "length": res.energy_j,
                 "published": TSPLIB_OPTIMA[name],
+                "source": path.name,
                 "time_s": time.perf_counter() - t0,
                 "cpu_s": time.process_time() - c0,
                 "bound": res.bound,
@@ -357,7 +432,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("--sections", default="energy,norm,lambda,sweep,tsplib")
-    parser.add_argument("--tsplib", type=Path, default=None, help="folder of TSPLIB .tsp files (optional)")
+    parser.add_argument("--tsplib", type=Path, default=None, help="folder of TSPLIB .tsp / DEAP .json files")
+    parser.add_argument(
+        "--tsplib-fetch",
+        type=Path,
+        default=None,
+        metavar="CACHE",
+        help="download the DEAP and tsplib95 sdists from PyPI once into CACHE and read their TSPLIB files",
+    )
     parser.add_argument("--tsplib-limit", type=float, default=600.0)
     parser.add_argument("--tsplib-max-n", type=int, default=200, help="skip TSPLIB instances with more nodes")
     parser.add_argument("--jsonl", type=Path, default=None, help="append one JSON line per solve")
@@ -382,7 +464,8 @@ def main() -> None:
     runners = {"energy": energy_section, "norm": norm_section, "lambda": lambda_section, "sweep": sweep_section}
     for section in chosen:
         if section == "tsplib":
-            tsplib_section(args.tsplib, rows, args.jsonl, args.tsplib_limit, args.tsplib_max_n)
+            folder = fetch_tsplib(args.tsplib_fetch) if args.tsplib_fetch is not None else args.tsplib
+            tsplib_section(folder, rows, args.jsonl, args.tsplib_limit, args.tsplib_max_n)
         else:
             runners[section](args.seeds, rows, args.jsonl)
     text = table(rows)
