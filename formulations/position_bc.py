@@ -15,8 +15,17 @@ arc can be fixed. This route adds the machinery of the travelling-salesman branc
    the root from 4.7 % to 0.16 % below the heuristic's cost.
 4. **LP reduced-cost fixing.** A column whose reduced cost at the root exceeds UB - LB is in no
    better solution and is dropped.
-5. **MIP.** The rest, with the cut rows, from the incumbent on the chosen adapter. An integral point
-   of the position model has no subtour (positions grow along every path), so one solve suffices.
+5. **Branching on the number of trips.** Near the energy end the root LP flies a fractional number
+   of trips (uniform K = 30, lambda = 0.1: 2.28 trips, bound 0.45 % below the incumbent), and fixing
+   it is the strongest branching there is: the same LP with ``sum_j z_0j0 = t`` is 0.16 % below at
+   t = 3, 0.41 % at t = 2 and above the incumbent for every other t. The LP value is convex in t
+   (a right-hand side), so scanning t outwards from the LP's value until the bound passes the
+   incumbent proves every other t out. Each remaining t is a piece of its own: cut rounds under
+   its row, reduced-cost fixing by its own (much higher) LP bound, and its MILP, cheapest bound
+   first; the problem's bound is the least of the pieces' bounds.
+6. **MIP.** The rest, with the cut rows, from the incumbent on the chosen adapter. An integral point
+   of the position model has no subtour (positions grow along every path), so one solve per piece
+   suffices.
 """
 
 from __future__ import annotations
@@ -41,6 +50,8 @@ HEURISTIC_MAX_S = 10.0
 BOUND_SHARE = 0.2
 #: the 2-cycle rows of position-rcf (heavy in the root LP)
 TWO_CYCLE_ROWS = False
+#: split by the number of trips when the root LP's trip count is fractional (step 5)
+SPLIT_BY_TRIPS = True
 
 
 def _columns(model: LinearModel, keep: np.ndarray) -> LinearModel:
@@ -81,6 +92,17 @@ def _with_sets(model: LinearModel, tails: np.ndarray, heads: np.ndarray, sets: l
         row_upper=np.concatenate([model.row_upper, np.full(len(sets), np.inf)]),
         row_names=[*model.row_names, *(f"dfj_{r}" for r in range(len(sets)))],
         metadata=dict(model.metadata),
+    )
+
+
+def _with_row(model: LinearModel, coefs: np.ndarray, lower: float, upper: float, name: str) -> LinearModel:
+    """The model with one more row ``lower <= coefs @ x <= upper``."""
+    return replace(
+        model,
+        matrix=sp.vstack([model.matrix, sp.csr_matrix(coefs[None, :])], format="csr"),
+        row_lower=np.append(model.row_lower, lower),
+        row_upper=np.append(model.row_upper, upper),
+        row_names=[*model.row_names, name],
     )
 
 
@@ -147,64 +169,157 @@ def solve_position_bc(instance: Instance, weights: Weights, adapter: object, opt
     base = reduced_position_model(instance, weights, tails, heads, pos, two_cycle_rows=TWO_CYCLE_ROWS)
     extra["qroute_arcs_left"] = int(len(tails))
     x0 = start_vector(tails, heads, pos, trips)
-    keep = np.ones(len(tails), dtype=bool)
+    caps = getattr(adapter, "capabilities", frozenset())
+    departs = (tails == 0).astype(float)
     sets: list[np.ndarray] = []
     seen: set[bytes] = set()
-    rounds = 0
-    lp_bound = None
-    caps = getattr(adapter, "capabilities", frozenset())
-    if Capability.LP_DUALS in caps:
-        relaxed = replace(base, is_integer=np.zeros(len(tails), dtype=bool))
-        for rounds in range(1, MAX_ROUNDS + 1):  # noqa: B007 (rounds is reported)
+    counts = {"lp_solves": 0}
+
+    def cut_loop(model: LinearModel, t_: np.ndarray, h_: np.ndarray) -> object | None:
+        """Cut rounds on the LP of ``model`` (its columns' arcs t_ -> h_) until no DFJ row is
+        violated; the last LP, or None (time limit, no LP, or not optimal)."""
+        relaxed = replace(model, is_integer=np.zeros(model.num_vars, dtype=bool))
+        for _ in range(MAX_ROUNDS):
             if limit is not None and time.perf_counter() - start > limit:
-                return finish("time_limit", trips, ub, best_bound, "time limit in the root cutting-plane loop")
-            lp = adapter.solve_lp(_with_sets(relaxed, tails, heads, sets), replace(options, time_limit_s=left()))  # type: ignore[attr-defined]
+                return None
+            lp = adapter.solve_lp(_with_sets(relaxed, t_, h_, sets), replace(options, time_limit_s=left()))  # type: ignore[attr-defined]
+            counts["lp_solves"] += 1
+            if lp.status == Status.INFEASIBLE:
+                return lp
             if lp.status != Status.OPTIMAL or lp.x is None:
-                break
-            found = violated_subtours(k + 1, *_aggregate(k + 1, tails, heads, np.asarray(lp.x)), directed=True)
+                return None
+            found = violated_subtours(k + 1, *_aggregate(k + 1, t_, h_, np.asarray(lp.x)), directed=True)
             fresh = [s for s in found if s.tobytes() not in seen]
-            if fresh:
-                seen.update(s.tobytes() for s in fresh)
-                sets += fresh
-                continue
-            lp_bound = float(lp.objective)
+            if not fresh:
+                return lp
+            seen.update(s.tobytes() for s in fresh)
+            sets.extend(fresh)
+        return None
+
+    keep = np.ones(len(tails), dtype=bool)
+    lp_bound = None
+    root_lp = None
+    if Capability.LP_DUALS in caps:
+        root_lp = cut_loop(base, tails, heads)
+        if root_lp is None and limit is not None and time.perf_counter() - start > limit:
+            return finish("time_limit", trips, ub, best_bound, "time limit in the root cutting-plane loop")
+        if root_lp is not None and root_lp.status == Status.OPTIMAL:  # type: ignore[attr-defined]
+            lp_bound = float(root_lp.objective)  # type: ignore[attr-defined]
             best_bound = max(best_bound, min(lp_bound, ub))
-            z = np.asarray(lp.col_duals, dtype=float)
-            keep = z <= ub - lp_bound + tol
+            keep = np.asarray(root_lp.col_duals, dtype=float) <= ub - lp_bound + tol  # type: ignore[attr-defined]
             if x0 is not None:
                 keep |= x0 > 0.5
-            break
     extra.update(root_time_s=time.perf_counter() - start - lb.time_s - float(extra["heuristic_time_s"]))  # type: ignore[arg-type]
-    extra.update(root_lp_bound=lp_bound, root_rounds=rounds, cuts={"subtour_fractional": len(sets)})
+    extra.update(root_lp_bound=lp_bound, root_rounds=counts["lp_solves"])
     extra["columns_after_fixing"] = int(keep.sum())
     if ub - best_bound <= tol:
+        extra["cuts"] = {"subtour_fractional": len(sets)}
         return finish("optimal", trips, ub, best_bound, "closed at the root")
-    model = _with_sets(_columns(base, keep), tails[keep], heads[keep], sets)
-    start_x = x0[keep] if (x0 is not None and Capability.MIP_START in caps) else None
-    reason = adapter.can_solve(model)  # type: ignore[attr-defined]
-    if reason is not None:
-        return finish("error", None, None, None, reason)
-    res = adapter.solve(model, replace(options, time_limit_s=left(), mip_start=start_x))  # type: ignore[attr-defined]
-    extra["milp_time_s"] = res.solve_time_s
-    extra["nodes"] = int(res.nodes or 0)
-    extra["model_size"] = {"variables": model.num_vars, "rows": model.num_rows, "nonzeros": int(model.matrix.nnz)}
-    if res.status in (Status.ERROR, Status.NOT_APPLICABLE, Status.UNBOUNDED):
-        return finish("error", trips, ub, best_bound, res.message)
-    if res.status == Status.INFEASIBLE:
-        return finish("optimal", trips, ub, ub, "nothing better than the incumbent in the fixed model")
-    if res.x is not None:
-        cand = decode(tails[keep], heads[keep], np.asarray(res.x), k)
-        try:
-            ev = evaluate(instance, cand)
-            cost = weights.cost(ev.energy_j, ev.aoi_sum_s)
-            if cost < ub:
-                trips, ub = cand, cost
-        except ValueError:
-            pass
-    if res.bound is not None:
-        best_bound = max(best_bound, min(float(res.bound), ub))
-    proven = res.status == Status.OPTIMAL or ub - best_bound <= tol
-    return finish("optimal" if proven else "time_limit", trips, ub, ub if proven else best_bound, res.message)
+    inc_trips = len(trips)
+
+    # step 5: the pieces (number of trips t, LP bound); None: one piece, t free
+    pieces: list[tuple[float, int | None]] = [(best_bound, None)]
+    trip_lp = None if root_lp is None else float(departs @ np.asarray(root_lp.x, dtype=float))  # type: ignore[attr-defined]
+    if SPLIT_BY_TRIPS and trip_lp is not None and abs(trip_lp - round(trip_lp)) > 1e-6:
+        scan_model = _with_sets(_columns(base, keep), tails[keep], heads[keep], sets)
+        relaxed = replace(scan_model, is_integer=np.zeros(scan_model.num_vars, dtype=bool))
+        scanned: dict[int, float] = {}
+        for first, step in ((int(np.floor(trip_lp)), -1), (int(np.ceil(trip_lp)), 1)):
+            t = first
+            while 1 <= t <= k:
+                if limit is not None and time.perf_counter() - start > limit:
+                    return finish("time_limit", trips, ub, best_bound, "time limit while scanning trip counts")
+                scan = _with_row(relaxed, departs[keep], t, t, "trips")
+                lp = adapter.solve_lp(scan, replace(options, time_limit_s=left()))  # type: ignore[attr-defined]
+                counts["lp_solves"] += 1
+                if lp.status == Status.INFEASIBLE:
+                    value = np.inf
+                elif lp.status == Status.OPTIMAL:
+                    value = float(lp.objective)
+                else:
+                    return finish("time_limit", trips, ub, best_bound, "no LP while scanning trip counts")
+                scanned[t] = value
+                if value >= ub - tol:
+                    break  # convex in t: every t further out is above the incumbent too
+                t += step
+        pieces = sorted((v, t) for t, v in scanned.items() if v < ub - tol)
+        extra["trip_scan"] = {str(t): v for t, v in sorted(scanned.items())}
+        best_bound = max(best_bound, min([ub, *(v for v, _ in pieces)]))
+
+    piece_log: list[dict[str, object]] = []
+    piece_bounds: list[float] = []
+    nodes = 0
+    timed_out = False
+    for index, (piece_lb, t) in enumerate(pieces):
+        if timed_out or (limit is not None and time.perf_counter() - start > limit):
+            timed_out = True
+            piece_bounds += [v for v, _ in pieces[index:]]
+            break
+        log: dict[str, object] = {"trips": t, "lp_bound": piece_lb}
+        piece_log.append(log)
+        cols = keep.copy()
+        mine = x0 is not None and (t is None or t == inc_trips)
+        if t is not None:
+            model = _with_row(_columns(base, cols), departs[cols], t, t, "trips")
+            lp = cut_loop(model, tails[cols], heads[cols])
+            if lp is None and limit is not None and time.perf_counter() - start > limit:
+                timed_out = True
+                piece_bounds.append(piece_lb)
+                continue
+            if lp is not None and lp.status == Status.INFEASIBLE:  # type: ignore[attr-defined]
+                piece_bounds.append(np.inf)
+                continue
+            if lp is not None:  # else (no LP): the piece's MILP without its own fixing
+                piece_lb = max(piece_lb, float(lp.objective))  # type: ignore[attr-defined]
+                log["lp_bound"] = piece_lb
+                if piece_lb >= ub - tol:
+                    piece_bounds.append(piece_lb)
+                    continue
+                cols[keep] = np.asarray(lp.col_duals, dtype=float) <= ub - piece_lb + tol  # type: ignore[attr-defined]
+                if mine:
+                    cols |= x0 > 0.5  # type: ignore[operator]
+        model = _with_sets(_columns(base, cols), tails[cols], heads[cols], sets)
+        if t is not None:
+            model = _with_row(model, departs[cols], t, t, "trips")
+        start_x = x0[cols] if (mine and Capability.MIP_START in caps) else None  # type: ignore[index]
+        if start_x is None:
+            model = _with_row(model, model.objective, -np.inf, ub + tol, "cutoff")
+        log["columns"] = int(cols.sum())
+        reason = adapter.can_solve(model)  # type: ignore[attr-defined]
+        if reason is not None:
+            return finish("error", None, None, None, reason)
+        res = adapter.solve(model, replace(options, time_limit_s=left(), mip_start=start_x))  # type: ignore[attr-defined]
+        nodes += int(res.nodes or 0)
+        log.update(status=res.status.value, time_s=res.solve_time_s, nodes=res.nodes)
+        extra["milp_time_s"] = float(extra.get("milp_time_s", 0.0)) + res.solve_time_s  # type: ignore[arg-type]
+        extra["model_size"] = {"variables": model.num_vars, "rows": model.num_rows, "nonzeros": int(model.matrix.nnz)}
+        if res.status in (Status.ERROR, Status.NOT_APPLICABLE, Status.UNBOUNDED):
+            return finish("error", trips, ub, best_bound, res.message)
+        if res.status == Status.INFEASIBLE:
+            piece_bounds.append(ub)  # nothing in this piece beats the incumbent (its arcs were kept)
+            continue
+        if res.x is not None:
+            cand = decode(tails[cols], heads[cols], np.asarray(res.x)[: int(cols.sum())], k)
+            try:
+                ev = evaluate(instance, cand)
+                cost = weights.cost(ev.energy_j, ev.aoi_sum_s)
+                if cost < ub:
+                    trips, ub = cand, cost
+            except ValueError:
+                pass
+        if res.status == Status.OPTIMAL:
+            piece_bounds.append(ub if res.objective is None else min(ub, float(res.objective)))
+        else:
+            piece_bounds.append(max(piece_lb, float(res.bound)) if res.bound is not None else piece_lb)
+            timed_out = limit is not None and time.perf_counter() - start > limit
+    extra["nodes"] = nodes
+    extra["cuts"] = {"subtour_fractional": len(sets)}
+    extra["lp_solves"] = counts["lp_solves"]
+    if len(pieces) != 1 or pieces[0][1] is not None:
+        extra["pieces"] = piece_log
+    best_bound = max(best_bound, min([ub, *piece_bounds]))
+    proven = ub - best_bound <= tol
+    return finish("optimal" if proven else "time_limit", trips, ub, ub if proven else best_bound, "")
 
 
 class PositionBcFormulation(DecompositionFormulation):
