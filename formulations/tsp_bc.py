@@ -54,6 +54,10 @@ SPARSE_PER_NODE = 3
 BLOSSOMS = True
 #: MIP re-solves at most (integral separation loop)
 MAX_MIP_ROUNDS = 100
+#: between two MIP rounds, LP cut rounds over the active edges at most (0: none): the subtours of
+#: an integral answer make new fractional DFJ and blossom rows violated, and a MIP that starts
+#: from them needs fewer rounds and nodes (each round restarts the solver's tree)
+TIGHTEN_ROUNDS = 20
 
 
 class TourTimeLimit(Exception):
@@ -418,6 +422,26 @@ class TourBranchAndCut:
         threshold = np.partition(self.root_rc[kept], size)[size]
         return self.active & (self.root_rc <= threshold)
 
+    def tighten(self) -> None:
+        """LP cut rounds over the active edges (no pricing, no fixing): fractional DFJ and blossom
+        rows, all valid for every tour, until none is violated or TIGHTEN_ROUNDS."""
+        if not self.has_lp:
+            return
+        for _ in range(TIGHTEN_ROUNDS):
+            model, cols = self.model(integer=False)
+            opts = replace(self.options, time_limit_s=self.left(), mip_start=None)
+            lp = self.adapter.solve_lp(model, opts) if self.has_duals else self.adapter.solve(model, opts)  # type: ignore[attr-defined]
+            self.stats["tighten_lps"] = int(self.stats.get("tighten_lps", 0)) + 1  # type: ignore[call-overload]
+            if lp.x is None:
+                return
+            x = np.asarray(lp.x, dtype=float)
+            sets = violated_subtours(self.n, self.all_tails[cols], self.all_heads[cols], x, self.directed)
+            if sets and self.add_sets(sets, "fractional_cuts"):
+                continue
+            if not self.directed and BLOSSOMS and self.add_blossoms(cols, x):
+                continue
+            return
+
     # -- the MIP ---------------------------------------------------------------------------------------
 
     def order_from(self, x_full: np.ndarray) -> list[int] | None:
@@ -485,6 +509,8 @@ class TourBranchAndCut:
             sets = component_sets(self.n, self.all_tails[cols], self.all_heads[cols], x_full[cols])
             if sets:
                 self.add_sets(sets, "integral_cuts")
+                if TIGHTEN_ROUNDS:
+                    self.tighten()
                 continue
             cost = float(self.all_cost @ x_full)
             if cost < best_cost:
