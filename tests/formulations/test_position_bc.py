@@ -51,3 +51,15 @@ def test_aggregation_sums_positions():
     tails, heads, x = np.array([0, 0, 1]), np.array([1, 1, 0]), np.array([0.25, 0.5, 1.0])
     t, h, v = _aggregate(2, tails, heads, x)
     assert dict(zip(zip(t.tolist(), h.tolist(), strict=True), v.tolist(), strict=True)) == {(0, 1): 0.75, (1, 0): 1.0}
+
+
+def test_split_by_the_number_of_trips_agrees_with_dp():
+    # the root LP flies a fractional number of trips here: the trip counts are scanned (here the
+    # scan alone proves every count out but the incumbent's), and the answer is dp's optimum
+    inst = generate(10, seed=3, layout="clustered")
+    res = run_solve(inst, "position-bc", "highs", weights=(1.0, 0.3), time_limit_s=120)
+    dp = run_solve(inst, "dp", None, weights=(1.0, 0.3))
+    assert res.status == "optimal" and res.checker["agrees"]
+    assert "trip_scan" in res.extra and min(res.extra["trip_scan"].values()) >= res.objective - 1e-9
+    assert res.objective == pytest.approx(dp.objective, rel=1e-7, abs=1e-9)
+    assert res.bound <= dp.objective + 1e-7 * abs(dp.objective)

@@ -99,3 +99,17 @@ def test_improve_tour_never_worsens():
     better = improve_tour(problem.cost, start)
     assert sorted(better) == list(range(1, 31))
     assert problem.tour_cost(better) <= problem.tour_cost(start) + 1e-9
+
+
+def test_lp_rounds_between_mip_rounds_keep_the_optimum():
+    # an asymmetric case whose first MIP answers have subtours: the LP cut rounds between the MIP
+    # rounds run, and the tour still agrees with the exact dynamic program
+    inst = random_instance(11, 1, "asym")
+    problem = tour_problem(inst, "single")
+    start = nearest_neighbour(problem.cost)
+    res = solve_tour(problem, get_solver("highs"), SolveOptions(time_limit_s=120), incumbent=start)
+    ref = evaluate(inst, solve_dp(inst, ENERGY, AOI, "single")).energy_j
+    assert res.status == "optimal"
+    assert int(res.stats["integral_cuts"]) > 0 and int(res.stats["tighten_lps"]) > 0
+    assert res.cost + problem.offset == pytest.approx(ref, rel=1e-9)
+    assert res.bound == pytest.approx(res.cost, rel=1e-9)
