@@ -54,10 +54,6 @@ SPARSE_PER_NODE = 3
 BLOSSOMS = True
 #: MIP re-solves at most (integral separation loop)
 MAX_MIP_ROUNDS = 100
-#: share of the time left that the sparse MIP (a primal step for the fixing) may take; when it runs
-#: out, the full MIP goes on from the incumbent (uniform K = 200, seed 4: the sparse MIP's subtour
-#: loop took 8 rounds and the whole limit without improving the heuristic's tour)
-SPARSE_SHARE = 0.3
 #: between two MIP rounds, LP cut rounds over the active edges at most (0: none): the subtours of
 #: an integral answer make new fractional DFJ and blossom rows violated, and a MIP that starts
 #: from them needs fewer rounds and nodes (each round restarts the solver's tree)
@@ -573,14 +569,7 @@ def solve_tour(
             # the optimum over the edges of least reduced cost first: a strong upper bound for fixing
             every = bc.active.copy()
             bc.active &= sparse
-            if deadline is not None:
-                bc.deadline = time.perf_counter() + SPARSE_SHARE * max(0.0, deadline - time.perf_counter())
-            try:
-                x_a, cost_a, _, proven_a = bc.mip(x_inc, ub)
-            except TourTimeLimit:
-                x_a, cost_a, proven_a = x_inc, ub, False
-                bc.stats["sparse_stopped"] = True
-            bc.deadline = deadline
+            x_a, cost_a, _, proven_a = bc.mip(x_inc, ub)
             bc.stats["sparse_tour_cost"] = cost_a
             if cost_a < ub:
                 x_inc, ub = x_a, cost_a
