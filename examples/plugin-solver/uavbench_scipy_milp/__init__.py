@@ -1,8 +1,10 @@
 """A uavbench solver adapter for ``scipy.optimize.milp`` (HiGHS's branch-and-bound through SciPy).
 
 It is what a third party writes to add a solver: subclass :class:`SolverAdapter`, declare the
-capabilities, translate the solver-neutral :class:`LinearModel` and map the solver's answer to a
-:class:`SolverResult`; the ``uavbench.solvers`` entry point in ``pyproject.toml`` registers it.
+capabilities, and write only the ``_solve`` hook (translate the solver-neutral :class:`LinearModel`,
+map the solver's answer to a :class:`SolverResult`); the base class's ``solve`` enforces the contract
+(capabilities, options, the answer's invariants, one-line errors). The ``uavbench.solvers`` entry point
+in ``pyproject.toml`` registers it.
 """
 
 from __future__ import annotations
@@ -35,12 +37,9 @@ class ScipyMilpAdapter(SolverAdapter):
 
         return milp
 
-    def solve(self, model: LinearModel, options: SolveOptions, separator: Separator | None = None) -> SolverResult:
-        if separator is not None:
-            return SolverResult(Status.NOT_APPLICABLE, message=f"{self.name} has no lazy-constraint callback")
-        reason = self.can_solve(model)
-        if reason is not None:
-            return SolverResult(Status.NOT_APPLICABLE, message=reason)
+    def _solve(self, model: LinearModel, options: SolveOptions, separator: Separator | None) -> SolverResult:
+        # the base class's solve() has already refused what the capabilities exclude, checked the
+        # options, and will check this answer (an exception here becomes one error line)
         from scipy.optimize import Bounds, LinearConstraint, milp
 
         solver_options: dict[str, object] = {"disp": options.verbose, "mip_rel_gap": options.mip_rel_gap}
@@ -49,20 +48,15 @@ class ScipyMilpAdapter(SolverAdapter):
         constraints = []
         if model.num_rows:
             constraints.append(LinearConstraint(model.matrix, model.row_lower, model.row_upper))
-        try:
-            res = milp(
-                model.objective,
-                integrality=model.is_integer.astype(int),
-                bounds=Bounds(model.lb, model.ub),
-                constraints=constraints,
-                options=solver_options,
-            )
-        except Exception as exc:  # a solver failure is a result, never a traceback
-            return SolverResult(Status.ERROR, message=f"{self.name}: {type(exc).__name__}: {exc}".splitlines()[0])
+        res = milp(
+            model.objective,
+            integrality=model.is_integer.astype(int),
+            bounds=Bounds(model.lb, model.ub),
+            constraints=constraints,
+            options=solver_options,
+        )
         status = _STATUS.get(int(res.status), Status.ERROR)
         x = None if res.x is None else np.asarray(res.x, dtype=float)
-        if status is Status.OPTIMAL and x is None:
-            return SolverResult(Status.ERROR, message=f"{self.name}: optimal without a solution ({res.message})")
         objective = None if x is None else model.objective_value(x)
         dual_bound = getattr(res, "mip_dual_bound", None)
         if dual_bound is not None and np.isfinite(dual_bound):
