@@ -22,9 +22,14 @@ when ``dp`` ends up answering, so that one (auto, solver) cell means the same th
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from uavbench.formulations.base import DecompositionFormulation, DirectResult, FormulationInfo, needs_mip
 from uavbench.instances.evaluation import Weights, evaluate
 from uavbench.instances.instance import Instance
+
+if TYPE_CHECKING:
+    from uavbench.formulations.solvers.base import SolveOptions, SolverAdapter
 
 DP_MAX_K = 12
 #: above DP_MAX_K, weights whose energy-end share (lambda_eq below) is at most this go to position-bc
@@ -82,12 +87,10 @@ class AutoFormulation(DecompositionFormulation):
     def can_use(self, adapter: object) -> str | None:
         return needs_mip(adapter)
 
-    def solve(self, instance: Instance, weights: Weights, adapter: object, options: object) -> DirectResult:
+    def solve(self, instance: Instance, weights: Weights, adapter: SolverAdapter, options: SolveOptions) -> DirectResult:
         from uavbench.formulations.dp import DPFormulation
         from uavbench.formulations.position_rcf import solve_exact
-        from uavbench.formulations.solvers import SolveOptions
 
-        assert isinstance(options, SolveOptions)
         route = auto_route(instance.num_sensors, weights, instance)
         if route == "dp":
             result = DPFormulation().solve(instance, weights, options.time_limit_s)

@@ -38,6 +38,8 @@ options' gaps, 1e-7 relative).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import heapq
 import sys
 import time
@@ -50,6 +52,9 @@ from uavbench.formulations.bpc_master import Master, restricted_mip, separate_su
 from uavbench.formulations.bpc_pricing import Duals, Pricer, TripCosts, grow, ng_neighbourhoods, open_arcs
 from uavbench.instances.evaluation import Trips, Weights, evaluate
 from uavbench.instances.instance import Instance
+
+if TYPE_CHECKING:
+    from uavbench.formulations.solvers.base import SolveOptions, SolverAdapter
 
 #: the heuristic incumbent: share of the time limit, cap in seconds, iterations per sensor (fewer than
 #: position-rcf's 20: the root bound and the restricted master MIP make up for a weaker start)
@@ -95,7 +100,7 @@ class _Stopped(Exception):
 
 
 class BranchPriceCut:
-    def __init__(self, instance: Instance, weights: Weights, adapter: object, options: object) -> None:
+    def __init__(self, instance: Instance, weights: Weights, adapter: SolverAdapter, options: SolveOptions) -> None:
         self.instance = instance
         self.weights = weights
         self.adapter = adapter
@@ -234,7 +239,8 @@ class BranchPriceCut:
                 art = x[: master.num_artificial]
                 routes_x = x[master.num_artificial :]
                 if art.max(initial=0.0) > 1e-7 and value < self.ub - self.tol():
-                    master.set_big(10 * max(abs(self.ub), 1.0) * 10 ** int(self.stats.get("big_raises", 0) + 1))  # type: ignore[call-overload]
+                    raises = int(self.stats.get("big_raises", 0))  # type: ignore[call-overload]
+                    master.set_big(10 * max(abs(self.ub), 1.0) * 10 ** (raises + 1))
                     self.stats["big_raises"] = int(self.stats.get("big_raises", 0)) + 1  # type: ignore[call-overload]
                     continue
                 return value - self.k * eps, routes_x, duals
@@ -333,10 +339,10 @@ class BranchPriceCut:
         budget = RMP_MAX_S if remaining is None else min(RMP_MAX_S, RMP_SHARE * remaining)
         if budget <= 0.1 or getattr(self.adapter, "can_solve", None) is None:
             return
-        if self.adapter.can_solve(model) is not None:  # type: ignore[attr-defined]
+        if self.adapter.can_solve(model) is not None:
             return
-        opts = replace(self.options, time_limit_s=budget, mip_start=None, verbose=False)  # type: ignore[type-var]
-        res = self.adapter.solve(model, opts)  # type: ignore[attr-defined]
+        opts = replace(self.options, time_limit_s=budget, mip_start=None, verbose=False)
+        res = self.adapter.solve(model, opts)
         if res.x is not None:
             chosen = [list(pool[c][0]) for c in np.nonzero(np.asarray(res.x) > 0.5)[0]]
             try:
@@ -379,11 +385,11 @@ class BranchPriceCut:
         pool = list(routes.values())
         self.stats["enumerated_routes"] = len(pool)
         model = restricted_mip([r for _c, r in pool], [c for c, _r in pool], self.k)
-        if self.adapter.can_solve(model) is not None:  # type: ignore[attr-defined]
+        if self.adapter.can_solve(model) is not None:
             return False
         left = self.left()
-        opts = replace(self.options, time_limit_s=None if left is None else 0.5 * left, mip_start=None, verbose=False)  # type: ignore[type-var]
-        sol = self.adapter.solve(model, opts)  # type: ignore[attr-defined]
+        opts = replace(self.options, time_limit_s=None if left is None else 0.5 * left, mip_start=None, verbose=False)
+        sol = self.adapter.solve(model, opts)
         status = getattr(sol.status, "value", str(sol.status))
         self.stats["enumeration"] = f"MIP {status}"
         if sol.x is not None:
@@ -552,7 +558,7 @@ class BranchPriceCut:
         )
 
 
-def solve_bpc(instance: Instance, weights: Weights, adapter: object, options: object, seed: int = 0) -> DirectResult:
+def solve_bpc(instance: Instance, weights: Weights, adapter: SolverAdapter, options: SolveOptions, seed: int = 0) -> DirectResult:
     from uavbench.formulations.heuristic import default_iterations, solve_heuristic
 
     start = time.perf_counter()
@@ -592,5 +598,5 @@ class BpcFormulation(DecompositionFormulation):
     def can_use(self, adapter: object) -> str | None:
         return needs_mip(adapter)
 
-    def solve(self, instance: Instance, weights: Weights, adapter: object, options: object) -> DirectResult:
+    def solve(self, instance: Instance, weights: Weights, adapter: SolverAdapter, options: SolveOptions) -> DirectResult:
         return solve_bpc(instance, weights, adapter, options)

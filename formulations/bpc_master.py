@@ -133,7 +133,7 @@ def separate_subset_rows(
 ) -> list[int]:
     """The most violated three-sensor subset-row cuts at the LP point (route values x), by
     enumerating the triples over the sensors of the fractional routes."""
-    support = [c for c in np.nonzero((x > 1e-6) & (x < 1 - 1e-6))[0]]
+    support = [int(c) for c in np.nonzero((x > 1e-6) & (x < 1 - 1e-6))[0]]
     if not support:
         return []
     sensors = sorted({s for c in support for s in routes[c]})

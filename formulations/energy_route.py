@@ -9,6 +9,8 @@ symmetric tour's two orientations (same energy, different AoI) the one of least 
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import time
 from dataclasses import replace
 
@@ -19,6 +21,9 @@ from uavbench.formulations.tour_cuts import TourProblem, tour_problem
 from uavbench.formulations.tsp_bc import nearest_neighbour, solve_tour, two_opt
 from uavbench.instances.evaluation import Trips, Weights, evaluate
 from uavbench.instances.instance import Instance
+
+if TYPE_CHECKING:
+    from uavbench.formulations.solvers.base import SolveOptions, SolverAdapter
 
 #: share of the time limit for the heuristic incumbent, and its cap in seconds
 HEURISTIC_SHARE = 0.1
@@ -77,13 +82,13 @@ def incumbent_order(instance: Instance, problem: TourProblem, budget_s: float) -
     return min(orders, key=problem.tour_cost)
 
 
-def _budget(options: object) -> float:
+def _budget(options: SolveOptions) -> float:
     limit = getattr(options, "time_limit_s", None)
     return HEURISTIC_MAX_S if limit is None else min(HEURISTIC_MAX_S, HEURISTIC_SHARE * limit)
 
 
 def min_energy_route(
-    instance: Instance, mode: str, adapter: object, options: object
+    instance: Instance, mode: str, adapter: SolverAdapter, options: SolveOptions
 ) -> tuple[str, Trips | None, float | None, float | None, dict[str, object]]:
     """(status, trips, energy, energy bound, stats) of the minimum-energy route of the mode."""
     start = time.perf_counter()
@@ -91,7 +96,7 @@ def min_energy_route(
     order = incumbent_order(instance, problem, _budget(options))
     incumbent_s = time.perf_counter() - start
     limit = getattr(options, "time_limit_s", None)
-    rest = replace(options, time_limit_s=None if limit is None else max(1e-3, limit - incumbent_s))  # type: ignore[type-var]
+    rest = replace(options, time_limit_s=None if limit is None else max(1e-3, limit - incumbent_s))
     res = solve_tour(problem, adapter, rest, incumbent=order)
     stats = dict(res.stats)
     stats.update(incumbent_time_s=incumbent_s, incumbent_energy=problem.tour_cost(order) + problem.offset)
@@ -106,7 +111,7 @@ def min_energy_route(
 # -- the formulations -----------------------------------------------------------------------------------
 
 
-def _direct(instance: Instance, mode: str, adapter: object, options: object) -> DirectResult:
+def _direct(instance: Instance, mode: str, adapter: SolverAdapter, options: SolveOptions) -> DirectResult:
     start = time.perf_counter()
     status, trips, energy, bound, stats = min_energy_route(instance, mode, adapter, options)
     extra: dict[str, object] = {
@@ -133,7 +138,7 @@ class _BranchAndCutRoute(DecompositionFormulation):
     def can_use(self, adapter: object) -> str | None:
         return needs_mip(adapter)
 
-    def solve(self, instance: Instance, weights: Weights, adapter: object, options: object) -> DirectResult:
+    def solve(self, instance: Instance, weights: Weights, adapter: SolverAdapter, options: SolveOptions) -> DirectResult:
         return _direct(instance, self.mode, adapter, options)
 
 

@@ -21,6 +21,8 @@ then falls back to a lexicographic MILP).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import time
 from dataclasses import replace
 
@@ -34,6 +36,9 @@ from uavbench.formulations.tour_cuts import tour_problem
 from uavbench.formulations.tsp_bc import TourBranchAndCut, solve_tour
 from uavbench.instances.evaluation import Trips, evaluate
 from uavbench.instances.instance import Instance
+
+if TYPE_CHECKING:
+    from uavbench.formulations.solvers.base import SolveOptions, SolverAdapter
 
 #: at most this many distinct minimum-energy tours are enumerated for the AoI tie-break
 MAX_TIED_TOURS = 20
@@ -58,7 +63,7 @@ def _no_good(bc: TourBranchAndCut, order: list[int]) -> Cut:
 
 
 def energy_extreme(
-    instance: Instance, adapter: object, options: object, mode: str = "multi"
+    instance: Instance, adapter: SolverAdapter, options: SolveOptions, mode: str = "multi"
 ) -> tuple[Trips, dict[str, object]]:
     """The exact (E_min, A_max) route and its certificate (module docstring)."""
     start = time.perf_counter()
@@ -69,7 +74,7 @@ def energy_extreme(
     order = incumbent_order(instance, problem, budget)
     stage = "minimising energy"
     bc = TourBranchAndCut(problem, adapter, options, deadline)
-    res = solve_tour(problem, adapter, replace(options, time_limit_s=_left(deadline, stage)), incumbent=order, run=bc)  # type: ignore[type-var]
+    res = solve_tour(problem, adapter, replace(options, time_limit_s=_left(deadline, stage)), incumbent=order, run=bc)
     if res.status != "optimal":
         raise ExtremeTimeLimit(stage)
     tie = TIE_RTOL * max(1.0, abs(res.cost + problem.offset))
@@ -85,7 +90,7 @@ def energy_extreme(
             rows = [_no_good(bc, o) for o in tied]
             every = tuple(range(len(bc.all_tails)))
             rows.append(Cut(every, tuple(float(c) for c in bc.all_cost), upper=cutoff, kind="cutoff"))
-            opts = replace(options, time_limit_s=_left(deadline, stage))  # type: ignore[type-var]
+            opts = replace(options, time_limit_s=_left(deadline, stage))
             nxt = solve_tour(problem, adapter, opts, extra_rows=rows, run=bc, cutoff=cutoff)
             searches += 1
             if nxt.status == "infeasible" or (nxt.status == "optimal" and nxt.cost > cutoff):

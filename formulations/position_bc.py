@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.sparse as sp
@@ -41,6 +42,9 @@ from uavbench.formulations.model import LinearModel
 from uavbench.formulations.tour_cuts import CUT_TOL, violated_subtours
 from uavbench.instances.evaluation import Trips, Weights, evaluate
 from uavbench.instances.instance import Instance
+
+if TYPE_CHECKING:
+    from uavbench.formulations.solvers.base import LPResult, SolveOptions, SolverAdapter
 
 #: root LP rounds at most
 MAX_ROUNDS = 40
@@ -106,14 +110,16 @@ def _with_row(model: LinearModel, coefs: np.ndarray, lower: float, upper: float,
     )
 
 
-def _aggregate(n: int, tails: np.ndarray, heads: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, ...]:
+def _aggregate(
+    n: int, tails: np.ndarray, heads: np.ndarray, x: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     key = tails * n + heads
     total = np.bincount(key, weights=x, minlength=n * n)
     nz = np.nonzero(total > CUT_TOL)[0]
     return nz // n, nz % n, total[nz]
 
 
-def solve_position_bc(instance: Instance, weights: Weights, adapter: object, options: object) -> DirectResult:
+def solve_position_bc(instance: Instance, weights: Weights, adapter: SolverAdapter, options: SolveOptions) -> DirectResult:
     """Exact weighted optimum (module docstring); ``extra`` reports every stage."""
     from uavbench.formulations.heuristic import default_iterations, solve_heuristic
     from uavbench.formulations.position_rcf import decode, reduced_position_model, start_vector, surviving_arcs
@@ -152,10 +158,10 @@ def solve_position_bc(instance: Instance, weights: Weights, adapter: object, opt
         return finish(status, trips, cost, None if bound is None else scale * bound, "")
     heuristic_s = HEURISTIC_MAX_S if limit is None else min(HEURISTIC_MAX_S, HEURISTIC_SHARE * limit)
     iterations = min(default_iterations(k), 20 * k)
-    trips, ub, stats = solve_heuristic(instance, weights, deadline=start + heuristic_s, iterations=iterations)
+    trips, ub, heuristic_stats = solve_heuristic(instance, weights, deadline=start + heuristic_s, iterations=iterations)
     extra["heuristic_cost"] = ub
     extra["heuristic_time_s"] = time.perf_counter() - start
-    pool = sorted(stats.pool)
+    pool = sorted(heuristic_stats.pool)
     lb = lower_bound(instance, weights, time_limit_s=None if limit is None else BOUND_SHARE * limit, incumbent=pool)
     extra["qroute_bound"] = lb.value
     extra["qroute_time_s"] = lb.time_s
@@ -169,20 +175,20 @@ def solve_position_bc(instance: Instance, weights: Weights, adapter: object, opt
     base = reduced_position_model(instance, weights, tails, heads, pos, two_cycle_rows=TWO_CYCLE_ROWS)
     extra["qroute_arcs_left"] = int(len(tails))
     x0 = start_vector(tails, heads, pos, trips)
-    caps = getattr(adapter, "capabilities", frozenset())
+    caps: frozenset[Capability] = getattr(adapter, "capabilities", frozenset())
     departs = (tails == 0).astype(float)
     sets: list[np.ndarray] = []
     seen: set[bytes] = set()
     counts = {"lp_solves": 0}
 
-    def cut_loop(model: LinearModel, t_: np.ndarray, h_: np.ndarray) -> object | None:
+    def cut_loop(model: LinearModel, t_: np.ndarray, h_: np.ndarray) -> LPResult | None:
         """Cut rounds on the LP of ``model`` (its columns' arcs t_ -> h_) until no DFJ row is
         violated; the last LP, or None (time limit, no LP, or not optimal)."""
         relaxed = replace(model, is_integer=np.zeros(model.num_vars, dtype=bool))
         for _ in range(MAX_ROUNDS):
             if limit is not None and time.perf_counter() - start > limit:
                 return None
-            lp = adapter.solve_lp(_with_sets(relaxed, t_, h_, sets), replace(options, time_limit_s=left()))  # type: ignore[attr-defined]
+            lp = adapter.solve_lp(_with_sets(relaxed, t_, h_, sets), replace(options, time_limit_s=left()))
             counts["lp_solves"] += 1
             if lp.status == Status.INFEASIBLE:
                 return lp
@@ -203,10 +209,10 @@ def solve_position_bc(instance: Instance, weights: Weights, adapter: object, opt
         root_lp = cut_loop(base, tails, heads)
         if root_lp is None and limit is not None and time.perf_counter() - start > limit:
             return finish("time_limit", trips, ub, best_bound, "time limit in the root cutting-plane loop")
-        if root_lp is not None and root_lp.status == Status.OPTIMAL:  # type: ignore[attr-defined]
-            lp_bound = float(root_lp.objective)  # type: ignore[attr-defined]
+        if root_lp is not None and root_lp.status == Status.OPTIMAL:
+            lp_bound = float(root_lp.objective or 0.0)  # optimal: the contract gives an objective
             best_bound = max(best_bound, min(lp_bound, ub))
-            keep = np.asarray(root_lp.col_duals, dtype=float) <= ub - lp_bound + tol  # type: ignore[attr-defined]
+            keep = np.asarray(root_lp.col_duals, dtype=float) <= ub - lp_bound + tol
             if x0 is not None:
                 keep |= x0 > 0.5
     extra.update(root_time_s=time.perf_counter() - start - lb.time_s - float(extra["heuristic_time_s"]))  # type: ignore[arg-type]
@@ -219,18 +225,18 @@ def solve_position_bc(instance: Instance, weights: Weights, adapter: object, opt
 
     # step 5: the pieces (number of trips t, LP bound); None: one piece, t free
     pieces: list[tuple[float, int | None]] = [(best_bound, None)]
-    trip_lp = None if root_lp is None else float(departs @ np.asarray(root_lp.x, dtype=float))  # type: ignore[attr-defined]
+    trip_lp = None if root_lp is None else float(departs @ np.asarray(root_lp.x, dtype=float))
     if SPLIT_BY_TRIPS and trip_lp is not None and abs(trip_lp - round(trip_lp)) > 1e-6:
         scan_model = _with_sets(_columns(base, keep), tails[keep], heads[keep], sets)
         relaxed = replace(scan_model, is_integer=np.zeros(scan_model.num_vars, dtype=bool))
         scanned: dict[int, float] = {}
         for first, step in ((int(np.floor(trip_lp)), -1), (int(np.ceil(trip_lp)), 1)):
-            t = first
-            while 1 <= t <= k:
+            t_scan = first
+            while 1 <= t_scan <= k:
                 if limit is not None and time.perf_counter() - start > limit:
                     return finish("time_limit", trips, ub, best_bound, "time limit while scanning trip counts")
-                scan = _with_row(relaxed, departs[keep], t, t, "trips")
-                lp = adapter.solve_lp(scan, replace(options, time_limit_s=left()))  # type: ignore[attr-defined]
+                scan = _with_row(relaxed, departs[keep], t_scan, t_scan, "trips")
+                lp = adapter.solve_lp(scan, replace(options, time_limit_s=left()))
                 counts["lp_solves"] += 1
                 if lp.status == Status.INFEASIBLE:
                     value = np.inf
@@ -238,10 +244,10 @@ def solve_position_bc(instance: Instance, weights: Weights, adapter: object, opt
                     value = float(lp.objective)
                 else:
                     return finish("time_limit", trips, ub, best_bound, "no LP while scanning trip counts")
-                scanned[t] = value
+                scanned[t_scan] = value
                 if value >= ub - tol:
                     break  # convex in t: every t further out is above the incumbent too
-                t += step
+                t_scan += step
         pieces = sorted((v, t) for t, v in scanned.items() if v < ub - tol)
         extra["trip_scan"] = {str(t): v for t, v in sorted(scanned.items())}
         best_bound = max(best_bound, min([ub, *(v for v, _ in pieces)]))
@@ -266,16 +272,16 @@ def solve_position_bc(instance: Instance, weights: Weights, adapter: object, opt
                 timed_out = True
                 piece_bounds.append(piece_lb)
                 continue
-            if lp is not None and lp.status == Status.INFEASIBLE:  # type: ignore[attr-defined]
+            if lp is not None and lp.status == Status.INFEASIBLE:
                 piece_bounds.append(np.inf)
                 continue
             if lp is not None:  # else (no LP): the piece's MILP without its own fixing
-                piece_lb = max(piece_lb, float(lp.objective))  # type: ignore[attr-defined]
+                piece_lb = max(piece_lb, float(lp.objective or 0.0))
                 log["lp_bound"] = piece_lb
                 if piece_lb >= ub - tol:
                     piece_bounds.append(piece_lb)
                     continue
-                cols[keep] = np.asarray(lp.col_duals, dtype=float) <= ub - piece_lb + tol  # type: ignore[attr-defined]
+                cols[keep] = np.asarray(lp.col_duals, dtype=float) <= ub - piece_lb + tol
                 if mine:
                     cols |= x0 > 0.5  # type: ignore[operator]
         model = _with_sets(_columns(base, cols), tails[cols], heads[cols], sets)
@@ -285,10 +291,10 @@ def solve_position_bc(instance: Instance, weights: Weights, adapter: object, opt
         if start_x is None:
             model = _with_row(model, model.objective, -np.inf, ub + tol, "cutoff")
         log["columns"] = int(cols.sum())
-        reason = adapter.can_solve(model)  # type: ignore[attr-defined]
+        reason = adapter.can_solve(model)
         if reason is not None:
             return finish("error", None, None, None, reason)
-        res = adapter.solve(model, replace(options, time_limit_s=left(), mip_start=start_x))  # type: ignore[attr-defined]
+        res = adapter.solve(model, replace(options, time_limit_s=left(), mip_start=start_x))
         nodes += int(res.nodes or 0)
         log.update(status=res.status.value, time_s=res.solve_time_s, nodes=res.nodes)
         extra["milp_time_s"] = float(extra.get("milp_time_s", 0.0)) + res.solve_time_s  # type: ignore[arg-type]
@@ -337,5 +343,5 @@ class PositionBcFormulation(DecompositionFormulation):
     def can_use(self, adapter: object) -> str | None:
         return needs_mip(adapter)
 
-    def solve(self, instance: Instance, weights: Weights, adapter: object, options: object) -> DirectResult:
+    def solve(self, instance: Instance, weights: Weights, adapter: SolverAdapter, options: SolveOptions) -> DirectResult:
         return solve_position_bc(instance, weights, adapter, options)

@@ -27,6 +27,8 @@ When UB - LB is already within the MIP gap tolerance, no MILP is solved.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import time
 
 import numpy as np
@@ -42,6 +44,9 @@ from uavbench.formulations.base import (
 from uavbench.formulations.model import LinearModel
 from uavbench.instances.evaluation import Trips, Weights, evaluate
 from uavbench.instances.instance import Instance
+
+if TYPE_CHECKING:
+    from uavbench.formulations.solvers.base import SolveOptions, SolverAdapter
 
 #: share of the time limit for the heuristic incumbent, and its cap in seconds
 HEURISTIC_SHARE = 0.15
@@ -201,8 +206,8 @@ def decode(tails: np.ndarray, heads: np.ndarray, x: np.ndarray, k: int) -> Trips
 def solve_exact(
     instance: Instance,
     weights: Weights,
-    adapter: object,
-    options: object,
+    adapter: SolverAdapter,
+    options: SolveOptions,
     incumbent: Trips | None = None,
     seed: int = 0,
     heuristic_iterations: int | None = None,
@@ -270,10 +275,10 @@ def solve_exact(
     if remaining is not None and remaining <= 0:
         return DirectResult("time_limit", trips, ub, best_bound, time.perf_counter() - start, "time limit", extra)
     milp_options = replace(options, time_limit_s=remaining, mip_start=x0 if Capability.MIP_START in caps else None)
-    reason = adapter.can_solve(model)  # type: ignore[attr-defined]
+    reason = adapter.can_solve(model)
     if reason is not None:
         return DirectResult("error", None, None, None, time.perf_counter() - start, reason, extra)
-    res = adapter.solve(model, milp_options)  # type: ignore[attr-defined]
+    res = adapter.solve(model, milp_options)
     extra["milp_time_s"] = res.solve_time_s
     extra["nodes"] = res.nodes
     extra["model_size"] = {"variables": model.num_vars, "rows": model.num_rows, "nonzeros": int(model.matrix.nnz)}
@@ -312,5 +317,5 @@ class PositionRcfFormulation(DecompositionFormulation):
     def can_use(self, adapter: object) -> str | None:
         return needs_mip(adapter)
 
-    def solve(self, instance: Instance, weights: Weights, adapter: object, options: object) -> DirectResult:
+    def solve(self, instance: Instance, weights: Weights, adapter: SolverAdapter, options: SolveOptions) -> DirectResult:
         return solve_exact(instance, weights, adapter, options)

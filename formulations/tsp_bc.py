@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -42,6 +42,9 @@ from uavbench.formulations.tour_cuts import (
     violated_blossoms,
     violated_subtours,
 )
+
+if TYPE_CHECKING:
+    from uavbench.formulations.solvers.base import LPResult, SolveOptions, SolverAdapter
 
 #: nearest neighbours per node in the starting candidate set
 NEIGHBOURS = 10
@@ -168,7 +171,9 @@ def nearest_neighbour(cost: np.ndarray) -> list[int]:
 class TourBranchAndCut:
     """One branch-and-cut run over a :class:`TourProblem` with one adapter (module docstring)."""
 
-    def __init__(self, problem: TourProblem, adapter: object, options: object, deadline: float | None) -> None:
+    def __init__(
+        self, problem: TourProblem, adapter: SolverAdapter, options: SolveOptions, deadline: float | None
+    ) -> None:
         self.p = problem
         self.adapter = adapter
         self.options = options
@@ -325,9 +330,9 @@ class TourBranchAndCut:
                     self.active[self.index[b, a]] = True
         self.active |= incumbent > 0.5
 
-    def reduced_costs(self, lp: object, cols: np.ndarray) -> np.ndarray:
+    def reduced_costs(self, lp: LPResult, cols: np.ndarray) -> np.ndarray:
         """Reduced cost of every edge (active or not) from the LP duals."""
-        y = np.asarray(lp.row_duals, dtype=float)  # type: ignore[attr-defined]
+        y = np.asarray(lp.row_duals, dtype=float)
         n = self.n
         t, h = self.all_tails, self.all_heads
         if self.directed:
@@ -360,9 +365,9 @@ class TourBranchAndCut:
             model, cols = self.model(integer=False)
             opts = replace(self.options, time_limit_s=left, mip_start=None)
             if self.has_duals:
-                lp = self.adapter.solve_lp(model, opts)  # type: ignore[attr-defined]
+                lp = self.adapter.solve_lp(model, opts)
             else:
-                lp = self.adapter.solve(model, opts)  # type: ignore[attr-defined]
+                lp = self.adapter.solve(model, opts)
             self.stats["lp_rounds"] = int(self.stats["lp_rounds"]) + 1
             if lp.x is None:
                 from uavbench.formulations.solvers import Status
@@ -434,8 +439,8 @@ class TourBranchAndCut:
         for _ in range(TIGHTEN_ROUNDS):
             model, cols = self.model(integer=False)
             opts = replace(self.options, time_limit_s=self.left(), mip_start=None)
-            lp = self.adapter.solve_lp(model, opts) if self.has_duals else self.adapter.solve(model, opts)  # type: ignore[attr-defined]
-            self.stats["tighten_lps"] = int(self.stats.get("tighten_lps", 0)) + 1  # type: ignore[call-overload]
+            lp = self.adapter.solve_lp(model, opts) if self.has_duals else self.adapter.solve(model, opts)
+            self.stats["tighten_lps"] = int(self.stats.get("tighten_lps", 0)) + 1
             if lp.x is None:
                 return
             x = np.asarray(lp.x, dtype=float)
@@ -494,7 +499,7 @@ class TourBranchAndCut:
                     self.stats["integral_cuts"] = int(self.stats["integral_cuts"]) + len(rows)
                     return rows
 
-            res = self.adapter.solve(model, opts, separator)  # type: ignore[attr-defined]
+            res = self.adapter.solve(model, opts, separator)
             self.stats["mip_rounds"] = int(self.stats["mip_rounds"]) + 1
             self.stats["mip_time_s"] = float(self.stats.get("mip_time_s", 0.0)) + res.solve_time_s
             self.stats.setdefault("mip_log", []).append(
@@ -525,8 +530,8 @@ class TourBranchAndCut:
 
 def solve_tour(
     problem: TourProblem,
-    adapter: object,
-    options: object,
+    adapter: SolverAdapter,
+    options: SolveOptions,
     incumbent: list[int] | None = None,
     extra_rows: list[Cut] | None = None,
     run: TourBranchAndCut | None = None,
