@@ -28,6 +28,8 @@ q-route bound) a dedicated exact route can be handed in instead.
 
 from __future__ import annotations
 
+import heapq
+import itertools
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -38,6 +40,7 @@ import numpy as np
 
 from uavbench.formulations.base import FormulationError
 from uavbench.formulations.model import Cut, LinearModel
+from uavbench.formulations.pareto_columns import ColumnRegion, EnumerationStopped
 from uavbench.formulations.solvers.base import SolveOptions, SolverAdapter, Status
 from uavbench.instances.evaluation import SolutionError, Trips, Weights, evaluate
 from uavbench.instances.instance import Instance
@@ -358,10 +361,13 @@ def two_phase_front(
     energy_extreme: ExtremeSolver | None = None,
     on_point: Callable[[Point], None] | None = None,
     walk: bool = True,
+    columns: bool = True,
 ) -> ExactFrontResult:
     """The whole front by the two-phase method (module docstring). On a time limit the points found
     so far (every one non-dominated) come back with ``complete=False``; the proof says what is open.
-    ``energy_extreme`` overrides ``extremes`` for the energy end only."""
+    ``energy_extreme`` overrides ``extremes`` for the energy end only. ``columns``: search each
+    pair's box over its enumerated trips (:mod:`uavbench.formulations.pareto_columns`) where they
+    fit, else (or with ``columns=False``) by the reduced position model."""
     if instance.num_sensors < 1:
         raise FormulationError("an instance without sensors has no front")
     clock = Clock(time_limit_s)
@@ -388,10 +394,18 @@ def two_phase_front(
 
     complete = False
     records: list[PairRecord] = []
-    #: (left, right, region): region None for a pair of supported neighbours (a fresh region),
-    #: else a box inside that region's triangle
-    stack: list[tuple[Point, Point, Region | None]] = []
+    #: boxes to search, widest (normalised area) first so that the front is usable anytime:
+    #: (-area, order, left, right, region); region None for a pair of supported neighbours not yet
+    #: given a subproblem, else a box inside that region's box
+    heap: list[tuple[float, int, Point, Point, Any]] = []
     owner: dict[int, PairRecord] = {}
+    scale = [1.0, 1.0]
+    order = itertools.count()
+
+    def push(z1: Point, z2: Point, region: Any) -> None:
+        area = (z2.energy - z1.energy) / scale[0] * (z1.aoi_sum - z2.aoi_sum) / scale[1]
+        heapq.heappush(heap, (-area, next(order), z1, z2, region))
+
     try:
         lo_trips, lo_info = e_solver(instance, "energy", clock)
         lo = _checked(instance, lo_trips, clock.elapsed())
@@ -400,28 +414,45 @@ def two_phase_front(
         hi_trips, hi_info = default(instance, "aoi", clock)
         hi = _checked(instance, hi_trips, clock.elapsed())
         proof["extremes"]["aoi"] = {"point": [hi.energy, hi.aoi_sum], **hi_info}
+        scale[:] = [max(hi.energy - lo.energy, 1e-12), max(lo.aoi_sum - hi.aoi_sum, 1e-12)]
         if not (_close(lo.energy, hi.energy) or _close(lo.aoi_sum, hi.aoi_sum)):
             keep(hi)  # else one point is the whole front
-            stack.append((lo, hi, None))
-        while stack:
-            z1, z2, region = stack.pop()
+            push(lo, hi, None)
+        while heap:
+            _, _, z1, z2, region = heapq.heappop(heap)
             top = region is None
             if region is None:
                 rec = PairRecord((z1.energy, z1.aoi_sum), (z2.energy, z2.aoi_sum), open_boxes=1)
                 records.append(rec)
                 w = _unit(z1.aoi_sum - z2.aoi_sum, z2.energy - z1.energy)
+                upper = w.energy * z2.energy + w.aoi_sum * z1.aoi_sum
+                if columns:
+                    region = _column_region(instance, w, upper, pool, adapter, threads, clock, rec)
+                    if region is not None:
+                        owner[id(region)] = rec
+                        if walk:
+                            before = region.solves
+                            try:
+                                rec.points = _walk_triangle(region, z1, z2, keep, drop)
+                                rec.outcome, rec.open_boxes = "closed", 0
+                            finally:
+                                solves += region.solves - before
+                                rec.region = {**rec.region, **region.record()}
+                            continue
+                        push(z1, z2, region)
+                        continue
                 if walk:
                     # phase 1 by an exact weighted solve whose fixing keeps only solutions below the
                     # segment (position-rcf from the pair's own points as incumbent)
                     p, info = _weighted_below(instance, w, z1, z2, adapter, threads, clock)
                     solves += 1
-                    rec.region = {"phase1": info}
+                    rec.region = {**rec.region, "phase1": info}
                     if p is not None:
                         keep(p)
                         rec.points, rec.outcome, rec.open_boxes = 1, "split", 0
-                        stack.extend([(p, z2, None), (z1, p, None)])
+                        push(z1, p, None)
+                        push(p, z2, None)
                         continue
-                upper = w.energy * z2.energy + w.aoi_sum * z1.aoi_sum
                 region = Region(instance, w, upper, sorted(pool), adapter, threads, clock)
                 owner[id(region)] = rec
                 rec.region = {**rec.region, **region.record()}
@@ -435,12 +466,19 @@ def two_phase_front(
                 finally:
                     solves += region.solves - before
                     rec.region = {**rec.region, **region.record()}
-            before = region.solves
+            box_region = region
+            if isinstance(region, ColumnRegion) and not top:
+                # a sub-box: its own diagonal weights, bound and reduced-cost filter of the columns
+                box_region = _sub_region(region, z1, z2, pool, clock)
+            before = box_region.solves
             try:
-                p = _box(region, z1, z2)
+                p = _box(box_region, z1, z2)
             finally:
-                solves += region.solves - before
-                rec.region = region.record()
+                solves += box_region.solves - before
+                if box_region is region:
+                    rec.region = {**rec.region, **region.record()}
+                else:
+                    rec.region["box_milp_s"] = round(rec.region.get("box_milp_s", 0.0) + box_region.milp_s, 4)
             rec.boxes += 1
             rec.open_boxes -= 1
             if p is None:
@@ -451,16 +489,19 @@ def two_phase_front(
             rec.points += 1
             w = region.weights
             level = w.energy * z1.energy + w.aoi_sum * z1.aoi_sum
-            if top and w.energy * p.energy + w.aoi_sum * p.aoi_sum < level - SAME_RTOL * max(abs(level), 1.0):
+            if (top and not isinstance(region, ColumnRegion)
+                    and w.energy * p.energy + w.aoi_sum * p.aoi_sum < level - SAME_RTOL * max(abs(level), 1.0)):
                 rec.outcome = "split"  # a new supported point: two new pairs, each with its own region
-                stack.extend([(p, z2, None), (z1, p, None)])
+                push(z1, p, None)
+                push(p, z2, None)
             else:
-                rec.open_boxes += 2
-                stack.extend([(p, z2, region), (z1, p, region)])
+                rec.open_boxes += 2  # the box's columns hold every solution of its two sub-boxes
+                push(z1, p, region)
+                push(p, z2, region)
         complete = True
     except ExactTimeLimit:
         complete = False
-    for z1, z2, region in stack:
+    for _, _, z1, z2, region in heap:
         if region is None:
             records.append(PairRecord((z1.energy, z1.aoi_sum), (z2.energy, z2.aoi_sum), open_boxes=1))
     proof["pairs"] = [r.to_dict() for r in records]
@@ -469,7 +510,40 @@ def two_phase_front(
     return ExactFrontResult(found, proof["all_closed"], proof, solves)
 
 
-def _box(region: Region, z1: Point, z2: Point) -> Point | None:
+def _column_region(instance: Instance, w: Weights, upper: float, pool: set[tuple[int, ...]],
+                   adapter: SolverAdapter, threads: int, clock: Clock, rec: PairRecord) -> ColumnRegion | None:
+    """The pair's box as a set partition over its enumerated trips, or None if they do not fit."""
+    from uavbench.formulations.walk_bound import lower_bound
+
+    t0 = time.perf_counter()
+    lb = lower_bound(instance, w, time_limit_s=clock.left(), incumbent=[list(t) for t in sorted(pool)])
+    clock.left()
+    if lb.value is None or lb.duals is None:
+        raise ExactTimeLimit
+    bound_s = time.perf_counter() - t0
+    try:
+        region = ColumnRegion(instance, w, upper, lb, adapter, threads, clock)
+    except EnumerationStopped as exc:
+        if clock.deadline is not None and time.perf_counter() >= clock.deadline:
+            raise ExactTimeLimit from exc
+        rec.region = {"enumeration": f"stopped: {exc}", "bound_s": round(bound_s, 4)}
+        return None
+    rec.region = {"bound_s": round(bound_s, 4)}
+    return region
+
+
+def _sub_region(region: ColumnRegion, z1: Point, z2: Point, pool: set[tuple[int, ...]], clock: Clock) -> ColumnRegion:
+    from uavbench.formulations.walk_bound import lower_bound
+
+    w = _unit(z1.aoi_sum - z2.aoi_sum, z2.energy - z1.energy)
+    lb = lower_bound(region.instance, w, time_limit_s=clock.left(), incumbent=[list(t) for t in sorted(pool)])
+    clock.left()
+    if lb.value is None or lb.duals is None:
+        raise ExactTimeLimit
+    return region.sub(w, w.energy * z2.energy + w.aoi_sum * z1.aoi_sum, lb)
+
+
+def _box(region: Any, z1: Point, z2: Point) -> Point | None:
     """The w-minimal point strictly inside the box between z1 (left) and z2 (right), None if the box
     is empty. Only upper caps are needed: a point left of z1 below it, or below z2 left of it,
     would dominate that point. With w > 0 the answer is non-dominated."""

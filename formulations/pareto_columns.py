@@ -1,0 +1,294 @@
+"""Every trip a box of the front can use, and the set-partition model over them (two-phase method).
+
+For weights w the q-route bound (:mod:`uavbench.formulations.walk_bound`) gives duals u with
+sum(u) = LB under which every q-route, hence every trip, has reduced cost c_w(t) - sum_{i in t} u_i
+>= 0; a solution costs LB plus the reduced costs of its trips. A solution with w.z <= U (every
+solution in the box z1, z2 has w.z <= U = w.(E2, A1)) therefore flies only trips of reduced cost
+<= U - LB. :func:`enumerate_trips` lists them all by a label-setting enumeration of elementary
+paths from the depot: a label (visited set S, last sensor l, energy E and AoI sum A so far) is kept
+when its reduced cost plus the least reduced cost of a 2-cycle-free completion from l (the backward
+q-route labels) is within the gap, and when no label of the same (S, l) has both E and A no
+larger (what a completion adds depends only on |S|, l and the continuation). Closed trips are kept
+per visited set when non-dominated in (E, A): a solution using a dominated one is dominated.
+
+Inside the box the problem is then a set partition with two linear objectives (:class:`ColumnRegion`),
+whose LP relaxation is far tighter than that of the position model: each box MILP (the w-minimal
+point strictly inside a box, or the proof that it is empty) takes milliseconds where the reduced
+position MILP took seconds. A sub-box of the box uses the same columns (its solutions are the
+box's), with the extra reduced-cost fixing of its own smaller U.
+
+When the enumeration would exceed its label cap the box is too wide for it: the caller splits the
+box another way first (the weighted solve of phase 1) and tries again on the parts.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+
+from uavbench.formulations.model import Cut, LinearModel
+from uavbench.formulations.pareto_dp import nondominated_indices
+from uavbench.instances.evaluation import Trips, Weights
+from uavbench.instances.instance import Instance
+
+#: labels (partial paths) the enumeration may hold in all, before it gives up on a box
+LABEL_CAP = 400_000
+#: labels extended at once (memory: this times K candidates)
+_CHUNK = 20_000
+#: extra reduced-cost slack (relative to the bound's scale) against float noise
+RC_SLACK_RTOL = 1e-7
+
+
+class EnumerationStopped(Exception):
+    """The label cap or the deadline was reached: the box is too wide to enumerate in time."""
+
+
+@dataclass
+class TripColumns:
+    """The trips of reduced cost <= gap, non-dominated per visited set."""
+
+    masks: np.ndarray  # visited set, bit i - 1 for sensor i
+    energy: np.ndarray
+    aoi: np.ndarray  # AoI sum of the trip (eq. 7 weights)
+    trips: list[tuple[int, ...]]  # sensor ids, 1-based, in flying order
+    labels: int
+    time_s: float
+
+
+def enumerate_trips(
+    instance: Instance,
+    weights: Weights,
+    duals: np.ndarray,
+    gap: float,
+    *,
+    label_cap: int = LABEL_CAP,
+    deadline: float | None = None,
+) -> TripColumns:
+    """Every elementary trip whose reduced cost under ``duals`` (no q-route negative) is <= gap,
+    the non-dominated (E, A) ones per visited set (module docstring). Raises
+    :class:`EnumerationStopped` past ``label_cap`` labels or the deadline."""
+    from uavbench.formulations.walk_bound import QRoutePricer
+
+    start = time.perf_counter()
+    k = instance.num_sensors
+    e = np.asarray(instance.energy_j, dtype=float)
+    t = np.asarray(instance.time_s, dtype=float)
+    we, wa = float(weights.energy), float(weights.aoi_sum)
+    u = np.asarray(duals, dtype=float)
+    limit = gap + RC_SLACK_RTOL * max(abs(gap), abs(float(u.sum())), 1.0)
+    pricer = QRoutePricer(instance, weights)
+    longest, *_ = pricer.arc_reduced_costs(u, limit)
+    # least reduced cost of finishing from sensor l as the p-th visit, l's own dual left out
+    back = pricer._backward(u, longest)
+    comp = [b[0] + u for b in back]
+    e_ss, t_ss = e[1:, 1:], t[1:, 1:]
+    e_back, t_back = e[1:, 0], t[1:, 0]
+    bits = np.int64(1) << np.arange(k, dtype=np.int64)
+
+    # layer 1
+    j = np.arange(k)
+    r = we * e[0, 1:] - u
+    ok = r + comp[0] <= limit
+    layer = {"mask": bits[ok], "last": j[ok], "E": e[0, 1:][ok], "A": np.zeros(int(ok.sum())),
+             "r": r[ok], "parent": np.full(int(ok.sum()), -1, dtype=np.int64)}
+    layers = [layer]
+    labels = len(layer["mask"])
+    out_mask, out_e, out_a, out_ref = [], [], [], []
+    m = 1
+    while True:
+        if deadline is not None and time.perf_counter() > deadline:
+            raise EnumerationStopped("deadline")
+        lab = layers[-1]
+        n = len(lab["mask"])
+        if n == 0:
+            break
+        # close every path at the depot
+        te = lab["E"] + e_back[lab["last"]]
+        ta = lab["A"] + m * t_back[lab["last"]]
+        rc = lab["r"] + we * e_back[lab["last"]] + wa * m * t_back[lab["last"]]
+        keep = np.nonzero(rc <= limit)[0]
+        out_mask.append(lab["mask"][keep])
+        out_e.append(te[keep])
+        out_a.append(ta[keep])
+        out_ref.append(np.column_stack([np.full(len(keep), m - 1), keep]))
+        if m >= longest or m >= k:
+            break
+        # extend by one sensor (the (m + 1)-th visit)
+        parts: list[dict[str, np.ndarray]] = []
+        arc_c = we * e_ss + wa * m * t_ss  # [l, j]
+        for lo in range(0, n, _CHUNK):
+            sl = slice(lo, lo + _CHUNK)
+            mk, la = lab["mask"][sl], lab["last"][sl]
+            nr = lab["r"][sl, None] + arc_c[la] - u[None, :]
+            free = (mk[:, None] & bits[None, :]) == 0
+            ok = free & (nr + comp[m][None, :] <= limit)
+            ii, jj = np.nonzero(ok)
+            parts.append({"mask": mk[ii] | bits[jj], "last": jj, "E": lab["E"][sl][ii] + e_ss[la[ii], jj],
+                          "A": lab["A"][sl][ii] + m * t_ss[la[ii], jj], "r": nr[ii, jj],
+                          "parent": ii + lo})
+        new = {key: np.concatenate([p[key] for p in parts]) for key in parts[0]}
+        if len(new["mask"]):
+            idx = nondominated_indices(new["E"], new["A"], group=new["mask"] * k + new["last"])
+            new = {key: v[idx] for key, v in new.items()}
+        labels += len(new["mask"])
+        if labels > label_cap:
+            raise EnumerationStopped(f"more than {label_cap} labels")
+        layers.append(new)
+        m += 1
+    masks = np.concatenate(out_mask)
+    en = np.concatenate(out_e)
+    ao = np.concatenate(out_a)
+    ref = np.concatenate(out_ref) if out_ref else np.zeros((0, 2), dtype=np.int64)
+    idx = nondominated_indices(en, ao, group=masks) if len(masks) else np.zeros(0, dtype=np.int64)
+    trips = []
+    for i in idx:
+        layer_no, pos = int(ref[i, 0]), int(ref[i, 1])
+        seq: list[int] = []
+        while layer_no >= 0:
+            lab = layers[layer_no]
+            seq.append(int(lab["last"][pos]) + 1)
+            pos = int(lab["parent"][pos])
+            layer_no -= 1
+        trips.append(tuple(reversed(seq)))
+    return TripColumns(masks[idx], en[idx], ao[idx], trips, labels, time.perf_counter() - start)
+
+
+def partition_model(columns: TripColumns, k: int) -> LinearModel:
+    """The set partition of the sensors over the columns (objective set later)."""
+    rows = np.concatenate([np.asarray(tr, dtype=np.int64) - 1 for tr in columns.trips]) if columns.trips else (
+        np.zeros(0, dtype=np.int64))
+    cols = np.repeat(np.arange(len(columns.trips)), [len(tr) for tr in columns.trips])
+    n = len(columns.trips)
+    matrix = sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(k, n))
+    return LinearModel(
+        name="front-box-partition",
+        var_names=[f"t{c}" for c in range(n)],
+        lb=np.zeros(n),
+        ub=np.ones(n),
+        is_integer=np.ones(n, dtype=bool),
+        implied_integer=np.zeros(n, dtype=bool),
+        objective=np.zeros(n),
+        objective_constant=0.0,
+        matrix=matrix,
+        row_lower=np.ones(k),
+        row_upper=np.ones(k),
+        row_names=[f"cover_{j}" for j in range(1, k + 1)],
+        metadata={"formulation": "front-box-partition", "num_sensors": k},
+    )
+
+
+class ColumnRegion:
+    """Every solution with w.z <= upper, as a set partition over the enumerated trips.
+
+    The same interface as :class:`uavbench.formulations.pareto_exact.Region`: ``minimise`` solves
+    it exactly under caps on energy, AoI sum and w.z (a cap on w.z also drops the trips whose
+    reduced cost exceeds it less the bound)."""
+
+    def __init__(self, instance: Instance, weights: Weights, upper: float, bound: Any, adapter: Any,
+                 threads: int, clock: Any, label_cap: int = LABEL_CAP, within: TripColumns | None = None) -> None:
+        self.instance, self.weights, self.upper = instance, weights, upper
+        self.adapter, self.threads, self.clock = adapter, threads, clock
+        self.bound = float(bound.value)
+        self.bound_converged = bound.converged
+        self.u = np.asarray(bound.duals, dtype=float)
+        gap = max(upper - self.bound, 0.0)
+        k = instance.num_sensors
+        if within is None:
+            left = clock.left()
+            cols = enumerate_trips(instance, weights, self.u, gap, label_cap=label_cap,
+                                   deadline=None if left is None else time.perf_counter() + left)
+        else:  # a sub-box: the columns of its parent box with reduced cost <= gap at these weights
+            rc = self._reduced(within, weights, self.u, k)
+            keep = np.nonzero(rc <= gap + RC_SLACK_RTOL * max(abs(upper), 1.0))[0]
+            cols = TripColumns(within.masks[keep], within.energy[keep], within.aoi[keep],
+                               [within.trips[i] for i in keep], within.labels, 0.0)
+        self.columns = cols
+        self.model = partition_model(cols, k)
+        self.coefs = {"energy": cols.energy, "aoi": cols.aoi}
+        self.coefs["weighted"] = weights.energy * cols.energy + weights.aoi_sum * cols.aoi
+        self.rc = self._reduced(cols, weights, self.u, k)
+        self.index = {tr: c for c, tr in enumerate(cols.trips)}
+        self.solves = 0
+        self.milp_s = 0.0
+
+    @staticmethod
+    def _reduced(cols: TripColumns, weights: Weights, u: np.ndarray, k: int) -> np.ndarray:
+        member = ((cols.masks[:, None] >> np.arange(k, dtype=np.int64)[None, :]) & 1).astype(float)
+        return weights.energy * cols.energy + weights.aoi_sum * cols.aoi - member @ u
+
+    def sub(self, weights: Weights, upper: float, bound: Any) -> ColumnRegion:
+        """The region of a box inside this one (w.z <= upper there), over this region's columns."""
+        return ColumnRegion(self.instance, weights, upper, bound, self.adapter, self.threads, self.clock,
+                            within=self.columns)
+
+    @property
+    def arcs(self) -> int:
+        return len(self.columns.trips)
+
+    def vector(self, trips: Trips) -> np.ndarray | None:
+        x = np.zeros(self.arcs)
+        for trip in trips:
+            c = self.index.get(tuple(trip))
+            if c is None:
+                return None
+            x[c] = 1.0
+        return x
+
+    def _cap(self, which: str, upper: float) -> Cut:
+        c = self.coefs[which]
+        nz = np.nonzero(c)[0]
+        return Cut(tuple(int(i) for i in nz), tuple(float(v) for v in c[nz]), upper=upper, kind=f"{which}_cap")
+
+    def minimise(self, objective: str, caps: dict[str, float], starts: Sequence[Trips] = ()) -> Trips | None:
+        """Exact minimum of 'energy', 'aoi' or 'weighted' under caps {kind: upper}; None if infeasible."""
+        from uavbench.formulations.pareto_exact import ExactSolveError, ExactTimeLimit
+        from uavbench.formulations.solvers import Capability
+        from uavbench.formulations.solvers.base import SolveOptions, Status
+
+        if self.arcs == 0:
+            return None
+        ub = np.ones(self.arcs)
+        if "weighted" in caps:
+            slack = RC_SLACK_RTOL * max(abs(self.upper), 1.0)
+            ub = np.where(self.rc > caps["weighted"] - self.bound + slack, 0.0, 1.0)
+        model = LinearModel(**{**self.model.__dict__, "ub": ub})
+        model = model.with_rows([self._cap(kk, v) for kk, v in caps.items()]).with_objective(self.coefs[objective])
+        start = None
+        if Capability.MIP_START in self.adapter.capabilities:
+            for trips in starts:
+                x0 = self.vector(trips)
+                if x0 is not None and all(float(self.coefs[kk] @ x0) <= v for kk, v in caps.items()) and (
+                        ub @ x0 >= x0.sum()):
+                    start = x0
+                    break
+        res = self.adapter.solve(model, SolveOptions(time_limit_s=self.clock.left(), threads=self.threads,
+                                                     mip_start=start))
+        self.solves += 1
+        self.milp_s += res.solve_time_s
+        if res.status == Status.TIME_LIMIT:
+            raise ExactTimeLimit
+        if res.status == Status.INFEASIBLE:
+            return None
+        if res.status != Status.OPTIMAL or res.x is None:
+            raise ExactSolveError(f"{self.adapter.name} ended '{res.status.value}' on a box partition MILP: "
+                                  f"{res.message}")
+        return [list(self.columns.trips[c]) for c in np.nonzero(np.asarray(res.x) > 0.5)[0]]
+
+    def record(self) -> dict[str, Any]:
+        return {
+            "subproblem": "set partition over enumerated trips",
+            "weights": [self.weights.energy, self.weights.aoi_sum],
+            "lower_bound": self.bound,
+            "bound_converged": self.bound_converged,
+            "upper": self.upper,
+            "trips": self.arcs,
+            "labels": self.columns.labels,
+            "enumeration_s": round(self.columns.time_s, 4),
+            "milp_solves": self.solves,
+            "milp_s": round(self.milp_s, 4),
+        }
