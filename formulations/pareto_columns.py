@@ -23,6 +23,7 @@ box another way first (the weighted solve of phase 1) and tries again on the par
 
 from __future__ import annotations
 
+import heapq
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -292,3 +293,93 @@ class ColumnRegion:
             "milp_solves": self.solves,
             "milp_s": round(self.milp_s, 4),
         }
+
+
+#: two values closer than this (relative to the largest) are one value (as the bi-objective DP's TOL)
+TIE_RTOL = 1e-9
+#: partial partitions the box dynamic program may hold in all, before the box falls back to MILPs
+DP_LABEL_CAP = 3_000_000
+
+
+def box_front(region: ColumnRegion, e_cap: float, a_cap: float, deadline: float | None = None,
+              label_cap: int = DP_LABEL_CAP) -> list[tuple[float, float, Trips]]:
+    """Every non-dominated (E, A) point with E < e_cap and A < a_cap among the partitions of the
+    sensors into the region's trips with w.z <= region.upper, each with its trips, by energy.
+
+    A dynamic program over covered sets (increasing as integers: the next trip holds the lowest
+    sensor not yet covered, so it only enlarges the set), one Pareto label set per covered set. A
+    partial partition is dropped when its reduced cost (the rest adds >= 0) exceeds U - LB, or its
+    energy or AoI sum already reaches a cap (the rest adds >= 0 to both), or another partition
+    of the same set has both objectives no larger (the rest is the same). Raises
+    :class:`EnumerationStopped` past ``label_cap`` labels or the deadline."""
+    cols = region.columns
+    k = region.instance.num_sensors
+    full = (1 << k) - 1
+    gap = max(region.upper - region.bound, 0.0) + RC_SLACK_RTOL * max(abs(region.upper), 1.0)
+    c_mask = cols.masks.astype(np.int64)
+    c_e, c_a, c_rc = cols.energy, cols.aoi, region.rc
+    lowest = np.zeros(len(c_mask), dtype=np.int64)
+    if len(c_mask):
+        lowest = np.log2(c_mask & -c_mask).round().astype(np.int64)
+    by_low = [np.nonzero(lowest == i)[0] for i in range(k)]
+    pending: dict[int, list[tuple[np.ndarray, ...]]] = {0: [(np.zeros(1), np.zeros(1), np.zeros(1),
+                                                             np.full(1, -1, dtype=np.int64), np.full(1, -1, dtype=np.int64))]}
+    done: dict[int, tuple[np.ndarray, ...]] = {}
+    heap = [0]
+    labels = 0
+    while heap:
+        if deadline is not None and time.perf_counter() > deadline:
+            raise EnumerationStopped("deadline")
+        s = heapq.heappop(heap)
+        chunks = pending.pop(s)
+        e, a, rc, par, col = (np.concatenate([c[i] for c in chunks]) for i in range(5))
+        if len(chunks) > 1 or s == 0:
+            idx = nondominated_indices(e, a)
+            e, a, rc, par, col = e[idx], a[idx], rc[idx], par[idx], col[idx]
+        done[s] = (e, a, rc, par, col)
+        if s == full:
+            continue
+        free = ~s & full
+        i = (free & -free).bit_length() - 1
+        cand = by_low[i]
+        cand = cand[(c_mask[cand] & s) == 0]
+        if len(cand) == 0:
+            continue
+        ne = e[:, None] + c_e[cand][None, :]
+        na = a[:, None] + c_a[cand][None, :]
+        nr = rc[:, None] + c_rc[cand][None, :]
+        ok = (nr <= gap) & (ne < e_cap) & (na < a_cap)
+        li, ci = np.nonzero(ok)
+        if len(li) == 0:
+            continue
+        labels += len(li)
+        if labels > label_cap:
+            raise EnumerationStopped(f"more than {label_cap} partial partitions")
+        targets = s | c_mask[cand[ci]]
+        order = np.argsort(targets, kind="stable")
+        targets, li, ci = targets[order], li[order], ci[order]
+        cuts = np.nonzero(np.diff(targets))[0] + 1
+        for grp in np.split(np.arange(len(targets)), cuts):
+            tgt = int(targets[grp[0]])
+            ll, cc = li[grp], cand[ci[grp]]
+            chunk = (ne[ll, ci[grp]], na[ll, ci[grp]], nr[ll, ci[grp]], ll.astype(np.int64), cc.astype(np.int64))
+            if tgt not in pending:
+                pending[tgt] = []
+                heapq.heappush(heap, tgt)
+            pending[tgt].append(chunk)
+    if full not in done:
+        return []
+    e, a, _rc, par, col = done[full]
+    scale_e, scale_a = max(float(np.abs(e).max(initial=0.0)), 1.0), max(float(np.abs(a).max(initial=0.0)), 1.0)
+    final = nondominated_indices(e, a, TIE_RTOL * scale_e, TIE_RTOL * scale_a)
+    out: list[tuple[float, float, Trips]] = []
+    for n in final:
+        trips: Trips = []
+        s, idx = full, n
+        while s:
+            _e, _a, _r, p_, c_ = done[s]
+            c = int(c_[idx])
+            trips.append(list(cols.trips[c]))
+            s, idx = s ^ int(c_mask[c]), int(p_[idx])
+        out.append((float(e[n]), float(a[n]), trips))
+    return sorted(out)

@@ -430,6 +430,12 @@ def two_phase_front(
                     region = _column_region(instance, w, upper, pool, adapter, threads, clock, rec)
                     if region is not None:
                         owner[id(region)] = rec
+                        found_here = _box_by_dp(region, z1, z2, clock, rec)
+                        if found_here is not None:
+                            for p in found_here:
+                                keep(p)
+                            rec.points, rec.outcome, rec.open_boxes = len(found_here), "closed", 0
+                            continue
                         if walk:
                             before = region.solves
                             try:
@@ -541,6 +547,32 @@ def _sub_region(region: ColumnRegion, z1: Point, z2: Point, pool: set[tuple[int,
     if lb.value is None or lb.duals is None:
         raise ExactTimeLimit
     return region.sub(w, w.energy * z2.energy + w.aoi_sum * z1.aoi_sum, lb)
+
+
+def _box_by_dp(region: ColumnRegion, z1: Point, z2: Point, clock: Clock, rec: PairRecord) -> list[Point] | None:
+    """Every non-dominated point strictly inside the box z1, z2 by the dynamic program over the
+    box's trips (:func:`uavbench.formulations.pareto_columns.box_front`); None if it stopped at its
+    label cap (the box then falls back to MILPs over the same trips)."""
+    from uavbench.formulations.pareto_columns import box_front
+
+    t0 = time.perf_counter()
+    e_cap = z2.energy - SAME_RTOL * max(abs(z2.energy), 1.0)
+    a_cap = z1.aoi_sum - SAME_RTOL * max(abs(z1.aoi_sum), 1.0)
+    left = clock.left()
+    try:
+        raw = box_front(region, e_cap, a_cap, deadline=None if left is None else time.perf_counter() + left)
+    except EnumerationStopped as exc:
+        clock.left()
+        rec.region = {**rec.region, **region.record(), "box_dp": f"stopped: {exc}"}
+        return None
+    points = [_checked(region.instance, trips, clock.elapsed()) for _e, _a, trips in raw]
+    for p in points:
+        for z in (z1, z2):
+            if p.energy >= z.energy * (1 - SAME_RTOL) and p.aoi_sum >= z.aoi_sum * (1 - SAME_RTOL):
+                raise ExactSolveError(f"the box dynamic program returned a point dominated by "
+                                      f"({z.energy:.12g}, {z.aoi_sum:.12g})")
+    rec.region = {**rec.region, **region.record(), "box_dp_s": round(time.perf_counter() - t0, 4)}
+    return points
 
 
 def _box(region: Any, z1: Point, z2: Point) -> Point | None:
