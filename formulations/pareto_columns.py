@@ -67,7 +67,7 @@ def enumerate_trips(
     duals: np.ndarray,
     gap: float,
     *,
-    label_cap: int = LABEL_CAP,
+    label_cap: int | None = None,
     deadline: float | None = None,
 ) -> TripColumns:
     """Every elementary trip whose reduced cost under ``duals`` (no q-route negative) is <= gap,
@@ -76,6 +76,7 @@ def enumerate_trips(
     from uavbench.formulations.walk_bound import QRoutePricer
 
     start = time.perf_counter()
+    label_cap = LABEL_CAP if label_cap is None else label_cap
     k = instance.num_sensors
     e = np.asarray(instance.energy_j, dtype=float)
     t = np.asarray(instance.time_s, dtype=float)
@@ -191,7 +192,7 @@ class ColumnRegion:
     reduced cost exceeds it less the bound)."""
 
     def __init__(self, instance: Instance, weights: Weights, upper: float, bound: Any, adapter: Any,
-                 threads: int, clock: Any, label_cap: int = LABEL_CAP, within: TripColumns | None = None) -> None:
+                 threads: int, clock: Any, label_cap: int | None = None, within: TripColumns | None = None) -> None:
         self.instance, self.weights, self.upper = instance, weights, upper
         self.adapter, self.threads, self.clock = adapter, threads, clock
         self.bound = float(bound.value)
@@ -298,11 +299,11 @@ class ColumnRegion:
 #: two values closer than this (relative to the largest) are one value (as the bi-objective DP's TOL)
 TIE_RTOL = 1e-9
 #: partial partitions the box dynamic program may hold in all, before the box falls back to MILPs
-DP_LABEL_CAP = 3_000_000
+DP_LABEL_CAP = 1_500_000
 
 
 def box_front(region: ColumnRegion, e_cap: float, a_cap: float, deadline: float | None = None,
-              label_cap: int = DP_LABEL_CAP) -> list[tuple[float, float, Trips]]:
+              label_cap: int | None = None) -> list[tuple[float, float, Trips]]:
     """Every non-dominated (E, A) point with E < e_cap and A < a_cap among the partitions of the
     sensors into the region's trips with w.z <= region.upper, each with its trips, by energy.
 
@@ -312,6 +313,7 @@ def box_front(region: ColumnRegion, e_cap: float, a_cap: float, deadline: float 
     energy or AoI sum already reaches a cap (the rest adds >= 0 to both), or another partition
     of the same set has both objectives no larger (the rest is the same). Raises
     :class:`EnumerationStopped` past ``label_cap`` labels or the deadline."""
+    label_cap = DP_LABEL_CAP if label_cap is None else label_cap
     cols = region.columns
     k = region.instance.num_sensors
     full = (1 << k) - 1
@@ -322,8 +324,8 @@ def box_front(region: ColumnRegion, e_cap: float, a_cap: float, deadline: float 
     if len(c_mask):
         lowest = np.log2(c_mask & -c_mask).round().astype(np.int64)
     by_low = [np.nonzero(lowest == i)[0] for i in range(k)]
-    pending: dict[int, list[tuple[np.ndarray, ...]]] = {0: [(np.zeros(1), np.zeros(1), np.zeros(1),
-                                                             np.full(1, -1, dtype=np.int64), np.full(1, -1, dtype=np.int64))]}
+    none = np.full(1, -1, dtype=np.int64)
+    pending: dict[int, list[tuple[np.ndarray, ...]]] = {0: [(np.zeros(1), np.zeros(1), np.zeros(1), none, none)]}
     done: dict[int, tuple[np.ndarray, ...]] = {}
     heap = [0]
     labels = 0

@@ -395,16 +395,17 @@ def two_phase_front(
     complete = False
     records: list[PairRecord] = []
     #: boxes to search, widest (normalised area) first so that the front is usable anytime:
-    #: (-area, order, left, right, region); region None for a pair of supported neighbours not yet
-    #: given a subproblem, else a box inside that region's box
-    heap: list[tuple[float, int, Point, Point, Any]] = []
+    #: (-area, order, left, right, region, parent); region None for a pair of supported neighbours
+    #: not yet given a subproblem (parent: the region whose trips hold its box), else a box inside
+    #: that region's box
+    heap: list[tuple[float, int, Point, Point, Any, Any]] = []
     owner: dict[int, PairRecord] = {}
     scale = [1.0, 1.0]
     order = itertools.count()
 
-    def push(z1: Point, z2: Point, region: Any) -> None:
+    def push(z1: Point, z2: Point, region: Any, parent: ColumnRegion | None = None) -> None:
         area = (z2.energy - z1.energy) / scale[0] * (z1.aoi_sum - z2.aoi_sum) / scale[1]
-        heapq.heappush(heap, (-area, next(order), z1, z2, region))
+        heapq.heappush(heap, (-area, next(order), z1, z2, region, parent))
 
     try:
         lo_trips, lo_info = e_solver(instance, "energy", clock)
@@ -419,7 +420,7 @@ def two_phase_front(
             keep(hi)  # else one point is the whole front
             push(lo, hi, None)
         while heap:
-            _, _, z1, z2, region = heapq.heappop(heap)
+            _, _, z1, z2, region, parent = heapq.heappop(heap)
             top = region is None
             if region is None:
                 rec = PairRecord((z1.energy, z1.aoi_sum), (z2.energy, z2.aoi_sum), open_boxes=1)
@@ -427,7 +428,7 @@ def two_phase_front(
                 w = _unit(z1.aoi_sum - z2.aoi_sum, z2.energy - z1.energy)
                 upper = w.energy * z2.energy + w.aoi_sum * z1.aoi_sum
                 if columns:
-                    region = _column_region(instance, w, upper, pool, adapter, threads, clock, rec)
+                    region = _column_region(instance, w, upper, pool, adapter, threads, clock, rec, parent)
                     if region is not None:
                         owner[id(region)] = rec
                         found_here = _box_by_dp(region, z1, z2, clock, rec)
@@ -436,7 +437,21 @@ def two_phase_front(
                                 keep(p)
                             rec.points, rec.outcome, rec.open_boxes = len(found_here), "closed", 0
                             continue
-                        if walk:
+                        # too wide for the dynamic program: split it at the weighted optimum over
+                        # its trips (phase 1); the parts reuse the trips
+                        before = region.solves
+                        try:
+                            p = _first_below(region, z1, z2)
+                        finally:
+                            solves += region.solves - before
+                            rec.region = {**rec.region, **region.record()}
+                        if p is not None:
+                            keep(p)
+                            rec.points, rec.outcome, rec.open_boxes = 1, "split", 0
+                            push(z1, p, None, region)
+                            push(p, z2, None, region)
+                            continue
+                        if walk:  # a hull edge still too wide: the epsilon walk over its trips
                             before = region.solves
                             try:
                                 rec.points = _walk_triangle(region, z1, z2, keep, drop)
@@ -507,7 +522,7 @@ def two_phase_front(
         complete = True
     except ExactTimeLimit:
         complete = False
-    for _, _, z1, z2, region in heap:
+    for _, _, z1, z2, region, _parent in heap:
         if region is None:
             records.append(PairRecord((z1.energy, z1.aoi_sum), (z2.energy, z2.aoi_sum), open_boxes=1))
     proof["pairs"] = [r.to_dict() for r in records]
@@ -517,8 +532,10 @@ def two_phase_front(
 
 
 def _column_region(instance: Instance, w: Weights, upper: float, pool: set[tuple[int, ...]],
-                   adapter: SolverAdapter, threads: int, clock: Clock, rec: PairRecord) -> ColumnRegion | None:
-    """The pair's box as a set partition over its enumerated trips, or None if they do not fit."""
+                   adapter: SolverAdapter, threads: int, clock: Clock, rec: PairRecord,
+                   parent: ColumnRegion | None = None) -> ColumnRegion | None:
+    """The pair's box as a set partition over its trips (the parent box's, filtered, or enumerated),
+    or None if they do not fit."""
     from uavbench.formulations.walk_bound import lower_bound
 
     t0 = time.perf_counter()
@@ -527,6 +544,9 @@ def _column_region(instance: Instance, w: Weights, upper: float, pool: set[tuple
     if lb.value is None or lb.duals is None:
         raise ExactTimeLimit
     bound_s = time.perf_counter() - t0
+    if parent is not None:
+        rec.region = {"bound_s": round(bound_s, 4), "trips_from": "parent box"}
+        return parent.sub(w, upper, lb)
     try:
         region = ColumnRegion(instance, w, upper, lb, adapter, threads, clock)
     except EnumerationStopped as exc:
