@@ -12,8 +12,21 @@ finishes, so an interrupted run keeps what finished:
   ``position-rcf``/HiGHS above, with the points found and the share of the reference front
   (the DP front where it fits, else the union of every front in the JSONL file for that instance).
 
-Not a test: ``nice python bench/benchmarks/front_figures.py --part exact --sizes 20 --seeds 0-4
---limit 600 --jsonl fronts.jsonl``; ``--table-only`` prints the table of a finished file.
+Not a test. The issue's figures, one command each (quiet core: ``taskset -c 1``; JSONL appended
+line by line, ``--table-only`` prints the table of a finished file):
+
+* exact K = 20, 5 seeds, 10 min:  ``python bench/benchmarks/front_figures.py
+   --part exact --sizes 20 --seeds 0-4 --limit 600 --jsonl exact20.jsonl``
+* exact K = 25, 5 seeds, 30 min:  ``python bench/benchmarks/front_figures.py
+   --part exact --sizes 25 --seeds 0-4 --limit 1800 --jsonl exact25.jsonl``
+* K <= 15 against the DP:         ``python bench/benchmarks/front_figures.py
+   --part small --sizes 10,12,15 --seeds 0-4 --limit 600 --jsonl small.jsonl``
+* certified K = 50 and 100:       ``python bench/benchmarks/front_figures.py
+   --part certified --sizes 50,100 --seeds 0-4 --limit 600 --jsonl cert.jsonl``
+* weighted sum beside them:       ``python bench/benchmarks/front_figures.py
+   --part weighted-sum --sizes 10,15,20 --seeds 0-4 --limit 600 --jsonl ws.jsonl``
+
+Each line records wall and CPU seconds (``time_s``, ``cpu_s``) and the 1-minute load average.
 """
 
 from __future__ import annotations
@@ -129,7 +142,9 @@ def main() -> None:
             if args.stop_at and time.strftime("%H:%M", time.gmtime()) >= args.stop_at:
                 print(f"stop-at {args.stop_at} reached: K = {k} seed {seed} not run", flush=True)
                 return
+            cpu0 = time.process_time()
             rec = run_one(args.part, k, seed, args.limit)
+            rec["cpu_s"] = time.process_time() - cpu0
             rec["machine"] = {"cpus": os.cpu_count(), "python": platform.python_version(),
                               "load_1min": os.getloadavg()[0]}
             with args.jsonl.open("a") as fh:
