@@ -38,7 +38,7 @@ from uavbench.instances.evaluation import Trips, Weights
 from uavbench.instances.instance import Instance
 
 #: labels (partial paths) the enumeration may hold in all, before it gives up on a box
-LABEL_CAP = 400_000
+LABEL_CAP = 1_500_000
 #: labels extended at once (memory: this times K candidates)
 _CHUNK = 20_000
 #: extra reduced-cost slack (relative to the bound's scale) against float noise

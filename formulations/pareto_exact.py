@@ -55,6 +55,8 @@ SAME_RTOL = 1e-9
 FIX_SLACK_RTOL = 1e-7
 #: most trips carried as starting columns of the q-route master LP
 POOL_CAP = 4000
+#: a box of more trips than this is split by a position-rcf weighted solve, not over its trips
+SPLIT_OVER_TRIPS_MAX = 20_000
 #: heuristic iterations for an extreme's incumbent
 EXTREME_HEURISTIC_ITERATIONS = 300
 
@@ -439,12 +441,18 @@ def two_phase_front(
                             continue
                         # too wide for the dynamic program: split it at the weighted optimum over
                         # its trips (phase 1); the parts reuse the trips
-                        before = region.solves
-                        try:
-                            p = _first_below(region, z1, z2)
-                        finally:
-                            solves += region.solves - before
-                            rec.region = {**rec.region, **region.record()}
+                        if region.arcs > SPLIT_OVER_TRIPS_MAX:
+                            # many trips: the weighted solve by position-rcf is the faster split
+                            p, info = _weighted_below(instance, w, z1, z2, adapter, threads, clock)
+                            solves += 1
+                            rec.region = {**rec.region, **region.record(), "phase1": info}
+                        else:
+                            before = region.solves
+                            try:
+                                p = _first_below(region, z1, z2)
+                            finally:
+                                solves += region.solves - before
+                                rec.region = {**rec.region, **region.record()}
                         if p is not None:
                             keep(p)
                             rec.points, rec.outcome, rec.open_boxes = 1, "split", 0

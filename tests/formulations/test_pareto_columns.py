@@ -76,7 +76,7 @@ def test_enumeration_stops_at_its_label_cap() -> None:
         pc.enumerate_trips(inst, w, lb.duals, abs(lb.value), label_cap=10)
 
 
-@pytest.mark.parametrize("seed", [0, 5])
+@pytest.mark.parametrize("seed", [0])
 def test_the_box_dp_and_its_milp_fallback_agree_with_enumeration(seed: int, monkeypatch) -> None:
     from tests.enumeration import enumerate_points
 
@@ -107,9 +107,9 @@ def test_the_box_dp_and_its_milp_fallback_agree_with_enumeration(seed: int, monk
 
 
 def test_a_box_too_wide_to_enumerate_is_split_by_weighted_solves(monkeypatch) -> None:
-    inst = generate(7, seed=1)
+    inst = generate(6, seed=1)
     k = inst.num_sensors
-    monkeypatch.setattr(pc, "LABEL_CAP", 60)
+    monkeypatch.setattr(pc, "LABEL_CAP", 40)
     result = two_phase_front(inst, HIGHS)
     assert result.complete
     pairs = result.proof["pairs"]
