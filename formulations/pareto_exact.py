@@ -55,6 +55,9 @@ SAME_RTOL = 1e-9
 FIX_SLACK_RTOL = 1e-7
 #: most trips carried as starting columns of the q-route master LP
 POOL_CAP = 4000
+#: a box of more trips than this is split first, not given to the box dynamic program (measured:
+#: 12 000 trips at K = 12 took about 4 CPU s, 130 000 at K = 15 exceeded its label cap)
+DP_TRIPS_MAX = 25_000
 #: a box of more trips than this is split by a position-rcf weighted solve, not over its trips
 SPLIT_OVER_TRIPS_MAX = 20_000
 #: heuristic iterations for an extreme's incumbent
@@ -433,7 +436,11 @@ def two_phase_front(
                     region = _column_region(instance, w, upper, pool, adapter, threads, clock, rec, parent)
                     if region is not None:
                         owner[id(region)] = rec
-                        found_here = _box_by_dp(region, z1, z2, clock, rec)
+                        found_here = None
+                        if region.arcs <= DP_TRIPS_MAX:
+                            found_here = _box_by_dp(region, z1, z2, clock, rec)
+                        else:
+                            rec.region = {**rec.region, **region.record(), "box_dp": "skipped: too many trips"}
                         if found_here is not None:
                             for p in found_here:
                                 keep(p)
