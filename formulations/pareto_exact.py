@@ -17,6 +17,15 @@ point's A, until the walk reaches z2; the triangle is then *closed*. MIP starts 
 pair's own points, the bound's master LP starts from every trip met so far (columns carried from
 triangle to triangle).
 
+Boxes over enumerated trips (the default, ``columns=True``; :mod:`uavbench.formulations.pareto_columns`).
+For each pair the trips that any solution of its box can fly are enumerated under the q-route
+duals; a box of at most :data:`DP_TRIPS_MAX` trips is then closed in one pass by a bi-objective
+dynamic program over them (every non-dominated point inside, no MILP). A wider box is split at its
+weighted optimum (position-rcf above :data:`SPLIT_OVER_TRIPS_MAX` trips, else the set partition
+over its trips), its parts reusing its trips; a hull edge still too wide falls back to the epsilon
+walk over its trips; a box whose enumeration exceeds its cap to the reduced position model below.
+Boxes are taken widest first (normalised area), so the front is usable anytime.
+
 Proof record (``Front.extra['proof']``): the extremes (how they were obtained), and per pair its
 weights, bound, U, the size of its reduced model, the points it produced, and whether it was closed.
 A front is ``complete`` only when every pair is closed.
