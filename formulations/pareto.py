@@ -376,6 +376,7 @@ class _DirectOracle(_Oracle):
         self.solves += 1
         if isinstance(self.formulation, DecompositionFormulation):
             opts = SolveOptions(time_limit_s=left, threads=self.options.threads)
+            assert self.adapter is not None, "a decomposition route is built with its adapter"
             res = self.formulation.solve(self.instance, w, self.adapter, opts)
         else:
             assert isinstance(self.formulation, DirectFormulation)

@@ -116,8 +116,8 @@ def lower_boundary(halfplanes: Sequence[tuple[float, float, float]]) -> list[tup
         for s2, c2 in lines[i + 1:]:
             if abs(s1 - s2) > 1e-15 * max(s1, s2):
                 xs.add((c1 - c2) / (s1 - s2))
-    xs = sorted(x for x in xs if x >= e_lo and math.isfinite(x))
-    pts = [(x, env(x)) for x in xs]
+    corners = sorted(x for x in xs if x >= e_lo and math.isfinite(x))
+    pts = [(x, env(x)) for x in corners]
     # keep the corners only, and stop once A reaches its floor
     out: list[tuple[float, float]] = []
     for x, a in pts:
@@ -227,8 +227,8 @@ def certified_front(
         p = add(trips)
         columns.update(stats.pool if len(columns) < 50 * k else ())
         wanted = budget * BOUND_SHARE if bound_s is None else bound_s
-        b = bound_fn(instance, w, max(0.05, min(wanted, deadline - time.perf_counter())),
-                     sorted(columns) + trips)
+        known: list[Sequence[int]] = [*sorted(columns), *trips]
+        b = bound_fn(instance, w, max(0.05, min(wanted, deadline - time.perf_counter())), known)
         if b is not None and math.isfinite(b):
             halfplanes.append((w.energy, w.aoi_sum, float(b)))
         history.append((time.perf_counter() - start, None))

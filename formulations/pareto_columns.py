@@ -377,11 +377,11 @@ def box_front(region: ColumnRegion, e_cap: float, a_cap: float, deadline: float 
     out: list[tuple[float, float, Trips]] = []
     for n in final:
         trips: Trips = []
-        s, idx = full, n
-        while s:
-            _e, _a, _r, p_, c_ = done[s]
-            c = int(c_[idx])
-            trips.append(list(cols.trips[c]))
-            s, idx = s ^ int(c_mask[c]), int(p_[idx])
+        state, label = full, int(n)
+        while state:
+            _e, _a, _r, p_, c_ = done[state]
+            column = int(c_[label])
+            trips.append(list(cols.trips[column]))
+            state, label = state ^ int(c_mask[column]), int(p_[label])
         out.append((float(e[n]), float(a[n]), trips))
     return sorted(out)

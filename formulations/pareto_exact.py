@@ -284,7 +284,8 @@ class RegionExtremes:
                    key=lambda p: p.energy if which == "energy" else p.aoi_sum)
         value = best.energy if which == "energy" else best.aoi_sum
         upper = value * (1 + LEX_CAP_RTOL) + LEX_CAP_RTOL
-        region = Region(instance, w, upper, sorted(stats.pool) + best.trips, self.adapter, self.threads, clock)
+        pool: list[Sequence[int]] = [*sorted(stats.pool), *best.trips]
+        region = Region(instance, w, upper, pool, self.adapter, self.threads, clock)
         point = region.lexicographic(which, {}, [best.trips])
         if point is None:
             raise ExactSolveError(f"the reduced model of the {which} extreme lost the heuristic's solution")
@@ -451,8 +452,8 @@ def two_phase_front(
                         else:
                             rec.region = {**rec.region, **region.record(), "box_dp": "skipped: too many trips"}
                         if found_here is not None:
-                            for p in found_here:
-                                keep(p)
+                            for found_point in found_here:
+                                keep(found_point)
                             rec.points, rec.outcome, rec.open_boxes = len(found_here), "closed", 0
                             continue
                         # too wide for the dynamic program: split it at the weighted optimum over
@@ -665,7 +666,7 @@ def _weighted_below(instance: Instance, w: Weights, z1: Point, z2: Point, adapte
     return None, info
 
 
-def _first_below(region: Region, z1: Point, z2: Point) -> Point | None:
+def _first_below(region: Region | ColumnRegion, z1: Point, z2: Point) -> Point | None:
     """Phase 1 for a pair: the w-minimal point of its box if it lies below the segment z1-z2 (a new
     supported point), else None (the segment is a hull edge)."""
     w = region.weights
@@ -680,7 +681,7 @@ def _first_below(region: Region, z1: Point, z2: Point) -> Point | None:
     return None
 
 
-def _walk_triangle(region: Region, z1: Point, z2: Point, keep: Callable[[Point], None],
+def _walk_triangle(region: Region | ColumnRegion, z1: Point, z2: Point, keep: Callable[[Point], None],
                    drop: Callable[[Point], None]) -> int:
     """Epsilon walk from z1 to z2 inside the pair's region: min E s.t. A <= eps (and the triangle's
     caps), eps just below the last point's AoI sum, until the walk reaches z2. A point whose energy
