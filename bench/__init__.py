@@ -1,2 +1,3 @@
 """uavbench: energy- and age-aware UAV data-collection benchmark."""
+
 __version__ = "0.1.0"

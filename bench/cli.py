@@ -123,12 +123,21 @@ def _lambda_arg(text: str) -> float:
 
 def _add_objective(p: argparse.ArgumentParser) -> None:
     group = p.add_mutually_exclusive_group(required=True)
-    group.add_argument("--lambda", dest="lam", type=_lambda_arg, metavar="L",
-                       help="the paper's P2 scalarisation weight in [0, 1] (normalised by the exact extremes); "
-                            "no default: give --lambda or --weights")
-    group.add_argument("--weights", type=_weights_arg, metavar="A,B",
-                       help=f"raw weights: A * energy + B * sum of AoI, each in [0, {MAX_WEIGHT:g}], not both 0; "
-                            "no default: give --weights or --lambda")
+    group.add_argument(
+        "--lambda",
+        dest="lam",
+        type=_lambda_arg,
+        metavar="L",
+        help="the paper's P2 scalarisation weight in [0, 1] (normalised by the exact extremes); "
+        "no default: give --lambda or --weights",
+    )
+    group.add_argument(
+        "--weights",
+        type=_weights_arg,
+        metavar="A,B",
+        help=f"raw weights: A * energy + B * sum of AoI, each in [0, {MAX_WEIGHT:g}], not both 0; "
+        "no default: give --weights or --lambda",
+    )
 
 
 def _formulation_help(extra: str = "") -> str:
@@ -389,8 +398,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser = OneLineParser(prog="uavbench", description="UAV energy/AoI routing benchmark suite")
     parser.add_argument("--version", action="version", version=f"uavbench {__version__}")
-    parser.add_argument("--verbose", dest="verbose_all", action="store_true",
-                        help="show what the solvers print (banners, warnings; their logs under solve), on stderr")
+    parser.add_argument(
+        "--verbose",
+        dest="verbose_all",
+        action="store_true",
+        help="show what the solvers print (banners, warnings; their logs under solve), on stderr",
+    )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     def command(name: str, help_text: str) -> argparse.ArgumentParser:
@@ -399,13 +412,28 @@ def build_parser() -> argparse.ArgumentParser:
     p = command("demo", "generate a small instance, solve it every way, and compare (the default job)")
     p.add_argument("--sensors", type=_positive_int, default=8, metavar="K", help="number of sensors K")
     p.add_argument("--seed", type=_seed_arg, default=1, help="generator seed (>= 0)")
-    p.add_argument("--lambda", dest="lam", type=_lambda_arg, default=0.5, metavar="L",
-                   help="the paper's P2 scalarisation weight in [0, 1]")
-    p.add_argument("--solver", "-s", default=None,
-                   help=_solver_help("MILP solver of every MILP route and of the normalisation above K = 14")
-                   + "; default: HiGHS, plus flow-strong and benders-bc-strong with every installed MILP solver")
-    p.add_argument("--time-limit", type=_time_limit_arg, default=DEMO_TIME_LIMIT_S, metavar="SEC",
-                   help="time limit of each route (a route that reaches it is listed, exit 3)")
+    p.add_argument(
+        "--lambda",
+        dest="lam",
+        type=_lambda_arg,
+        default=0.5,
+        metavar="L",
+        help="the paper's P2 scalarisation weight in [0, 1]",
+    )
+    p.add_argument(
+        "--solver",
+        "-s",
+        default=None,
+        help=_solver_help("MILP solver of every MILP route and of the normalisation above K = 14")
+        + "; default: HiGHS, plus flow-strong and benders-bc-strong with every installed MILP solver",
+    )
+    p.add_argument(
+        "--time-limit",
+        type=_time_limit_arg,
+        default=DEMO_TIME_LIMIT_S,
+        metavar="SEC",
+        help="time limit of each route (a route that reaches it is listed, exit 3)",
+    )
     p.set_defaults(func=cmd_demo)
 
     p = command("generate", "write a seeded random instance")
@@ -414,16 +442,31 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--layout", choices=LAYOUTS, default="uniform", help="sensor positions")
     p.add_argument("--depot", choices=DEPOT_POSITIONS, default="centre", help="depot position")
     p.add_argument("--side", type=float, default=1000.0, metavar="M", help="side of the square area in metres")
-    p.add_argument("--speed", default="MR",
-                   help="flying speed: ME (10.2 m/s, minimum energy per metre), MR (18.3 m/s, maximum range), "
-                        "MAX (30 m/s) or a speed in m/s")
-    p.add_argument("--data-mbit", type=_data_arg, default=500.0, metavar="MBIT|LOW:HIGH",
-                   help="data per sensor: MBIT for all, or uniform in LOW:HIGH")
-    p.add_argument("--preset", choices=["paper"], default=None,
-                   help="paper: uniform, 1000 m square, depot at a corner (reproduces the paper's Fig. 4 ratios); "
-                        "default: none")
-    p.add_argument("--hover-power", choices=["table", "model"], default="table",
-                   help="table: 165 W (Table I); model: P(0) = 168.5 W")
+    p.add_argument(
+        "--speed",
+        default="MR",
+        help="flying speed: ME (10.2 m/s, minimum energy per metre), MR (18.3 m/s, maximum range), "
+        "MAX (30 m/s) or a speed in m/s",
+    )
+    p.add_argument(
+        "--data-mbit",
+        type=_data_arg,
+        default=500.0,
+        metavar="MBIT|LOW:HIGH",
+        help="data per sensor: MBIT for all, or uniform in LOW:HIGH",
+    )
+    p.add_argument(
+        "--preset",
+        choices=["paper"],
+        default=None,
+        help="paper: uniform, 1000 m square, depot at a corner (reproduces the paper's Fig. 4 ratios); default: none",
+    )
+    p.add_argument(
+        "--hover-power",
+        choices=["table", "model"],
+        default="table",
+        help="table: 165 W (Table I); model: P(0) = 168.5 W",
+    )
     p.add_argument("-o", "--output", required=True, metavar="FILE", help="instance file to write (JSON)")
     p.set_defaults(func=cmd_generate)
 
@@ -437,9 +480,13 @@ def build_parser() -> argparse.ArgumentParser:
     p = command("solve", "solve one instance with one formulation and solver")
     p.add_argument("instance", help="instance file (JSON)")
     p.add_argument("--formulation", "-f", required=True, metavar="NAME", help=_formulation_help())
-    p.add_argument("--solver", "-s", default=None,
-                   help=_solver_help("MILP solver") + "; default: none, needed by MILP and decomposition "
-                   "formulations (auto: highs; dp, dp-*, star, heuristic need none)")
+    p.add_argument(
+        "--solver",
+        "-s",
+        default=None,
+        help=_solver_help("MILP solver") + "; default: none, needed by MILP and decomposition "
+        "formulations (auto: highs; dp, dp-*, star, heuristic need none)",
+    )
     _add_objective(p)
     p.add_argument(
         "--normalisation",
@@ -448,11 +495,17 @@ def build_parser() -> argparse.ArgumentParser:
         help="how --lambda finds the P2 extremes: exact (dp, or branch-and-cut at larger K; default) or approx "
         "(heuristic energy end, reported as approximate)",
     )
-    p.add_argument("--time-limit", type=_time_limit_arg, default=None, metavar="SEC",
-                   help=f"stop after SEC seconds with the best answer so far (exit 3); default "
-                        f"{DEFAULT_TIME_LIMIT_S:g} s, for the heuristic its budget of {HEURISTIC_BUDGET_S:g} s")
-    p.add_argument("--threads", type=_threads_arg, default=1, metavar="N",
-                   help="solver threads, at most the machine's cores")
+    p.add_argument(
+        "--time-limit",
+        type=_time_limit_arg,
+        default=None,
+        metavar="SEC",
+        help=f"stop after SEC seconds with the best answer so far (exit 3); default "
+        f"{DEFAULT_TIME_LIMIT_S:g} s, for the heuristic its budget of {HEURISTIC_BUDGET_S:g} s",
+    )
+    p.add_argument(
+        "--threads", type=_threads_arg, default=1, metavar="N", help="solver threads, at most the machine's cores"
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     p.add_argument("--verbose", action="store_true", help="show the solver's own log and output (on stderr)")
     p.add_argument(
@@ -487,8 +540,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = command("export-mps", "write a formulation's model as MPS for any external solver")
     p.add_argument("instance", help="instance file (JSON)")
-    p.add_argument("--formulation", "-f", required=True, metavar="NAME",
-                   help=_formulation_help() + "; MILP formulations only")
+    p.add_argument(
+        "--formulation", "-f", required=True, metavar="NAME", help=_formulation_help() + "; MILP formulations only"
+    )
     p.add_argument("--solver", "-s", default="highs", help=_solver_help("solver used to normalise for --lambda"))
     _add_objective(p)
     p.add_argument("-o", "--output", required=True, metavar="FILE", help="MPS file to write")

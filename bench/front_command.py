@@ -73,23 +73,47 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from uavbench.formulations.pareto import METHODS
 
     parser.add_argument("instance", help="instance file (JSON)")
-    parser.add_argument("--method", "-m", choices=METHODS, default="epsilon",
-                        help="weighted-sum (the paper's sweep), epsilon (exact), pareto-dp (exact, DP only), "
-                             "exact (fastest exact method for K), certified (upper + lower bound sets, "
-                             "needs --time-limit)")
-    parser.add_argument("--formulation", "-f", default=None, metavar="NAME",
-                        help="a multi-return MILP or DP formulation (names: uavbench formulations); "
-                             "default: dp where it fits, else flow-strong")
-    parser.add_argument("--solver", "-s", default=None,
-                        help=f"MILP solver (names: uavbench solvers); default {DEFAULT_SOLVER} for MILPs")
-    parser.add_argument("--time-limit", type=_positive_float, default=DEFAULT_TIME_LIMIT_S, metavar="SEC",
-                        help="for the whole front; on reaching it the partial front is printed (exit 3)")
-    parser.add_argument("--lambda-step", type=_positive_float, default=0.01,
-                        help="weighted-sum grid step (default 0.01, the paper's)")
-    parser.add_argument("--every-lambda", action="store_true",
-                        help="weighted-sum: solve every grid lambda (same points as the default bisection)")
-    parser.add_argument("--threads", type=_threads, default=1, metavar="N",
-                        help="solver threads, at most the machine's cores")
+    parser.add_argument(
+        "--method",
+        "-m",
+        choices=METHODS,
+        default="epsilon",
+        help="weighted-sum (the paper's sweep), epsilon (exact), pareto-dp (exact, DP only), "
+        "exact (fastest exact method for K), certified (upper + lower bound sets, "
+        "needs --time-limit)",
+    )
+    parser.add_argument(
+        "--formulation",
+        "-f",
+        default=None,
+        metavar="NAME",
+        help="a multi-return MILP or DP formulation (names: uavbench formulations); "
+        "default: dp where it fits, else flow-strong",
+    )
+    parser.add_argument(
+        "--solver",
+        "-s",
+        default=None,
+        help=f"MILP solver (names: uavbench solvers); default {DEFAULT_SOLVER} for MILPs",
+    )
+    parser.add_argument(
+        "--time-limit",
+        type=_positive_float,
+        default=DEFAULT_TIME_LIMIT_S,
+        metavar="SEC",
+        help="for the whole front; on reaching it the partial front is printed (exit 3)",
+    )
+    parser.add_argument(
+        "--lambda-step", type=_positive_float, default=0.01, help="weighted-sum grid step (default 0.01, the paper's)"
+    )
+    parser.add_argument(
+        "--every-lambda",
+        action="store_true",
+        help="weighted-sum: solve every grid lambda (same points as the default bisection)",
+    )
+    parser.add_argument(
+        "--threads", type=_threads, default=1, metavar="N", help="solver threads, at most the machine's cores"
+    )
     parser.add_argument("--plot", metavar="FILE", help="also write a figure of the front (.png, .svg, .pdf)")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of text")
 
@@ -121,8 +145,9 @@ def _format(front: Any) -> str:
         trips = "  ".join("0-" + "-".join(map(str, t)) + "-0" for t in p.trips)
         lines.append(f"  {p.energy_j:12.2f} {p.avg_aoi_s:11.4f}  {trips}")
     if front.hv_gap is not None:
-        lines.append(f"  lower bound set: {len(front.lower_bound_set or [])} vertices; "
-                     f"hypervolume gap {100 * front.hv_gap:.3f}%")
+        lines.append(
+            f"  lower bound set: {len(front.lower_bound_set or [])} vertices; hypervolume gap {100 * front.hv_gap:.3f}%"
+        )
     if front.message:
         lines.append(f"  note: {front.message}")
     return "\n".join(lines)
@@ -184,8 +209,9 @@ def _run_large(args: argparse.Namespace, instance: Any) -> int:
         raise UserError(f"{what} needs no solver: drop --solver {args.solver}")
     try:
         with native_stdout_to_stderr():
-            front = build_front(instance, args.method, "dp", adapter, time_limit_s=args.time_limit,
-                                threads=args.threads)
+            front = build_front(
+                instance, args.method, "dp", adapter, time_limit_s=args.time_limit, threads=args.threads
+            )
     except ExactSolveError as exc:
         print(f"uavbench: solver failure: {exc}", file=sys.stderr)
         return EXIT_SOLVER
@@ -204,7 +230,6 @@ def _finish(args: argparse.Namespace, front: Any) -> int:
     else:
         print(_format(front))
     if front.status == Status.TIME_LIMIT:
-        print(f"uavbench: time limit of {args.time_limit:g} s reached: the front above is partial",
-              file=sys.stderr)
+        print(f"uavbench: time limit of {args.time_limit:g} s reached: the front above is partial", file=sys.stderr)
         return EXIT_TIME_LIMIT
     return EXIT_OK

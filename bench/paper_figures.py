@@ -62,8 +62,10 @@ def make_instance(k: int, seed: int, depot: str = "corner", speed: str = "MR", s
 def distribution(depot: str = "corner", side_m: float = 1000.0, speed: str = "MR") -> str:
     power = UAVParams(speed_mps=NAMED_SPEEDS_MPS.get(speed, 18.3)).rotor.power_w(NAMED_SPEEDS_MPS.get(speed, 18.3))
     where = "the corner (0, 0)" if depot == "corner" else f"the centre ({side_m / 2:g}, {side_m / 2:g})"
-    return (f"sensors uniform in a {side_m:g} m square, depot at {where}, 500 Mbit per sensor, hover 165 W, "
-            f"{speed} speed {NAMED_SPEEDS_MPS.get(speed, 18.3):g} m/s ({power:.1f} W)")
+    return (
+        f"sensors uniform in a {side_m:g} m square, depot at {where}, 500 Mbit per sensor, hover 165 W, "
+        f"{speed} speed {NAMED_SPEEDS_MPS.get(speed, 18.3):g} m/s ({power:.1f} W)"
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -99,14 +101,22 @@ def mode_ratios(modes: dict[str, dict[str, Any]]) -> dict[str, float]:
     }
 
 
-def comparison(k: int = 10, seeds: Sequence[int] = range(100), configs: Sequence[tuple[str, float]] = (
-        ("corner", 1000.0), ("centre", 1000.0))) -> list[dict[str, Any]]:
+def comparison(
+    k: int = 10,
+    seeds: Sequence[int] = range(100),
+    configs: Sequence[tuple[str, float]] = (("corner", 1000.0), ("centre", 1000.0)),
+) -> list[dict[str, Any]]:
     """Per configuration: median, quartiles and mean of the per-seed percentage changes."""
     rows = []
     for depot, side in configs:
         per_seed = [mode_ratios(serving_modes(make_instance(k, s, depot, "MR", side))) for s in seeds]
-        row: dict[str, Any] = {"depot": depot, "side_m": side, "K": k, "seeds": len(per_seed),
-                               "distribution": distribution(depot, side)}
+        row: dict[str, Any] = {
+            "depot": depot,
+            "side_m": side,
+            "K": k,
+            "seeds": len(per_seed),
+            "distribution": distribution(depot, side),
+        }
         for key in PAPER_NUMBERS:
             vals = np.array([r[key] for r in per_seed])
             q1, q2, q3 = np.percentile(vals, [25, 50, 75])
@@ -122,12 +132,19 @@ def comparison_markdown(rows: list[dict[str, Any]]) -> str:
         "multi_vs_hamiltonian_aoi_pct": "multi-return (lambda 0.5) vs single tour: average AoI",
         "multi_vs_hamiltonian_energy_pct": "multi-return (lambda 0.5) vs single tour: energy",
     }
-    head = "| quantity (K = 10, MR speed) | paper | " + " | ".join(
-        f"ours, depot {r['depot']}, {r['side_m']:g} m: median [IQR] (mean), {r['seeds']} seeds" for r in rows) + " |"
+    head = (
+        "| quantity (K = 10, MR speed) | paper | "
+        + " | ".join(
+            f"ours, depot {r['depot']}, {r['side_m']:g} m: median [IQR] (mean), {r['seeds']} seeds" for r in rows
+        )
+        + " |"
+    )
     lines = [head, "|" + "---|" * (2 + len(rows))]
     for key, label in labels.items():
-        cells = [f"{r[key]['median']:+.1f}% [{r[key]['q1']:+.1f}, {r[key]['q3']:+.1f}] ({r[key]['mean']:+.1f}%)"
-                 for r in rows]
+        cells = [
+            f"{r[key]['median']:+.1f}% [{r[key]['q1']:+.1f}, {r[key]['q3']:+.1f}] ({r[key]['mean']:+.1f}%)"
+            for r in rows
+        ]
         lines.append(f"| {label} | {PAPER_NUMBERS[key]:+.0f}% | " + " | ".join(cells) + " |")
     lines.append("")
     for r in rows:
@@ -141,24 +158,37 @@ def fig4_rows(ks: Sequence[int], seeds: Sequence[int], depot: str = "corner") ->
         for s in seeds:
             modes = serving_modes(make_instance(k, s, depot))
             for mode, vals in modes.items():
-                rows.append({"K": k, "seed": s, "mode": mode, "energy_j": vals["energy_j"],
-                             "avg_aoi_s": vals["avg_aoi_s"], "trips": len(vals["trips"])})
+                rows.append(
+                    {
+                        "K": k,
+                        "seed": s,
+                        "mode": mode,
+                        "energy_j": vals["energy_j"],
+                        "avg_aoi_s": vals["avg_aoi_s"],
+                        "trips": len(vals["trips"]),
+                    }
+                )
     return rows
 
 
 def fig4_markdown(rows: list[dict[str, Any]]) -> str:
     ks = sorted({r["K"] for r in rows})
-    lines = ["| K | seeds | TSP AoI s | Liu AoI s | multi AoI s | TSP E kJ | Liu E kJ | multi E kJ | multi trips |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| K | seeds | TSP AoI s | Liu AoI s | multi AoI s | TSP E kJ | Liu E kJ | multi E kJ | multi trips |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for k in ks:
+
         def med(mode: str, key: str, kk: int = k) -> float:
             return statistics.median(r[key] for r in rows if r["K"] == kk and r["mode"] == mode)
+
         n = sum(1 for r in rows if r["K"] == k and r["mode"] == "tsp")
         lines.append(
             f"| {k} | {n} | {med('tsp', 'avg_aoi_s'):.1f} | {med('hamiltonian', 'avg_aoi_s'):.1f} | "
             f"{med('multi', 'avg_aoi_s'):.1f} | {med('tsp', 'energy_j') / 1e3:.2f} | "
             f"{med('hamiltonian', 'energy_j') / 1e3:.2f} | {med('multi', 'energy_j') / 1e3:.2f} | "
-            f"{med('multi', 'trips'):.0f} |")
+            f"{med('multi', 'trips'):.0f} |"
+        )
     lines.append("\n(medians over seeds)")
     return "\n".join(lines)
 
@@ -179,20 +209,23 @@ def fig3_panels(k: int = 10, seed: int = 0, depot: str = "corner", step: float =
         ws = build_front(inst, "weighted-sum", "dp", lambda_step=step)
         q = front_quality(ws.objective_array(), exact.objective_array())
         v = NAMED_SPEEDS_MPS[speed]
-        panels.append({
-            "speed": speed,
-            "title": f"{speed} speed {v:g} m/s ({UAVParams().rotor.power_w(v):.0f} W), K = {k}",
-            "exact": exact.objective_array().tolist(),
-            "weighted": ws.objective_array().tolist(),
-            "exact_time_s": exact.time_s,
-            "weighted_time_s": ws.time_s,
-            "quality": q.to_dict(),
-        })
+        panels.append(
+            {
+                "speed": speed,
+                "title": f"{speed} speed {v:g} m/s ({UAVParams().rotor.power_w(v):.0f} W), K = {k}",
+                "exact": exact.objective_array().tolist(),
+                "weighted": ws.objective_array().tolist(),
+                "exact_time_s": exact.time_s,
+                "weighted_time_s": ws.time_s,
+                "quality": q.to_dict(),
+            }
+        )
     return panels
 
 
-def closing_note(ks: Sequence[int] = (8, 10), seeds: Sequence[int] = range(5), milp: bool = False,
-                 depot: str = "centre") -> list[dict[str, Any]]:
+def closing_note(
+    ks: Sequence[int] = (8, 10), seeds: Sequence[int] = range(5), milp: bool = False, depot: str = "centre"
+) -> list[dict[str, Any]]:
     """Exact front size, what the weighted sum finds, its hypervolume relative to the exact front,
     and the time of every method (one thread)."""
     from uavbench.formulations.solvers import get_solver
@@ -216,36 +249,54 @@ def closing_note(ks: Sequence[int] = (8, 10), seeds: Sequence[int] = range(5), m
             row: dict[str, Any] = {"K": k, "seed": s, "instance": inst.name, "exact_points": len(exact)}
             for name, front in runs.items():
                 q = front_quality(front.objective_array(), exact)
-                row[name] = {"time_s": front.time_s, "solves": front.solves, "complete": front.complete,
-                             **q.to_dict()}
+                row[name] = {"time_s": front.time_s, "solves": front.solves, "complete": front.complete, **q.to_dict()}
             rows.append(row)
-            print(f"closing note: K = {k} seed {s}: {len(exact)} exact points, "
-                  + ", ".join(f"{n} {f.time_s:.2f} s" for n, f in runs.items()), file=sys.stderr, flush=True)
+            print(
+                f"closing note: K = {k} seed {s}: {len(exact)} exact points, "
+                + ", ".join(f"{n} {f.time_s:.2f} s" for n, f in runs.items()),
+                file=sys.stderr,
+                flush=True,
+            )
     return rows
 
 
 def closing_markdown(rows: list[dict[str, Any]]) -> str:
     methods = [m for m in rows[0] if isinstance(rows[0][m], dict)]
-    lines = ["| K | seed | exact points | weighted-sum points (share) | WS hypervolume / exact | WS IGD+ | WS eps+ | "
-             + " | ".join(f"time {m} s" for m in methods) + " |",
-             "|" + "---|" * (7 + len(methods))]
+    lines = [
+        "| K | seed | exact points | weighted-sum points (share) | WS hypervolume / exact | WS IGD+ | WS eps+ | "
+        + " | ".join(f"time {m} s" for m in methods)
+        + " |",
+        "|" + "---|" * (7 + len(methods)),
+    ]
+
     def cells(n_exact: float, ws: dict[str, float], times: list[float]) -> str:
-        return (f"{n_exact:.0f} | {ws['recovered']:.0f} ({ws['share_recovered']:.0%}) | "
-                f"{ws['hypervolume_ratio']:.4f} | {ws['igd_plus']:.4f} | {ws['epsilon_additive']:.4f} | "
-                + " | ".join(f"{t:.2f}" for t in times) + " |")
+        return (
+            f"{n_exact:.0f} | {ws['recovered']:.0f} ({ws['share_recovered']:.0%}) | "
+            f"{ws['hypervolume_ratio']:.4f} | {ws['igd_plus']:.4f} | {ws['epsilon_additive']:.4f} | "
+            + " | ".join(f"{t:.2f}" for t in times)
+            + " |"
+        )
 
     for r in rows:
-        lines.append(f"| {r['K']} | {r['seed']} | "
-                     + cells(r["exact_points"], r["weighted-sum/dp"], [r[m]["time_s"] for m in methods]))
+        lines.append(
+            f"| {r['K']} | {r['seed']} | "
+            + cells(r["exact_points"], r["weighted-sum/dp"], [r[m]["time_s"] for m in methods])
+        )
     for k in sorted({r["K"] for r in rows}):
         sub = [r for r in rows if r["K"] == k]
-        ws_med = {key: statistics.median(r["weighted-sum/dp"][key] for r in sub)
-                  for key in ("recovered", "share_recovered", "hypervolume_ratio", "igd_plus", "epsilon_additive")}
+        ws_med = {
+            key: statistics.median(r["weighted-sum/dp"][key] for r in sub)
+            for key in ("recovered", "share_recovered", "hypervolume_ratio", "igd_plus", "epsilon_additive")
+        }
         times = [statistics.median(r[m]["time_s"] for r in sub) for m in methods]
         lines.append(f"| {k} | median | " + cells(statistics.median(r["exact_points"] for r in sub), ws_med, times))
     other = [m for m in methods if m != "pareto-dp"]
-    bad = [(r["K"], r["seed"], m) for r in rows for m in other
-           if r[m]["complete"] and (r[m]["recovered"] != r["exact_points"] or r[m]["points"] != r["exact_points"])]
+    bad = [
+        (r["K"], r["seed"], m)
+        for r in rows
+        for m in other
+        if r[m]["complete"] and (r[m]["recovered"] != r["exact_points"] or r[m]["points"] != r["exact_points"])
+    ]
     lines.append("")
     lines.append("every exact method found the same front" if not bad else f"exact methods disagree: {bad}")
     return "\n".join(lines)
@@ -274,8 +325,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--closing-k", type=_k_range, default=[8, 10])
     p.add_argument("--closing-seeds", type=int, default=5)
     p.add_argument("--milp", action="store_true", help="closing note: also the MILP fronts (slow)")
-    p.add_argument("--only", choices=["fig3", "fig4", "comparison", "closing"], action="append",
-                   help="run only these parts (repeatable)")
+    p.add_argument(
+        "--only",
+        choices=["fig3", "fig4", "comparison", "closing"],
+        action="append",
+        help="run only these parts (repeatable)",
+    )
     args = p.parse_args(argv)
     from uavbench.reports.pareto_plots import fig3, fig4
 
@@ -287,31 +342,49 @@ def main(argv: Sequence[str] | None = None) -> int:
     if "fig3" in parts:
         t = time.perf_counter()
         panels = fig3_panels(args.fig3_k, args.fig3_seed)
-        fig3(panels, out / "fig3_fronts.png",
-             suptitle=f"exact front (dots) vs weighted sum, lambda step 0.01 (circles); uniform sensors in a "
-                      f"1000 m square, depot at the corner, seed {args.fig3_seed}")
+        fig3(
+            panels,
+            out / "fig3_fronts.png",
+            suptitle=f"exact front (dots) vs weighted sum, lambda step 0.01 (circles); uniform sensors in a "
+            f"1000 m square, depot at the corner, seed {args.fig3_seed}",
+        )
         (out / "fig3_fronts.json").write_text(json.dumps(panels, indent=1))
-        summary += ["## Fig. 3: fronts at three speeds", "",
-                    "| speed | exact points | weighted-sum points | WS hypervolume / exact | exact time s "
-                    "| WS time s |",
-                    "|---|---|---|---|---|---|"]
+        summary += [
+            "## Fig. 3: fronts at three speeds",
+            "",
+            "| speed | exact points | weighted-sum points | WS hypervolume / exact | exact time s | WS time s |",
+            "|---|---|---|---|---|---|",
+        ]
         for pn in panels:
             q = pn["quality"]
-            summary.append(f"| {pn['speed']} | {q['exact_points']} | {q['points']} | {q['hypervolume_ratio']:.4f} | "
-                           f"{pn['exact_time_s']:.2f} | {pn['weighted_time_s']:.2f} |")
+            summary.append(
+                f"| {pn['speed']} | {q['exact_points']} | {q['points']} | {q['hypervolume_ratio']:.4f} | "
+                f"{pn['exact_time_s']:.2f} | {pn['weighted_time_s']:.2f} |"
+            )
         summary += ["", f"({time.perf_counter() - t:.1f} s; figure fig3_fronts.png)", ""]
         print(f"fig3 done in {time.perf_counter() - t:.1f} s", file=sys.stderr, flush=True)
 
     if "fig4" in parts:
         t = time.perf_counter()
         rows = fig4_rows(args.fig4_k, range(args.fig4_seeds))
-        fig4(rows, out / "fig4_modes.png", suptitle=f"serving modes over K ({distribution()}), "
-                                                    f"{args.fig4_seeds} seeds per K, medians and IQR")
+        fig4(
+            rows,
+            out / "fig4_modes.png",
+            suptitle=f"serving modes over K ({distribution()}), {args.fig4_seeds} seeds per K, medians and IQR",
+        )
         (out / "fig4_modes.json").write_text(json.dumps(rows, indent=1))
         table = fig4_markdown(rows)
         (out / "fig4_modes.md").write_text(table + "\n")
-        summary += ["## Fig. 4: serving modes over K", "", f"Instances: {distribution()}.", "", table, "",
-                    f"({time.perf_counter() - t:.1f} s; figure fig4_modes.png)", ""]
+        summary += [
+            "## Fig. 4: serving modes over K",
+            "",
+            f"Instances: {distribution()}.",
+            "",
+            table,
+            "",
+            f"({time.perf_counter() - t:.1f} s; figure fig4_modes.png)",
+            "",
+        ]
         print(f"fig4 done in {time.perf_counter() - t:.1f} s", file=sys.stderr, flush=True)
 
     if "comparison" in parts:
@@ -323,8 +396,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         (out / "comparison.json").write_text(json.dumps(rows_c, indent=1))
         table = comparison_markdown(rows_c)
         (out / "comparison.md").write_text(table + "\n")
-        summary += ["## The paper's K = 10 numbers beside ours", "", table, "",
-                    f"({time.perf_counter() - t:.1f} s)", ""]
+        summary += [
+            "## The paper's K = 10 numbers beside ours",
+            "",
+            table,
+            "",
+            f"({time.perf_counter() - t:.1f} s)",
+            "",
+        ]
         print(f"comparison done in {time.perf_counter() - t:.1f} s", file=sys.stderr, flush=True)
 
     if "closing" in parts:
@@ -333,9 +412,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         (out / "closing_note.json").write_text(json.dumps(rows_n, indent=1))
         table = closing_markdown(rows_n)
         (out / "closing_note.md").write_text(table + "\n")
-        summary += ["## Closing note: exact vs weighted-sum fronts", "",
-                    f"Instances: generate(K, seed) defaults: {distribution('centre')}; one thread.", "", table, "",
-                    f"({time.perf_counter() - t:.1f} s)", ""]
+        summary += [
+            "## Closing note: exact vs weighted-sum fronts",
+            "",
+            f"Instances: generate(K, seed) defaults: {distribution('centre')}; one thread.",
+            "",
+            table,
+            "",
+            f"({time.perf_counter() - t:.1f} s)",
+            "",
+        ]
 
     (out / "summary.md").write_text("\n".join(summary) + "\n")
     print("\n".join(summary))

@@ -48,8 +48,9 @@ def _threads(text: str) -> int:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("instance", nargs="?", help="instance file (JSON with a physical layout); default: none")
     parser.add_argument("--reference-case", metavar="DIR", help="directory of the authors' .mat files (one pass)")
-    parser.add_argument("--formulation", "-f", metavar="NAME",
-                        help="routing formulation (route mode; names: uavbench formulations)")
+    parser.add_argument(
+        "--formulation", "-f", metavar="NAME", help="routing formulation (route mode; names: uavbench formulations)"
+    )
     parser.add_argument("--solver", "-s", help="route mode: the MILP solver; reference mode: the conic solver")
     parser.add_argument("--conic-solver", "-c", help="conic solver of the SCA: clarabel, ecos, scs, mosek, gurobi")
     group = parser.add_mutually_exclusive_group()
@@ -57,18 +58,36 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--weights", type=_weights, metavar="A,B", help="raw weights: A * energy + B * sum of AoIs")
     parser.add_argument("--tol", type=float, default=1e-6, help="stop at this relative objective change (1e-6)")
     parser.add_argument("--max-iterations", type=int, default=200, help="SCA iterations at most")
-    parser.add_argument("--scheme", choices=["tight", "zeng"], default="tight",
-                        help="convex approximation: tight (default) or zeng (the paper's slacks)")
-    parser.add_argument("--initial", choices=["fly-hover-tuned", "fly-hover", "straight"], default="fly-hover-tuned",
-                        help="starting trajectory (straight: the authors' chord at 18 m/s)")
+    parser.add_argument(
+        "--scheme",
+        choices=["tight", "zeng"],
+        default="tight",
+        help="convex approximation: tight (default) or zeng (the paper's slacks)",
+    )
+    parser.add_argument(
+        "--initial",
+        choices=["fly-hover-tuned", "fly-hover", "straight"],
+        default="fly-hover-tuned",
+        help="starting trajectory (straight: the authors' chord at 18 m/s)",
+    )
     parser.add_argument("--delta-max", type=float, default=1.0, help="segment length cap in metres (1)")
-    parser.add_argument("--segments", type=int, default=None,
-                        help="segments per pass (default 2 d_th / delta_max + 1, the paper's M + 1)")
+    parser.add_argument(
+        "--segments",
+        type=int,
+        default=None,
+        help="segments per pass (default 2 d_th / delta_max + 1, the paper's M + 1)",
+    )
     parser.add_argument("--coarse-segments", type=int, default=0, help="coarse-to-fine: solve this grid first")
-    parser.add_argument("--time-limit", type=float, default=None, metavar="SEC",
-                        help="routing solve time limit (default: 300 s, as for solve)")
-    parser.add_argument("--threads", type=_threads, default=1, metavar="N",
-                        help="routing solver threads, at most the machine's cores")
+    parser.add_argument(
+        "--time-limit",
+        type=float,
+        default=None,
+        metavar="SEC",
+        help="routing solve time limit (default: 300 s, as for solve)",
+    )
+    parser.add_argument(
+        "--threads", type=_threads, default=1, metavar="N", help="routing solver threads, at most the machine's cores"
+    )
     parser.add_argument("--plot", metavar="FILE", help="write a figure of the refined pass or route")
     parser.add_argument("--history", action="store_true", help="include every SCA iteration in --json output")
     parser.add_argument("--list-conic-solvers", action="store_true", help="show which conic solvers can run the SCA")
@@ -179,8 +198,10 @@ def _run_reference(args: argparse.Namespace) -> int:
         data["reference_case"] = case.source
         print(json.dumps(data, indent=1, default=float))
     else:
-        print(f"reference pass from {case.source}: sensor {case.spec.sensor_xy}, D = {case.spec.data_bits:.6g} bits, "
-              f"weights time {case.spec.time_weight:.6g}, energy {case.spec.energy_weight:.6g}")
+        print(
+            f"reference pass from {case.source}: sensor {case.spec.sensor_xy}, D = {case.spec.data_bits:.6g} bits, "
+            f"weights time {case.spec.time_weight:.6g}, energy {case.spec.energy_weight:.6g}"
+        )
         print("\n".join(_pass_lines(result)))
     return EXIT_OK
 
@@ -195,8 +216,10 @@ def _check_plot(args: argparse.Namespace) -> None:
 def _plot_pass(result: Any, spec: Any, path: str, title: str) -> None:
     from uavbench.reports.trajectory_plots import plot_pass
 
-    info = (f"objective {result.objective:.6g}\nenergy {result.energy_j:.1f} J\ntime {result.time_s:.3f} s\n"
-            f"fly-hover {result.fly_hover['objective']:.6g}\n{result.discretisation.segments} segments")
+    info = (
+        f"objective {result.objective:.6g}\nenergy {result.energy_j:.1f} J\ntime {result.time_s:.3f} s\n"
+        f"fly-hover {result.fly_hover['objective']:.6g}\n{result.discretisation.segments} segments"
+    )
     plot_pass(result.waypoints, result.durations_s, spec.sensor_xy, spec.radius_m, path, title=title, info=info)
 
 
@@ -220,8 +243,15 @@ def _run_route(args: argparse.Namespace) -> int:
     conic, _ = _conic(args.conic_solver, args.json)
     disc = _discretisation(args, 50.0)
     opts = _options(args)
-    route = run_solve(instance, args.formulation, args.solver, weights=args.weights, lam=args.lam,
-                      time_limit_s=solve_time_limit(args.formulation, args.time_limit), threads=args.threads)
+    route = run_solve(
+        instance,
+        args.formulation,
+        args.solver,
+        weights=args.weights,
+        lam=args.lam,
+        time_limit_s=solve_time_limit(args.formulation, args.time_limit),
+        threads=args.threads,
+    )
     if route.status not in HAS_ANSWER or not route.trips:
         raise UserError(f"the route solve ended '{route.status}' without a route to refine: {route.message}")
     w = route.weights
@@ -247,11 +277,20 @@ def _run_route(args: argparse.Namespace) -> int:
     if args.plot:
         from uavbench.reports.trajectory_plots import plot_route
 
-        info = (f"energy {refined.energy_before_j:.0f} -> {refined.energy_after_j:.0f} J\n"
-                f"avg AoI {refined.avg_aoi_before_s:.2f} -> {refined.avg_aoi_after_s:.2f} s")
-        plot_route(instance.layout.depot_xy, instance.layout.sensors_xy, refined.trips,
-                   {p.sensor: p.waypoints for p in refined.passes}, refined.radius_m, args.plot,
-                   title=f"{instance.name}: {args.formulation}, refined passes", info=info)
+        info = (
+            f"energy {refined.energy_before_j:.0f} -> {refined.energy_after_j:.0f} J\n"
+            f"avg AoI {refined.avg_aoi_before_s:.2f} -> {refined.avg_aoi_after_s:.2f} s"
+        )
+        plot_route(
+            instance.layout.depot_xy,
+            instance.layout.sensors_xy,
+            refined.trips,
+            {p.sensor: p.waypoints for p in refined.passes},
+            refined.radius_m,
+            args.plot,
+            title=f"{instance.name}: {args.formulation}, refined passes",
+            info=info,
+        )
     if args.json:
         data = refined.to_dict(include_history=args.history)
         data["instance"] = instance.name
@@ -262,16 +301,20 @@ def _run_route(args: argparse.Namespace) -> int:
         )
         print(json.dumps(data, indent=1, default=float))
         return EXIT_OK
-    print(f"{instance.name}: route {route.formulation}/{route.solver} {route.status}, trips "
-          + "  ".join("0-" + "-".join(map(str, t)) + "-0" for t in refined.trips))
+    print(
+        f"{instance.name}: route {route.formulation}/{route.solver} {route.status}, trips "
+        + "  ".join("0-" + "-".join(map(str, t)) + "-0" for t in refined.trips)
+    )
     ch_e = refined.energy_after_j / refined.energy_before_j - 1
     ch_a = refined.avg_aoi_after_s / refined.avg_aoi_before_s - 1
     print(f"  energy   {refined.energy_before_j:.6g} J -> {refined.energy_after_j:.6g} J ({ch_e:+.2%})")
     print(f"  avg AoI  {refined.avg_aoi_before_s:.6g} s -> {refined.avg_aoi_after_s:.6g} s ({ch_a:+.2%})")
     if refined.objective_before is not None:
         print(f"  objective {refined.objective_before:.8g} -> {refined.objective_after:.8g}")
-    print(f"  refinement wall {refined.wall_time_s:.3f} s (compile {refined.compile_time_s:.3f} s, "
-          f"solve {refined.solve_time_s:.3f} s) for {len(refined.passes)} passes")
+    print(
+        f"  refinement wall {refined.wall_time_s:.3f} s (compile {refined.compile_time_s:.3f} s, "
+        f"solve {refined.solve_time_s:.3f} s) for {len(refined.passes)} passes"
+    )
     for p in refined.passes:
         print(f"  sensor {p.sensor}:")
         print("\n".join(_pass_lines(p, "    ")))

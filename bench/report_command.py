@@ -25,12 +25,20 @@ EXIT_OK, EXIT_INPUT = 0, 2
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--db", required=True, metavar="FILE", help="the results store (SQLite) that `uavbench run` wrote")
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="directory to write the report into")
-    p.add_argument("--fronts", action="store_true",
-                   help="compute the exact Pareto front of each instance and judge the other fronts against it")
-    p.add_argument("--trajectories", action="store_true",
-                   help="re-run the stored SCA refinements to draw the refined trajectories")
-    p.add_argument("--revision", default=None, metavar="REV",
-                   help="report on the cells of this code revision (default: that of the latest run)")
+    p.add_argument(
+        "--fronts",
+        action="store_true",
+        help="compute the exact Pareto front of each instance and judge the other fronts against it",
+    )
+    p.add_argument(
+        "--trajectories", action="store_true", help="re-run the stored SCA refinements to draw the refined trajectories"
+    )
+    p.add_argument(
+        "--revision",
+        default=None,
+        metavar="REV",
+        help="report on the cells of this code revision (default: that of the latest run)",
+    )
     p.add_argument("--quiet", "-q", action="store_true", help="print only the final line")
 
 
@@ -43,11 +51,19 @@ def run(args: argparse.Namespace) -> int:
             print(f"uavbench: report: {text}", file=sys.stderr)
 
     with native_stdout_to_stderr():
-        result = build_report(args.db, args.output, fronts=args.fronts, trajectories=args.trajectories,
-                              revision=args.revision, progress=progress)
+        result = build_report(
+            args.db,
+            args.output,
+            fronts=args.fronts,
+            trajectories=args.trajectories,
+            revision=args.revision,
+            progress=progress,
+        )
     if result.state != "complete":
         print(f"uavbench: warning: {result.notes[0]}", file=sys.stderr)
     size = result.html.stat().st_size
-    print(f"wrote {result.html} ({size / 1024:.0f} KiB; {len(result.tables)} tables, {len(result.figures)} figures) "
-          f"from {result.cells} cells, store {result.state}, in {result.seconds:.1f} s")
+    print(
+        f"wrote {result.html} ({size / 1024:.0f} KiB; {len(result.tables)} tables, {len(result.figures)} figures) "
+        f"from {result.cells} cells, store {result.state}, in {result.seconds:.1f} s"
+    )
     return EXIT_OK

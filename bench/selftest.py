@@ -72,12 +72,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("uavbench selftest: error: takes no arguments (run pytest itself for a part)", file=sys.stderr)
         return 2
     if not (ROOT / "tests" / "perf").is_dir():
-        print(f"uavbench selftest: error: no tests/ and tests/perf/ under {ROOT}: run it from a checkout "
-              "installed with pip install -e", file=sys.stderr)
+        print(
+            f"uavbench selftest: error: no tests/ and tests/perf/ under {ROOT}: run it from a checkout "
+            "installed with pip install -e",
+            file=sys.stderr,
+        )
         return 2
     if not (ROOT / "uavbench").is_dir():
-        print(f"uavbench selftest: error: {ROOT / 'uavbench'} is not the symlink to bench/ that the static checks "
-              "read: check out with symlinks (git config core.symlinks true; README, Development)", file=sys.stderr)
+        print(
+            f"uavbench selftest: error: {ROOT / 'uavbench'} is not the symlink to bench/ that the static checks "
+            "read: check out with symlinks (git config core.symlinks true; README, Development)",
+            file=sys.stderr,
+        )
         return 2
     return run_parts([*STATIC, *((name, ("-m", "pytest", *args)) for name, args in PARTS)])
 

@@ -87,7 +87,9 @@ class AutoFormulation(DecompositionFormulation):
     def can_use(self, adapter: object) -> str | None:
         return needs_mip(adapter)
 
-    def solve(self, instance: Instance, weights: Weights, adapter: SolverAdapter, options: SolveOptions) -> DirectResult:
+    def solve(
+        self, instance: Instance, weights: Weights, adapter: SolverAdapter, options: SolveOptions
+    ) -> DirectResult:
         from uavbench.formulations.dp import DPFormulation
         from uavbench.formulations.position_rcf import solve_exact
 

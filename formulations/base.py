@@ -123,8 +123,12 @@ class MilpFormulation(ABC):
         model = built.model
         extra: dict[str, object] = {
             "formulation_build_s": build_s,
-            "model_size": {"variables": model.num_vars, "integer": model.num_integer, "rows": model.num_rows,
-                           "nonzeros": int(model.matrix.nnz)},
+            "model_size": {
+                "variables": model.num_vars,
+                "integer": model.num_integer,
+                "rows": model.num_rows,
+                "nonzeros": int(model.matrix.nnz),
+            },
         }
         reason = adapter.can_solve(model, lazy=built.separator is not None)
         if reason is not None:
@@ -143,9 +147,18 @@ def _milp_answer(built: BuiltModel, sres: SolverResult, build_s: float, extra: d
     constant = built.model.objective_constant
 
     def answer(status: str, trips: Trips | None, objective: float | None, bound: float | None) -> DirectResult:
-        return DirectResult(status, trips, objective, bound, sres.solve_time_s, sres.message, extra,
-                            build_time_s=build_s + sres.build_time_s, nodes=sres.nodes,
-                            bound_without_trips=trips is None and bound is not None)
+        return DirectResult(
+            status,
+            trips,
+            objective,
+            bound,
+            sres.solve_time_s,
+            sres.message,
+            extra,
+            build_time_s=build_s + sres.build_time_s,
+            nodes=sres.nodes,
+            bound_without_trips=trips is None and bound is not None,
+        )
 
     if sres.status in (Status.NOT_APPLICABLE, Status.ERROR, Status.INFEASIBLE, Status.UNBOUNDED):
         return answer(sres.status.value, None, None, None)

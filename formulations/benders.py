@@ -140,8 +140,10 @@ class CutStats:
             reasons.append(f"feasibility cuts may remove feasible x by up to {self.max_feasibility_cut_error:.2e}")
         if not reasons:
             return None
-        return (f"optimality not proven: {self.suspect_cuts} cut(s) from inexact LP duals "
-                f"(dual infeasibility up to {self.max_dual_infeasibility:.2e}): " + "; ".join(reasons))
+        return (
+            f"optimality not proven: {self.suspect_cuts} cut(s) from inexact LP duals "
+            f"(dual infeasibility up to {self.max_dual_infeasibility:.2e}): " + "; ".join(reasons)
+        )
 
     def safe_bound(self, bound: float | None) -> float | None:
         """A lower bound that still holds with the cuts' errors: shifted by the optimality cuts' worst
@@ -171,15 +173,29 @@ class _BendersOptions:
             self.sec = sec
         self.repair = repair
 
-    def _separation(self, data: BendersData, lp: object | None, options: SolveOptions,
-                    round_values: bool = True) -> Separation:
+    def _separation(
+        self, data: BendersData, lp: object | None, options: SolveOptions, round_values: bool = True
+    ) -> Separation:
         lp_options = dataclasses.replace(options, mip_start=None, time_limit_s=None)
-        return Separation(data, lp, lp_options, tight=self.tight, pareto=self.pareto, sec=self.sec,
-                          repair=self.repair, round_values=round_values)
+        return Separation(
+            data,
+            lp,
+            lp_options,
+            tight=self.tight,
+            pareto=self.pareto,
+            sec=self.sec,
+            repair=self.repair,
+            round_values=round_values,
+        )
 
     def _describe(self, sep: Separation) -> dict[str, object]:
-        return {"separation": sep.route, "tight": self.tight, "pareto": self.pareto, "sec": self.sec,
-                "repair": self.repair}
+        return {
+            "separation": sep.route,
+            "tight": self.tight,
+            "pareto": self.pareto,
+            "sec": self.sec,
+            "repair": self.repair,
+        }
 
 
 # -- Algorithm 1 -----------------------------------------------------------------------------------
@@ -200,8 +216,16 @@ class BendersFormulation(_BendersOptions, DecompositionFormulation):
         "benders", "decomposition", "multi", False, "classic Benders (Algorithm 1): master MILP + dual subproblem"
     )
 
-    def __init__(self, *, tight: bool | None = None, pareto: bool | None = None, sec: bool | None = None,
-                 repair: bool = False, warm_start: bool = True, max_iterations: int = 100_000) -> None:
+    def __init__(
+        self,
+        *,
+        tight: bool | None = None,
+        pareto: bool | None = None,
+        sec: bool | None = None,
+        repair: bool = False,
+        warm_start: bool = True,
+        max_iterations: int = 100_000,
+    ) -> None:
         self._configure(tight, pareto, sec, repair)
         self.warm_start = warm_start
         self.max_iterations = max_iterations
@@ -269,21 +293,23 @@ class BendersFormulation(_BendersOptions, DecompositionFormulation):
             new_cuts = [] if repeated else list(sres.cuts)
             cuts.extend(new_cuts)
             stats.record(sres, new_cuts)
-            iterations.append({
-                "iteration": k,
-                "lower_bound": lb,
-                "master_objective": None if res.objective is None else float(res.objective),
-                "upper_bound": ub_k if math.isfinite(ub_k) else None,
-                "best_upper_bound": best_ub if math.isfinite(best_ub) else None,
-                "cut_type": sres.kind if new_cuts else "none",
-                "cuts_added": len(new_cuts),
-                "subtours": len(sres.cycles),
-                "master_time_s": t_master,
-                "master_nodes": res.nodes,
-                "subproblem_time_s": sres.time_s,
-                "subproblem_lp_time_s": sres.lp_time_s,
-                "dual_infeasibility": sres.dual_infeasibility,
-            })
+            iterations.append(
+                {
+                    "iteration": k,
+                    "lower_bound": lb,
+                    "master_objective": None if res.objective is None else float(res.objective),
+                    "upper_bound": ub_k if math.isfinite(ub_k) else None,
+                    "best_upper_bound": best_ub if math.isfinite(best_ub) else None,
+                    "cut_type": sres.kind if new_cuts else "none",
+                    "cuts_added": len(new_cuts),
+                    "subtours": len(sres.cycles),
+                    "master_time_s": t_master,
+                    "master_nodes": res.nodes,
+                    "subproblem_time_s": sres.time_s,
+                    "subproblem_lp_time_s": sres.lp_time_s,
+                    "dual_infeasibility": sres.dual_infeasibility,
+                }
+            )
             gap = best_ub - lb
             tol = max(options.mip_rel_gap * abs(best_ub), options.mip_abs_gap) if math.isfinite(best_ub) else 0.0
             if math.isfinite(best_ub) and gap <= tol:
@@ -312,8 +338,9 @@ class BendersFormulation(_BendersOptions, DecompositionFormulation):
         }
         safe_lb = stats.safe_bound(lb if math.isfinite(lb) else None)
         if best_x is None:
-            return DirectResult("time_limit" if status == "time_limit" else "error", None, None,
-                                safe_lb, elapsed, message, extra)
+            return DirectResult(
+                "time_limit" if status == "time_limit" else "error", None, None, safe_lb, elapsed, message, extra
+            )
         why = stats.unproven(best_ub)
         if status == "optimal" and why is not None:
             status, message = "feasible", f"{message}; {why}"
@@ -333,7 +360,10 @@ def _theta_for(x: np.ndarray, g: float, cuts: Sequence[Cut], theta_col: int) -> 
 
 class StrongBendersFormulation(BendersFormulation):
     info = FormulationInfo(
-        "benders-strong", "decomposition", "multi", False,
+        "benders-strong",
+        "decomposition",
+        "multi",
+        False,
         "classic Benders with the tightened subproblem, Pareto-optimal and subtour-elimination cuts",
     )
     tight = True
@@ -380,12 +410,23 @@ class BendersBranchAndCutFormulation(_BendersOptions, DecompositionFormulation):
     """
 
     info = FormulationInfo(
-        "benders-bc", "decomposition", "multi", False,
-        "branch-and-cut Benders: Benders cuts as lazy rows on every incumbent", uses_lazy_constraints=True,
+        "benders-bc",
+        "decomposition",
+        "multi",
+        False,
+        "branch-and-cut Benders: Benders cuts as lazy rows on every incumbent",
+        uses_lazy_constraints=True,
     )
 
-    def __init__(self, *, tight: bool | None = None, pareto: bool | None = None, sec: bool | None = None,
-                 repair: bool = False, round_values: bool = True) -> None:
+    def __init__(
+        self,
+        *,
+        tight: bool | None = None,
+        pareto: bool | None = None,
+        sec: bool | None = None,
+        repair: bool = False,
+        round_values: bool = True,
+    ) -> None:
         self._configure(tight, pareto, sec, repair)
         self.round_values = round_values
 
@@ -418,8 +459,9 @@ class BendersBranchAndCutFormulation(_BendersOptions, DecompositionFormulation):
             return DirectResult("not_applicable", None, None, None, elapsed, res.message, extra)
         if res.x is None or res.status in (Status.ERROR, Status.INFEASIBLE, Status.UNBOUNDED):
             st = "time_limit" if res.status == Status.TIME_LIMIT else "error"
-            return DirectResult(st, None, None, stats.safe_bound(res.bound), elapsed,
-                                f"{res.status.value}: {res.message}", extra)
+            return DirectResult(
+                st, None, None, stats.safe_bound(res.bound), elapsed, f"{res.status.value}: {res.message}", extra
+            )
         xv = np.asarray(res.x, dtype=float)
         xbar = np.round(xv[: data.num_arcs])
         theta = float(xv[data.theta])
@@ -448,7 +490,10 @@ class BendersBranchAndCutFormulation(_BendersOptions, DecompositionFormulation):
 
 class StrongBendersBranchAndCutFormulation(BendersBranchAndCutFormulation):
     info = FormulationInfo(
-        "benders-bc-strong", "decomposition", "multi", False,
+        "benders-bc-strong",
+        "decomposition",
+        "multi",
+        False,
         "branch-and-cut Benders with the tightened subproblem, Pareto-optimal and subtour-elimination lazy rows",
         uses_lazy_constraints=True,
     )
@@ -491,7 +536,10 @@ class FrameworkBendersFormulation(DecompositionFormulation):
     (SCIP's default Benders plugin: it adds the epigraph variable and generates the cuts itself)."""
 
     info = FormulationInfo(
-        "benders-scip", "decomposition", "multi", False,
+        "benders-scip",
+        "decomposition",
+        "multi",
+        False,
         "the solver's own Benders framework (SCIP default Benders plugin)",
     )
 
@@ -502,8 +550,14 @@ class FrameworkBendersFormulation(DecompositionFormulation):
         assert isinstance(options, SolveOptions)
         start = time.perf_counter()
         if Capability.BENDERS_FRAMEWORK not in adapter.capabilities:  # type: ignore[attr-defined]
-            return DirectResult("not_applicable", None, None, None, 0.0,
-                                f"{getattr(adapter, 'name', '?')} has no Benders framework of its own (SCIP has)")
+            return DirectResult(
+                "not_applicable",
+                None,
+                None,
+                None,
+                0.0,
+                f"{getattr(adapter, 'name', '?')} has no Benders framework of its own (SCIP has)",
+            )
         data = BendersData.of(instance, weights)
         full_master = build_master(data, "benders-scip-master")
         n = data.num_arcs

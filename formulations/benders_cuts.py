@@ -177,8 +177,9 @@ class Subproblem:
         r0: list[float] = []
         names: list[str] = []
 
-        def row(cols_vals: list[tuple[int, float]], s: int, const: float, x_terms: list[tuple[int, float]],
-                name: str) -> int:
+        def row(
+            cols_vals: list[tuple[int, float]], s: int, const: float, x_terms: list[tuple[int, float]], name: str
+        ) -> int:
             r = len(sense)
             for c, v in cols_vals:
                 a_rows.append(r)
@@ -339,16 +340,18 @@ class Subproblem:
         """theta - coef . x >= const."""
         const, coef = self.cut_terms(pi)
         nz = np.flatnonzero(coef != 0.0)
-        return Cut((self.data.theta, *(int(a) for a in nz)), (1.0, *(float(-coef[a]) for a in nz)),
-                   lower=const, kind=kind)
+        return Cut(
+            (self.data.theta, *(int(a) for a in nz)), (1.0, *(float(-coef[a]) for a in nz)), lower=const, kind=kind
+        )
 
     def feasibility_cut(self, pi: np.ndarray, kind: str = "feasibility") -> Cut:
         """-coef . x >= const (a ray), scaled so that its largest coefficient is 1."""
         const, coef = self.cut_terms(pi)
         nz = np.flatnonzero(coef != 0.0)
         scale = float(np.abs(coef[nz]).max()) if nz.size else 1.0
-        return Cut(tuple(int(a) for a in nz), tuple(float(-coef[a] / scale) for a in nz), lower=const / scale,
-                   kind=kind)
+        return Cut(
+            tuple(int(a) for a in nz), tuple(float(-coef[a] / scale) for a in nz), lower=const / scale, kind=kind
+        )
 
 
 def cut_value(cut: Cut, x: np.ndarray) -> float:
@@ -480,8 +483,9 @@ class ClosedForm:
                 break
         return values
 
-    def _assemble(self, alpha: np.ndarray, off: np.ndarray, knobs: list[tuple[int, str, np.ndarray, float]],
-                  values: np.ndarray) -> np.ndarray:
+    def _assemble(
+        self, alpha: np.ndarray, off: np.ndarray, knobs: list[tuple[int, str, np.ndarray, float]], values: np.ndarray
+    ) -> np.ndarray:
         sub, data = self.sub, self.data
         pi = np.zeros(sub.num_rows)
         pi[sub.flow_rows] = alpha[1:]
@@ -605,15 +609,27 @@ class Separation:
                 lp_time += mw.solve_time_s + mw.build_time_s
                 if mw.status != Status.OPTIMAL or mw.row_duals is None:
                     why = f"{self.route} Magnanti-Wong LP ended '{mw.status.value}': {mw.message}"
-                    return SeparationResult(False, None, [], "error", cycles, 0.0, lp_time, mw.status.value,
-                                            error=why, extra=extra)
+                    return SeparationResult(
+                        False, None, [], "error", cycles, 0.0, lp_time, mw.status.value, error=why, extra=extra
+                    )
                 pi = np.asarray(mw.row_duals, dtype=float)
             infeas = self.sub.infeasibility(pi, homogeneous=False) / self.scale
             if self.repair:
                 pi = self.sub.repair(pi, homogeneous=False)
             cut = self.sub.optimality_cut(pi)
-            return SeparationResult(True, value, [cut], "optimality", cycles, 0.0, lp_time, lp.status.value, infeas,
-                                    cut_error=self.sub.cut_error_bound(pi, homogeneous=False), extra=extra)
+            return SeparationResult(
+                True,
+                value,
+                [cut],
+                "optimality",
+                cycles,
+                0.0,
+                lp_time,
+                lp.status.value,
+                infeas,
+                cut_error=self.sub.cut_error_bound(pi, homogeneous=False),
+                extra=extra,
+            )
         if lp.status == Status.INFEASIBLE and lp.farkas_rows is not None:
             pi = np.asarray(lp.farkas_rows, dtype=float)
             pi = pi / max(float(np.abs(pi).max(initial=0.0)), 1e-300)
@@ -624,9 +640,28 @@ class Separation:
             if cut_value(cut, x) <= 1e-9 * max(1.0, abs(cut.lower)):
                 extra["ray_keeps_x"] = True  # the certificate does not cut off the point it was asked about
             error = self.sub.cut_error_bound(pi, homogeneous=True) / self.sub.ray_scale(pi)
-            return SeparationResult(False, None, [cut], "feasibility", cycles, 0.0, lp_time, lp.status.value, infeas,
-                                    cut_error=error, extra=extra)
+            return SeparationResult(
+                False,
+                None,
+                [cut],
+                "feasibility",
+                cycles,
+                0.0,
+                lp_time,
+                lp.status.value,
+                infeas,
+                cut_error=error,
+                extra=extra,
+            )
         return SeparationResult(
-            False, None, [], "error", cycles, 0.0, lp_time, lp.status.value,
-            error=f"{self.route} subproblem ended '{lp.status.value}': {lp.message}", extra=extra,
+            False,
+            None,
+            [],
+            "error",
+            cycles,
+            0.0,
+            lp_time,
+            lp.status.value,
+            error=f"{self.route} subproblem ended '{lp.status.value}': {lp.message}",
+            extra=extra,
         )

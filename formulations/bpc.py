@@ -38,12 +38,11 @@ options' gaps, 1e-7 relative).
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import heapq
 import sys
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -558,7 +557,9 @@ class BranchPriceCut:
         )
 
 
-def solve_bpc(instance: Instance, weights: Weights, adapter: SolverAdapter, options: SolveOptions, seed: int = 0) -> DirectResult:
+def solve_bpc(
+    instance: Instance, weights: Weights, adapter: SolverAdapter, options: SolveOptions, seed: int = 0
+) -> DirectResult:
     from uavbench.formulations.heuristic import default_iterations, solve_heuristic
 
     start = time.perf_counter()
@@ -598,5 +599,7 @@ class BpcFormulation(DecompositionFormulation):
     def can_use(self, adapter: object) -> str | None:
         return needs_mip(adapter)
 
-    def solve(self, instance: Instance, weights: Weights, adapter: SolverAdapter, options: SolveOptions) -> DirectResult:
+    def solve(
+        self, instance: Instance, weights: Weights, adapter: SolverAdapter, options: SolveOptions
+    ) -> DirectResult:
         return solve_bpc(instance, weights, adapter, options)

@@ -9,10 +9,9 @@ symmetric tour's two orientations (same energy, different AoI) the one of least 
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import time
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -138,7 +137,9 @@ class _BranchAndCutRoute(DecompositionFormulation):
     def can_use(self, adapter: object) -> str | None:
         return needs_mip(adapter)
 
-    def solve(self, instance: Instance, weights: Weights, adapter: SolverAdapter, options: SolveOptions) -> DirectResult:
+    def solve(
+        self, instance: Instance, weights: Weights, adapter: SolverAdapter, options: SolveOptions
+    ) -> DirectResult:
         return _direct(instance, self.mode, adapter, options)
 
 

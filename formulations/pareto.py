@@ -242,8 +242,9 @@ class _MilpOracle(_Oracle):
         nz = np.nonzero(c)[0]
         return Cut(tuple(int(i) for i in nz), tuple(float(v) for v in c[nz]), upper=upper, kind=f"{which}_cap")
 
-    def _solve(self, objective: np.ndarray, caps: list[Cut], deadline: float | None, start: np.ndarray | None,
-               stage: str) -> tuple[Status, np.ndarray | None, float | None]:
+    def _solve(
+        self, objective: np.ndarray, caps: list[Cut], deadline: float | None, start: np.ndarray | None, stage: str
+    ) -> tuple[Status, np.ndarray | None, float | None]:
         left = _remaining(deadline)
         limit = left if self.options.time_limit_s is None else min(left or math.inf, self.options.time_limit_s)
         opts = SolveOptions(
@@ -517,8 +518,9 @@ def _epsilon(
                 retries += 1
                 log["cap_retries"] = log.get("cap_retries", 0) + 1
                 if retries > 4:
-                    raise FrontSolveError("the epsilon-constraint method made no progress below "
-                                           f"AoI sum {found[-1].aoi_sum:.12g} s")
+                    raise FrontSolveError(
+                        f"the epsilon-constraint method made no progress below AoI sum {found[-1].aoi_sum:.12g} s"
+                    )
                 eps = found[-1].aoi_sum * (1 - EPS_STEP_RTOL * 10**retries)
                 continue
             retries = 0
@@ -532,8 +534,9 @@ def _pareto_dp(
     oracle: _Oracle, instance: Instance, deadline: float | None, log: dict[str, Any]
 ) -> tuple[list[_Found], bool]:
     if not isinstance(oracle, _DPOracle):
-        raise FormulationError("method 'pareto-dp' runs over the dynamic program only: use --formulation dp "
-                               "or dp-hamiltonian")
+        raise FormulationError(
+            "method 'pareto-dp' runs over the dynamic program only: use --formulation dp or dp-hamiltonian"
+        )
     try:
         dp = oracle.labels(deadline)
         oracle.solves += 1
@@ -594,8 +597,9 @@ def build_front(
         status = "finished" if finished else "time_limit"
     elif method == "epsilon":
         found, finished = _epsilon(oracle, instance, deadline, log)
-        log["algorithm"] = "epsilon-constraint over " + ("the constrained label DP" if isinstance(oracle, _DPOracle)
-                                                         else f"{oracle.name}/{oracle.solver}")
+        log["algorithm"] = "epsilon-constraint over " + (
+            "the constrained label DP" if isinstance(oracle, _DPOracle) else f"{oracle.name}/{oracle.solver}"
+        )
         complete = finished
         status = "exact" if finished else "time_limit"
     else:

@@ -48,8 +48,9 @@ MIN_SEGMENT = 1e-4
 REFERENCE = (1.1, 1.1)
 
 
-def qroute_bound(instance: Instance, weights: Weights, time_limit_s: float | None,
-                 columns: Sequence[Sequence[int]]) -> float | None:
+def qroute_bound(
+    instance: Instance, weights: Weights, time_limit_s: float | None, columns: Sequence[Sequence[int]]
+) -> float | None:
     from uavbench.formulations.walk_bound import lower_bound
 
     return lower_bound(instance, weights, time_limit_s=time_limit_s, incumbent=[list(c) for c in columns]).value
@@ -59,8 +60,9 @@ def qroute_bound(instance: Instance, weights: Weights, time_limit_s: float | Non
 TOUR_BOUND_SHARE = 0.25
 
 
-def best_bound(instance: Instance, weights: Weights, time_limit_s: float | None,
-               columns: Sequence[Sequence[int]]) -> float | None:
+def best_bound(
+    instance: Instance, weights: Weights, time_limit_s: float | None, columns: Sequence[Sequence[int]]
+) -> float | None:
     """max(q-route bound, Held-Karp tour bound): both valid, so their maximum is. At the energy end
     (no AoI weight) the q-route bound is weak (a TSP) and the tour bound gets all the time."""
     from uavbench.formulations.tour_bound import tour_lower_bound
@@ -113,7 +115,7 @@ def lower_boundary(halfplanes: Sequence[tuple[float, float, float]]) -> list[tup
     xs = {e_lo}
     for i, (s1, c1) in enumerate(lines):
         xs.add((c1 - a_lo) / s1)
-        for s2, c2 in lines[i + 1:]:
+        for s2, c2 in lines[i + 1 :]:
             if abs(s1 - s2) > 1e-15 * max(s1, s2):
                 xs.add((c1 - c2) / (s1 - s2))
     corners = sorted(x for x in xs if x >= e_lo and math.isfinite(x))
@@ -222,8 +224,13 @@ def certified_front(
         tried += 1
         left = max(deadline - time.perf_counter(), 0.0)
         budget = min(left, share)
-        trips, _, stats = solve_heuristic(instance, w, deadline=time.perf_counter() + budget * (1 - BOUND_SHARE),
-                                          seed=seed + tried, iterations=max_iterations)
+        trips, _, stats = solve_heuristic(
+            instance,
+            w,
+            deadline=time.perf_counter() + budget * (1 - BOUND_SHARE),
+            seed=seed + tried,
+            iterations=max_iterations,
+        )
         p = add(trips)
         columns.update(stats.pool if len(columns) < 50 * k else ())
         wanted = budget * BOUND_SHARE if bound_s is None else bound_s
@@ -249,8 +256,12 @@ def certified_front(
         if ext is not None:
             return ext
         pts = _front(upper)
-        return {"e_min": pts[0].energy, "a_max": pts[0].aoi_sum / k,
-                "e_max": pts[-1].energy, "a_min": pts[-1].aoi_sum / k}
+        return {
+            "e_min": pts[0].energy,
+            "a_max": pts[0].aoi_sum / k,
+            "e_max": pts[-1].energy,
+            "a_min": pts[-1].aoi_sum / k,
+        }
 
     del lo, hi
     # dichotomic search, widest normalised segment first
@@ -301,8 +312,10 @@ def oriented(instance: Instance, trips: Trips) -> Trips:
 
     def parts(trip: Sequence[int]) -> tuple[float, float]:
         stops = [0, *trip, 0]
-        return (sum(e[a, b] for a, b in zip(stops[:-1], stops[1:], strict=True)),
-                sum(p * t[a, b] for p, (a, b) in enumerate(zip(stops[:-1], stops[1:], strict=True))))
+        return (
+            sum(e[a, b] for a, b in zip(stops[:-1], stops[1:], strict=True)),
+            sum(p * t[a, b] for p, (a, b) in enumerate(zip(stops[:-1], stops[1:], strict=True))),
+        )
 
     out: Trips = []
     for trip in trips:
@@ -318,8 +331,9 @@ def _front(upper: Sequence[UpperPoint]) -> list[UpperPoint]:
     return [upper[i] for i in nondominated_indices(e, a, scale_e, scale_a)]
 
 
-def _gap(upper: Sequence[UpperPoint], halfplanes: Sequence[tuple[float, float, float]], ext: dict[str, float],
-         k: int) -> tuple[float | None, float | None, float | None, list[tuple[float, float]]]:
+def _gap(
+    upper: Sequence[UpperPoint], halfplanes: Sequence[tuple[float, float, float]], ext: dict[str, float], k: int
+) -> tuple[float | None, float | None, float | None, list[tuple[float, float]]]:
     if not any(wa == 0 for _, wa, _ in halfplanes) or not any(we == 0 for we, _, _ in halfplanes):
         return None, None, None, []
     verts = [(e, a / k) for e, a in lower_boundary(halfplanes)]
@@ -341,4 +355,3 @@ def to_dict(front: CertifiedFront) -> dict[str, Any]:
         "weights_tried": front.weights_tried,
         "history": [list(h) for h in front.history],
     }
-

@@ -96,8 +96,14 @@ def enumerate_trips(
     j = np.arange(k)
     r = we * e[0, 1:] - u
     ok = r + comp[0] <= limit
-    layer = {"mask": bits[ok], "last": j[ok], "E": e[0, 1:][ok], "A": np.zeros(int(ok.sum())),
-             "r": r[ok], "parent": np.full(int(ok.sum()), -1, dtype=np.int64)}
+    layer = {
+        "mask": bits[ok],
+        "last": j[ok],
+        "E": e[0, 1:][ok],
+        "A": np.zeros(int(ok.sum())),
+        "r": r[ok],
+        "parent": np.full(int(ok.sum()), -1, dtype=np.int64),
+    }
     layers = [layer]
     labels = len(layer["mask"])
     out_mask, out_e, out_a, out_ref = [], [], [], []
@@ -130,9 +136,16 @@ def enumerate_trips(
             free = (mk[:, None] & bits[None, :]) == 0
             ok = free & (nr + comp[m][None, :] <= limit)
             ii, jj = np.nonzero(ok)
-            parts.append({"mask": mk[ii] | bits[jj], "last": jj, "E": lab["E"][sl][ii] + e_ss[la[ii], jj],
-                          "A": lab["A"][sl][ii] + m * t_ss[la[ii], jj], "r": nr[ii, jj],
-                          "parent": ii + lo})
+            parts.append(
+                {
+                    "mask": mk[ii] | bits[jj],
+                    "last": jj,
+                    "E": lab["E"][sl][ii] + e_ss[la[ii], jj],
+                    "A": lab["A"][sl][ii] + m * t_ss[la[ii], jj],
+                    "r": nr[ii, jj],
+                    "parent": ii + lo,
+                }
+            )
         new = {key: np.concatenate([p[key] for p in parts]) for key in parts[0]}
         if len(new["mask"]):
             idx = nondominated_indices(new["E"], new["A"], group=new["mask"] * k + new["last"])
@@ -162,8 +175,11 @@ def enumerate_trips(
 
 def partition_model(columns: TripColumns, k: int) -> LinearModel:
     """The set partition of the sensors over the columns (objective set later)."""
-    rows = np.concatenate([np.asarray(tr, dtype=np.int64) - 1 for tr in columns.trips]) if columns.trips else (
-        np.zeros(0, dtype=np.int64))
+    rows = (
+        np.concatenate([np.asarray(tr, dtype=np.int64) - 1 for tr in columns.trips])
+        if columns.trips
+        else (np.zeros(0, dtype=np.int64))
+    )
     cols = np.repeat(np.arange(len(columns.trips)), [len(tr) for tr in columns.trips])
     n = len(columns.trips)
     matrix = sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(k, n))
@@ -191,8 +207,18 @@ class ColumnRegion:
     it exactly under caps on energy, AoI sum and w.z (a cap on w.z also drops the trips whose
     reduced cost exceeds it less the bound)."""
 
-    def __init__(self, instance: Instance, weights: Weights, upper: float, bound: Any, adapter: Any,
-                 threads: int, clock: Any, label_cap: int | None = None, within: TripColumns | None = None) -> None:
+    def __init__(
+        self,
+        instance: Instance,
+        weights: Weights,
+        upper: float,
+        bound: Any,
+        adapter: Any,
+        threads: int,
+        clock: Any,
+        label_cap: int | None = None,
+        within: TripColumns | None = None,
+    ) -> None:
         self.instance, self.weights, self.upper = instance, weights, upper
         self.adapter, self.threads, self.clock = adapter, threads, clock
         self.bound = float(bound.value)
@@ -202,13 +228,25 @@ class ColumnRegion:
         k = instance.num_sensors
         if within is None:
             left = clock.left()
-            cols = enumerate_trips(instance, weights, self.u, gap, label_cap=label_cap,
-                                   deadline=None if left is None else time.perf_counter() + left)
+            cols = enumerate_trips(
+                instance,
+                weights,
+                self.u,
+                gap,
+                label_cap=label_cap,
+                deadline=None if left is None else time.perf_counter() + left,
+            )
         else:  # a sub-box: the columns of its parent box with reduced cost <= gap at these weights
             rc = self._reduced(within, weights, self.u, k)
             keep = np.nonzero(rc <= gap + RC_SLACK_RTOL * max(abs(upper), 1.0))[0]
-            cols = TripColumns(within.masks[keep], within.energy[keep], within.aoi[keep],
-                               [within.trips[i] for i in keep], within.labels, 0.0)
+            cols = TripColumns(
+                within.masks[keep],
+                within.energy[keep],
+                within.aoi[keep],
+                [within.trips[i] for i in keep],
+                within.labels,
+                0.0,
+            )
         self.columns = cols
         self.model = partition_model(cols, k)
         self.coefs = {"energy": cols.energy, "aoi": cols.aoi}
@@ -225,8 +263,9 @@ class ColumnRegion:
 
     def sub(self, weights: Weights, upper: float, bound: Any) -> ColumnRegion:
         """The region of a box inside this one (w.z <= upper there), over this region's columns."""
-        return ColumnRegion(self.instance, weights, upper, bound, self.adapter, self.threads, self.clock,
-                            within=self.columns)
+        return ColumnRegion(
+            self.instance, weights, upper, bound, self.adapter, self.threads, self.clock, within=self.columns
+        )
 
     @property
     def arcs(self) -> int:
@@ -264,12 +303,16 @@ class ColumnRegion:
         if Capability.MIP_START in self.adapter.capabilities:
             for trips in starts:
                 x0 = self.vector(trips)
-                if x0 is not None and all(float(self.coefs[kk] @ x0) <= v for kk, v in caps.items()) and (
-                        ub @ x0 >= x0.sum()):
+                if (
+                    x0 is not None
+                    and all(float(self.coefs[kk] @ x0) <= v for kk, v in caps.items())
+                    and (ub @ x0 >= x0.sum())
+                ):
                     start = x0
                     break
-        res = self.adapter.solve(model, SolveOptions(time_limit_s=self.clock.left(), threads=self.threads,
-                                                     mip_start=start))
+        res = self.adapter.solve(
+            model, SolveOptions(time_limit_s=self.clock.left(), threads=self.threads, mip_start=start)
+        )
         self.solves += 1
         self.milp_s += res.solve_time_s
         if res.status == Status.TIME_LIMIT:
@@ -277,8 +320,9 @@ class ColumnRegion:
         if res.status == Status.INFEASIBLE:
             return None
         if res.status != Status.OPTIMAL or res.x is None:
-            raise ExactSolveError(f"{self.adapter.name} ended '{res.status.value}' on a box partition MILP: "
-                                  f"{res.message}")
+            raise ExactSolveError(
+                f"{self.adapter.name} ended '{res.status.value}' on a box partition MILP: {res.message}"
+            )
         return [list(self.columns.trips[c]) for c in np.nonzero(np.asarray(res.x) > 0.5)[0]]
 
     def record(self) -> dict[str, Any]:
@@ -302,8 +346,9 @@ TIE_RTOL = 1e-9
 DP_LABEL_CAP = 1_500_000
 
 
-def box_front(region: ColumnRegion, e_cap: float, a_cap: float, deadline: float | None = None,
-              label_cap: int | None = None) -> list[tuple[float, float, Trips]]:
+def box_front(
+    region: ColumnRegion, e_cap: float, a_cap: float, deadline: float | None = None, label_cap: int | None = None
+) -> list[tuple[float, float, Trips]]:
     """Every non-dominated (E, A) point with E < e_cap and A < a_cap among the partitions of the
     sensors into the region's trips with w.z <= region.upper, each with its trips, by energy.
 

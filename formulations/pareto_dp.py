@@ -154,8 +154,7 @@ class BiobjectiveDP:
         limit = max_sensors if max_sensors is not None else MAX_SENSORS[mode]
         if k > limit:
             raise FormulationError(
-                f"the bi-objective dynamic program in {mode} mode is limited to K <= {limit}; "
-                f"this instance has K = {k}"
+                f"the bi-objective dynamic program in {mode} mode is limited to K <= {limit}; this instance has K = {k}"
             )
         if mode not in ("multi", "single"):
             raise ValueError(f"mode must be 'multi' or 'single', not {mode!r}")
@@ -207,8 +206,7 @@ class BiobjectiveDP:
                 cost[:, mm, ll] = best
                 ev[:, mm, ll] = np.take_along_axis(ev[:, pr, :], j[:, :, None], 2)[:, :, 0] + self.e_ss[j, ll[None, :]]
                 av[:, mm, ll] = (
-                    np.take_along_axis(av[:, pr, :], j[:, :, None], 2)[:, :, 0]
-                    + (p - 1) * self.t_ss[j, ll[None, :]]
+                    np.take_along_axis(av[:, pr, :], j[:, :, None], 2)[:, :, 0] + (p - 1) * self.t_ss[j, ll[None, :]]
                 )
         cnt = self.popcount[:, None]
         close_c = cost + we * self.e_back[None, None, :] + wa * cnt[None] * self.t_back[None, None, :]

@@ -220,8 +220,9 @@ class Region:
         if res.status == Status.INFEASIBLE:
             return None
         if res.status != Status.OPTIMAL or res.x is None:
-            raise ExactSolveError(f"{self.adapter.name} ended '{res.status.value}' on a reduced front MILP: "
-                                  f"{res.message}")
+            raise ExactSolveError(
+                f"{self.adapter.name} ended '{res.status.value}' on a reduced front MILP: {res.message}"
+            )
         return self._decode(np.asarray(res.x))
 
     def lexicographic(self, first: str, caps: dict[str, float], starts: Sequence[Trips] = ()) -> Point | None:
@@ -274,14 +275,17 @@ class RegionExtremes:
         w = Weights(1.0, 0.0) if which == "energy" else Weights(0.0, 1.0)
         left = clock.left()
         trips, cost, stats = solve_heuristic(
-            instance, w, deadline=None if left is None else time.perf_counter() + left,
+            instance,
+            w,
+            deadline=None if left is None else time.perf_counter() + left,
             iterations=EXTREME_HEURISTIC_ITERATIONS,
         )
         candidates = [trips]
         if which == "aoi":
             candidates.append([[s] for s in instance.sensors])
-        best = min((_checked(instance, t, 0.0) for t in candidates),
-                   key=lambda p: p.energy if which == "energy" else p.aoi_sum)
+        best = min(
+            (_checked(instance, t, 0.0) for t in candidates), key=lambda p: p.energy if which == "energy" else p.aoi_sum
+        )
         value = best.energy if which == "energy" else best.aoi_sum
         upper = value * (1 + LEX_CAP_RTOL) + LEX_CAP_RTOL
         pool: list[Sequence[int]] = [*sorted(stats.pool), *best.trips]
@@ -308,8 +312,9 @@ class BranchAndCutEnergyExtreme:
         if which != "energy":
             raise ValueError("BranchAndCutEnergyExtreme finds the energy end only")
         try:
-            trips, stats = energy_extreme(instance, self.adapter,
-                                          SolveOptions(time_limit_s=clock.left(), threads=self.threads))
+            trips, stats = energy_extreme(
+                instance, self.adapter, SolveOptions(time_limit_s=clock.left(), threads=self.threads)
+            )
         except ExtremeTimeLimit as exc:
             raise ExactTimeLimit from exc
         return trips, {"route": self.name, **stats}
@@ -331,8 +336,7 @@ def surviving_arcs_rc(
         parts.append((i + 1, j + 1, np.full(len(i), p, dtype=np.int64), rc[i, j]))
     for p in range(1, last + 1):
         i = np.nonzero(closing[p - 1] <= gap)[0]
-        parts.append((i + 1, np.zeros(len(i), dtype=np.int64), np.full(len(i), p, dtype=np.int64),
-                      closing[p - 1][i]))
+        parts.append((i + 1, np.zeros(len(i), dtype=np.int64), np.full(len(i), p, dtype=np.int64), closing[p - 1][i]))
     return tuple(np.concatenate([q[n] for q in parts]) for n in range(4))  # type: ignore[return-value]
 
 
@@ -354,8 +358,15 @@ class PairRecord:
     region: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
-        return {"left": list(self.left), "right": list(self.right), "outcome": self.outcome,
-                "points": self.points, "boxes": self.boxes, "open_boxes": self.open_boxes, **self.region}
+        return {
+            "left": list(self.left),
+            "right": list(self.right),
+            "outcome": self.outcome,
+            "points": self.points,
+            "boxes": self.boxes,
+            "open_boxes": self.open_boxes,
+            **self.region,
+        }
 
 
 @dataclass
@@ -391,8 +402,11 @@ def two_phase_front(
     found: list[Point] = []
     pool: set[tuple[int, ...]] = set()
     solves = 0
-    proof: dict[str, Any] = {"method": "two-phase (dichotomic supported points, then epsilon walk per triangle)",
-                             "extremes": {}, "pairs": []}
+    proof: dict[str, Any] = {
+        "method": "two-phase (dichotomic supported points, then epsilon walk per triangle)",
+        "extremes": {},
+        "pairs": [],
+    }
 
     def drop(p: Point) -> None:
         found.remove(p)
@@ -535,8 +549,11 @@ def two_phase_front(
             rec.points += 1
             w = region.weights
             level = w.energy * z1.energy + w.aoi_sum * z1.aoi_sum
-            if (top and not isinstance(region, ColumnRegion)
-                    and w.energy * p.energy + w.aoi_sum * p.aoi_sum < level - SAME_RTOL * max(abs(level), 1.0)):
+            if (
+                top
+                and not isinstance(region, ColumnRegion)
+                and w.energy * p.energy + w.aoi_sum * p.aoi_sum < level - SAME_RTOL * max(abs(level), 1.0)
+            ):
                 rec.outcome = "split"  # a new supported point: two new pairs, each with its own region
                 push(z1, p, None)
                 push(p, z2, None)
@@ -556,9 +573,17 @@ def two_phase_front(
     return ExactFrontResult(found, proof["all_closed"], proof, solves)
 
 
-def _column_region(instance: Instance, w: Weights, upper: float, pool: set[tuple[int, ...]],
-                   adapter: SolverAdapter, threads: int, clock: Clock, rec: PairRecord,
-                   parent: ColumnRegion | None = None) -> ColumnRegion | None:
+def _column_region(
+    instance: Instance,
+    w: Weights,
+    upper: float,
+    pool: set[tuple[int, ...]],
+    adapter: SolverAdapter,
+    threads: int,
+    clock: Clock,
+    rec: PairRecord,
+    parent: ColumnRegion | None = None,
+) -> ColumnRegion | None:
     """The pair's box as a set partition over its trips (the parent box's, filtered, or enumerated),
     or None if they do not fit."""
     from uavbench.formulations.walk_bound import lower_bound
@@ -614,8 +639,9 @@ def _box_by_dp(region: ColumnRegion, z1: Point, z2: Point, clock: Clock, rec: Pa
     for p in points:
         for z in (z1, z2):
             if p.energy >= z.energy * (1 - SAME_RTOL) and p.aoi_sum >= z.aoi_sum * (1 - SAME_RTOL):
-                raise ExactSolveError(f"the box dynamic program returned a point dominated by "
-                                      f"({z.energy:.12g}, {z.aoi_sum:.12g})")
+                raise ExactSolveError(
+                    f"the box dynamic program returned a point dominated by ({z.energy:.12g}, {z.aoi_sum:.12g})"
+                )
     rec.region = {**rec.region, **region.record(), "box_dp_s": round(time.perf_counter() - t0, 4)}
     return points
 
@@ -642,8 +668,9 @@ def _box(region: Any, z1: Point, z2: Point) -> Point | None:
     return p
 
 
-def _weighted_below(instance: Instance, w: Weights, z1: Point, z2: Point, adapter: SolverAdapter, threads: int,
-                    clock: Clock) -> tuple[Point | None, dict[str, Any]]:
+def _weighted_below(
+    instance: Instance, w: Weights, z1: Point, z2: Point, adapter: SolverAdapter, threads: int, clock: Clock
+) -> tuple[Point | None, dict[str, Any]]:
     """Phase 1 for a pair: the exact minimum of w.z (w normal to the segment z1-z2; by the
     dichotomic argument it lies between them) by ``position-rcf`` (its heuristic incumbent, or
     the pair's end if better). The new supported
@@ -652,10 +679,15 @@ def _weighted_below(instance: Instance, w: Weights, z1: Point, z2: Point, adapte
 
     level = w.energy * z1.energy + w.aoi_sum * z1.aoi_sum
     # the heuristic's incumbent at w (the pair's end is a poor one: fixing needs a tight UB)
-    res = solve_exact(instance, w, adapter, SolveOptions(time_limit_s=clock.left(), threads=threads),
-                      incumbent=z1.trips)
-    info = {"status": res.status, "time_s": round(res.solve_time_s, 4),
-            "arcs_left": res.extra.get("fixed_arcs_left"), "bound": res.bound}
+    res = solve_exact(
+        instance, w, adapter, SolveOptions(time_limit_s=clock.left(), threads=threads), incumbent=z1.trips
+    )
+    info = {
+        "status": res.status,
+        "time_s": round(res.solve_time_s, 4),
+        "arcs_left": res.extra.get("fixed_arcs_left"),
+        "bound": res.bound,
+    }
     if res.status == "time_limit":
         raise ExactTimeLimit
     if res.status != "optimal" or res.trips is None:
@@ -681,8 +713,9 @@ def _first_below(region: Region | ColumnRegion, z1: Point, z2: Point) -> Point |
     return None
 
 
-def _walk_triangle(region: Region | ColumnRegion, z1: Point, z2: Point, keep: Callable[[Point], None],
-                   drop: Callable[[Point], None]) -> int:
+def _walk_triangle(
+    region: Region | ColumnRegion, z1: Point, z2: Point, keep: Callable[[Point], None], drop: Callable[[Point], None]
+) -> int:
     """Epsilon walk from z1 to z2 inside the pair's region: min E s.t. A <= eps (and the triangle's
     caps), eps just below the last point's AoI sum, until the walk reaches z2. A point whose energy
     equals the last one's supersedes it (the last one was weakly dominated), which spares the
@@ -694,8 +727,11 @@ def _walk_triangle(region: Region | ColumnRegion, z1: Point, z2: Point, keep: Ca
         eps = last.aoi_sum * (1 - EPS_STEP_RTOL)
         if eps < z2.aoi_sum * (1 - SAME_RTOL):
             return count
-        caps = {"aoi": eps, "energy": z2.energy * (1 + LEX_CAP_RTOL) + LEX_CAP_RTOL,
-                "weighted": w.energy * z2.energy + w.aoi_sum * eps}
+        caps = {
+            "aoi": eps,
+            "energy": z2.energy * (1 + LEX_CAP_RTOL) + LEX_CAP_RTOL,
+            "weighted": w.energy * z2.energy + w.aoi_sum * eps,
+        }
         trips = region.minimise("energy", caps, [z2.trips])
         if trips is None:
             raise ExactSolveError("the reduced model of a triangle lost the triangle's end point")

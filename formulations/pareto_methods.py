@@ -60,8 +60,13 @@ def exact_front(
     from uavbench.formulations.pareto_exact import BranchAndCutEnergyExtreme, two_phase_front
 
     start = time.perf_counter()
-    result = two_phase_front(instance, adapter, time_limit_s=time_limit_s, threads=threads,
-                             energy_extreme=energy_extreme or BranchAndCutEnergyExtreme(adapter, threads))
+    result = two_phase_front(
+        instance,
+        adapter,
+        time_limit_s=time_limit_s,
+        threads=threads,
+        energy_extreme=energy_extreme or BranchAndCutEnergyExtreme(adapter, threads),
+    )
     pts = sorted(result.points, key=lambda p: (p.energy, p.aoi_sum))
     points = [FrontPoint(p.energy, p.aoi_sum / k, p.aoi_sum, p.trips, found_s=p.found_s) for p in pts]
     return Front(

@@ -119,7 +119,9 @@ def _aggregate(
     return nz // n, nz % n, total[nz]
 
 
-def solve_position_bc(instance: Instance, weights: Weights, adapter: SolverAdapter, options: SolveOptions) -> DirectResult:
+def solve_position_bc(
+    instance: Instance, weights: Weights, adapter: SolverAdapter, options: SolveOptions
+) -> DirectResult:
     """Exact weighted optimum (module docstring); ``extra`` reports every stage."""
     from uavbench.formulations.heuristic import default_iterations, solve_heuristic
     from uavbench.formulations.position_rcf import decode, reduced_position_model, start_vector, surviving_arcs
@@ -343,5 +345,7 @@ class PositionBcFormulation(DecompositionFormulation):
     def can_use(self, adapter: object) -> str | None:
         return needs_mip(adapter)
 
-    def solve(self, instance: Instance, weights: Weights, adapter: SolverAdapter, options: SolveOptions) -> DirectResult:
+    def solve(
+        self, instance: Instance, weights: Weights, adapter: SolverAdapter, options: SolveOptions
+    ) -> DirectResult:
         return solve_position_bc(instance, weights, adapter, options)

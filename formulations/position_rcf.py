@@ -27,9 +27,8 @@ When UB - LB is already within the MIP gap tolerance, no MILP is solved.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.sparse as sp
@@ -317,5 +316,7 @@ class PositionRcfFormulation(DecompositionFormulation):
     def can_use(self, adapter: object) -> str | None:
         return needs_mip(adapter)
 
-    def solve(self, instance: Instance, weights: Weights, adapter: SolverAdapter, options: SolveOptions) -> DirectResult:
+    def solve(
+        self, instance: Instance, weights: Weights, adapter: SolverAdapter, options: SolveOptions
+    ) -> DirectResult:
         return solve_exact(instance, weights, adapter, options)

@@ -99,8 +99,10 @@ def format_value(value: Any, column: str = "") -> str:
 
 
 def display_rows(frame: pd.DataFrame) -> list[list[str]]:
-    return [[format_value(v, str(c)) for c, v in zip(frame.columns, row, strict=True)]
-            for row in frame.itertuples(index=False, name=None)]
+    return [
+        [format_value(v, str(c)) for c, v in zip(frame.columns, row, strict=True)]
+        for row in frame.itertuples(index=False, name=None)
+    ]
 
 
 def md_text(text: object, one_line: bool = True) -> str:
@@ -118,6 +120,7 @@ def md_fence(text: str) -> str:
 
 def to_markdown(frame: pd.DataFrame) -> str:
     """A GitHub-flavoured Markdown table of the frame (numbers formatted as in the HTML)."""
+
     def cell(text: str) -> str:
         return md_text(text).replace("|", "\\|")
 
@@ -127,8 +130,9 @@ def to_markdown(frame: pd.DataFrame) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_table(frame: pd.DataFrame, directory: Path, name: str, title: str, note: str = "",
-                fold: bool = False) -> TableFile:
+def write_table(
+    frame: pd.DataFrame, directory: Path, name: str, title: str, note: str = "", fold: bool = False
+) -> TableFile:
     """``name``.csv (full precision) and ``name``.md (a heading, the note and the table)."""
     directory.mkdir(parents=True, exist_ok=True)
     csv, md = directory / f"{name}.csv", directory / f"{name}.md"

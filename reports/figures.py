@@ -65,8 +65,13 @@ def _grid(n: int, ncols: int, width: float = 4.2, height: float = 3.4) -> tuple[
     return fig, axes
 
 
-def profile_figure(panels: Sequence[tuple[str, Profile, Sequence[str]]], xlabel: str, suptitle: str,
-                   ncols: int = 2, size: tuple[float, float] = (6.2, 4.2)) -> Any:
+def profile_figure(
+    panels: Sequence[tuple[str, Profile, Sequence[str]]],
+    xlabel: str,
+    suptitle: str,
+    ncols: int = 2,
+    size: tuple[float, float] = (6.2, 4.2),
+) -> Any:
     """Performance profiles, one panel per ``(title, profile, routes to draw)``: rho against log2 tau."""
     fig, axes = _grid(len(panels), ncols, width=size[0], height=size[1])
     for ax, (title, prof, routes) in zip(axes.flat, panels, strict=False):
@@ -121,8 +126,10 @@ def time_vs_k_figure(rp: pd.DataFrame, cls: str) -> Any:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=6.5, loc="best")
     done = "answered" if is_answer_class(cls) else "solved"
-    fig.suptitle(f"Solve time versus K, {cls} (open marker: some problem of that K not {done}, "
-                 "counted at the time limit)", fontsize=10)
+    fig.suptitle(
+        f"Solve time versus K, {cls} (open marker: some problem of that K not {done}, counted at the time limit)",
+        fontsize=10,
+    )
     fig.tight_layout()
     return fig
 
@@ -159,8 +166,10 @@ def benders_figure(iterations: pd.DataFrame) -> Any:
         ax.set_ylabel("optimised cost")
         ax.grid(alpha=0.3)
     handles = [Line2D([], [], color=colour[r], lw=2, label=r) for r in routes]
-    handles += [Line2D([], [], color="0.3", ls="-", label="lower bound"),
-                Line2D([], [], color="0.3", ls="--", label="best upper bound")]
+    handles += [
+        Line2D([], [], color="0.3", ls="-", label="lower bound"),
+        Line2D([], [], color="0.3", ls="--", label="best upper bound"),
+    ]
     fig.legend(handles=handles, loc="lower center", ncol=min(6, len(handles)), fontsize=7.5, frameon=False)
     fig.suptitle("Benders convergence: lower bound (solid) and best upper bound (dashed) per iteration", fontsize=10)
     extra = 0.22 * math.ceil(len(handles) / min(6, len(handles))) + 0.15  # inches for the legend
@@ -178,8 +187,15 @@ def fronts_figure(panels: Sequence[Any], mode: str) -> Any:
         draw_fronts(ax, panel.exact, panel.weighted, f"{panel.instance} ({mode} mode)")
         if panel.matrix_points:
             pts = np.unique(np.vstack(list(panel.matrix_points.values())), axis=0)
-            ax.plot(pts[:, 0] / 1e3, pts[:, 1], "x", color="tab:green", ms=7, mew=1.4,
-                    label=f"matrix solves ({len(pts)} points)")
+            ax.plot(
+                pts[:, 0] / 1e3,
+                pts[:, 1],
+                "x",
+                color="tab:green",
+                ms=7,
+                mew=1.4,
+                label=f"matrix solves ({len(pts)} points)",
+            )
             ax.legend(fontsize=7)
     fig.suptitle(f"Energy-AoI fronts, {mode} mode", fontsize=11)
     fig.tight_layout()
@@ -218,14 +234,26 @@ def trajectory_figures(trajectories: Sequence[Any], directory: Path, prefix: str
     out = []
     for i, t in enumerate(trajectories, start=1):
         name = f"{prefix}-{i}"
-        info = (f"energy {t.energy_before_j:.0f} -> {t.energy_after_j:.0f} J\n"
-                f"avg AoI {t.avg_aoi_before_s:.2f} -> {t.avg_aoi_after_s:.2f} s")
+        info = (
+            f"energy {t.energy_before_j:.0f} -> {t.energy_after_j:.0f} J\n"
+            f"avg AoI {t.avg_aoi_before_s:.2f} -> {t.avg_aoi_after_s:.2f} s"
+        )
         title = f"{t.problem}: refined with {t.conic_solver}"
         for suffix in ("png", "svg"):
-            plot_route(t.depot_xy, t.sensors_xy, t.trips, t.passes, t.radius_m, directory / f"{name}.{suffix}",
-                       title=title, info=info)
+            plot_route(
+                t.depot_xy,
+                t.sensors_xy,
+                t.trips,
+                t.passes,
+                t.radius_m,
+                directory / f"{name}.{suffix}",
+                title=title,
+                info=info,
+            )
         stored = "not stored" if t.stored_objective is None else f"{t.stored_objective:.10g}"
-        caption = (f"Recomputed on request: objective {t.recomputed_objective:.10g} (stored cell: {stored}). "
-                   "Blue: the fly-hover route through every sensor; red: the refined trajectory.")
+        caption = (
+            f"Recomputed on request: objective {t.recomputed_objective:.10g} (stored cell: {stored}). "
+            "Blue: the fly-hover route through every sensor; red: the refined trajectory."
+        )
         out.append(FigureFile(name, title, caption, directory / f"{name}.png", directory / f"{name}.svg"))
     return out

@@ -73,8 +73,10 @@ def table_html(table: TableFile, base: Path) -> str:
     parts = [f'<h3 id="table-{_e(table.name)}">{_e(table.title)}</h3>']
     if table.note:
         parts.append(f"<p>{_e(table.note)}</p>")
-    parts.append(f'<p class="links">{len(frame)} row{"s" if len(frame) != 1 else ""} · '
-                 f'<a href="{_href(table.csv, base)}">CSV</a> · <a href="{_href(table.md, base)}">Markdown</a></p>')
+    parts.append(
+        f'<p class="links">{len(frame)} row{"s" if len(frame) != 1 else ""} · '
+        f'<a href="{_href(table.csv, base)}">CSV</a> · <a href="{_href(table.md, base)}">Markdown</a></p>'
+    )
     if frame.empty:
         parts.append("<p><em>No rows.</em></p>")
         return "\n".join(parts)
@@ -133,8 +135,8 @@ def render(title: str, meta: Sequence[str], sections: Sequence[Section], base: P
         body.append("</section>")
     meta_html = "".join(f'<p class="meta">{_e(m)}</p>' for m in meta)
     return (
-        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
-        "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
+        '<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'
+        '<meta name="viewport" content="width=device-width, initial-scale=1">\n'
         f"<title>{_e(title)}</title>\n<style>{STYLE}</style>\n</head>\n<body>\n<main>\n"
         f"<h1>{_e(title)}</h1>\n{meta_html}\n<nav>{nav}</nav>\n" + "\n".join(body) + "\n</main>\n</body>\n</html>\n"
     )

@@ -40,8 +40,17 @@ def draw_fronts(ax: Any, exact: Any, weighted: Any | None = None, title: str = "
         ax.plot(xs[:, 0] / 1e3, xs[:, 1], ".", color="k", ms=4, zorder=2, label=f"exact front ({len(x)} points)")
     if weighted is not None:
         w = _points(weighted)
-        ax.plot(w[:, 0] / 1e3, w[:, 1], "o", mfc="none", mec="tab:red", ms=8, mew=1.3, zorder=3,
-                label=f"weighted sum ({len(w)} points)")
+        ax.plot(
+            w[:, 0] / 1e3,
+            w[:, 1],
+            "o",
+            mfc="none",
+            mec="tab:red",
+            ms=8,
+            mew=1.3,
+            zorder=3,
+            label=f"weighted sum ({len(w)} points)",
+        )
     ax.set_xlabel("energy E (kJ)")
     ax.set_ylabel("average AoI (s)")
     if title:

@@ -90,8 +90,10 @@ def rebuild_instance(spec: Any, expected_hash: str, name: str) -> tuple[Any | No
     except (InstanceError, TypeError, ValueError, OSError) as exc:
         return None, f"instance {name} cannot be rebuilt: {exc}"
     if instance.content_hash() != expected_hash:
-        return None, (f"instance {name}: the rebuilt instance differs from the stored one (hash "
-                      f"{instance.content_hash()[:12]} against {expected_hash[:12]}), so it is left out")
+        return None, (
+            f"instance {name}: the rebuilt instance differs from the stored one (hash "
+            f"{instance.content_hash()[:12]} against {expected_hash[:12]}), so it is left out"
+        )
     return instance, ""
 
 
@@ -106,8 +108,9 @@ def _instances(cells: pd.DataFrame) -> tuple[list[tuple[str, str, Any]], list[st
     return out, notes
 
 
-def compute_fronts(sc: pd.DataFrame, time_limit_s: float = FRONT_TIME_LIMIT_S,
-                   progress: Callable[[str], None] | None = None) -> FrontsResult:
+def compute_fronts(
+    sc: pd.DataFrame, time_limit_s: float = FRONT_TIME_LIMIT_S, progress: Callable[[str], None] | None = None
+) -> FrontsResult:
     """Exact and approximate fronts of every instance of the annotated routing cells ``sc``."""
     from uavbench.formulations.dp import MAX_SENSORS
     from uavbench.formulations.pareto import build_front
@@ -121,8 +124,10 @@ def compute_fronts(sc: pd.DataFrame, time_limit_s: float = FRONT_TIME_LIMIT_S,
             if mine.empty:
                 continue
             if instance.num_sensors > MAX_SENSORS[mode]:
-                notes.append(f"{name}, {mode} mode: K = {instance.num_sensors} is beyond the exact dynamic "
-                             f"program (K <= {MAX_SENSORS[mode]}), so no exact front")
+                notes.append(
+                    f"{name}, {mode} mode: K = {instance.num_sensors} is beyond the exact dynamic "
+                    f"program (K <= {MAX_SENSORS[mode]}), so no exact front"
+                )
                 continue
             if progress:
                 progress(f"fronts of {name} ({mode} mode)")
@@ -132,8 +137,9 @@ def compute_fronts(sc: pd.DataFrame, time_limit_s: float = FRONT_TIME_LIMIT_S,
                 continue
             x = exact.objective_array()
             extremes = Extremes.of_front(x)
-            methods: list[tuple[str, np.ndarray, float, str]] = [(f"pareto-dp/{formulation} (exact)", x,
-                                                                 exact.time_s, "computed")]
+            methods: list[tuple[str, np.ndarray, float, str]] = [
+                (f"pareto-dp/{formulation} (exact)", x, exact.time_s, "computed")
+            ]
             weighted_points = None
             for method in ("epsilon", "weighted-sum"):
                 front = build_front(instance, method, formulation, time_limit_s=time_limit_s)
@@ -149,26 +155,55 @@ def compute_fronts(sc: pd.DataFrame, time_limit_s: float = FRONT_TIME_LIMIT_S,
                 ok = g[g["status"].isin(CHECKED) & g["energy_j"].notna() & g["avg_aoi_s"].notna()]
                 pts = ok[["energy_j", "avg_aoi_s"]].to_numpy(dtype=float)
                 lambdas = ", ".join(sorted(ok["objective_label"].unique()))
-                methods.append((f"matrix: {route}", pts, float(pd.to_numeric(ok["solve_time_s"]).sum()),
-                                f"stored ({lambdas})" if lambdas else "stored (no checked answer)"))
+                methods.append(
+                    (
+                        f"matrix: {route}",
+                        pts,
+                        float(pd.to_numeric(ok["solve_time_s"]).sum()),
+                        f"stored ({lambdas})" if lambdas else "stored (no checked answer)",
+                    )
+                )
                 if len(pts):
                     panel.matrix_points[route] = pts
             panels.append(panel)
             for label, pts, seconds, origin in methods:
                 q = front_quality(pts, x, extremes)
-                rows.append({
-                    "instance": name, "K": instance.num_sensors, "mode": mode, "method": label, "origin": origin,
-                    "points": q.points, "exact_points": q.exact_points, "share_of_exact": q.share_recovered,
-                    "hypervolume_ratio": q.hypervolume_ratio, "igd_plus": q.igd_plus,
-                    "epsilon_additive": q.epsilon_additive, "time_s": seconds,
-                })
-    columns = ["instance", "K", "mode", "method", "origin", "points", "exact_points", "share_of_exact",
-               "hypervolume_ratio", "igd_plus", "epsilon_additive", "time_s"]
+                rows.append(
+                    {
+                        "instance": name,
+                        "K": instance.num_sensors,
+                        "mode": mode,
+                        "method": label,
+                        "origin": origin,
+                        "points": q.points,
+                        "exact_points": q.exact_points,
+                        "share_of_exact": q.share_recovered,
+                        "hypervolume_ratio": q.hypervolume_ratio,
+                        "igd_plus": q.igd_plus,
+                        "epsilon_additive": q.epsilon_additive,
+                        "time_s": seconds,
+                    }
+                )
+    columns = [
+        "instance",
+        "K",
+        "mode",
+        "method",
+        "origin",
+        "points",
+        "exact_points",
+        "share_of_exact",
+        "hypervolume_ratio",
+        "igd_plus",
+        "epsilon_additive",
+        "time_s",
+    ]
     return FrontsResult(pd.DataFrame(rows, columns=columns), panels, notes)
 
 
-def compute_trajectories(rc: pd.DataFrame,
-                         progress: Callable[[str], None] | None = None) -> tuple[list[Trajectory], list[str]]:
+def compute_trajectories(
+    rc: pd.DataFrame, progress: Callable[[str], None] | None = None
+) -> tuple[list[Trajectory], list[str]]:
     """Re-run each stored SCA refinement (annotated refine cells ``rc``) to get its waypoints."""
     from uavbench.formulations.refinement.conic import conic_solver_info
     from uavbench.formulations.refinement.errors import RefinementError
@@ -199,24 +234,34 @@ def compute_trajectories(rc: pd.DataFrame,
             progress(f"refining {label}")
         try:
             ref = refine_route(
-                instance.layout, base["trips"], float(weights["energy"]), float(weights["aoi_sum"]),
-                energy_before_j=float(base["energy_j"]), avg_aoi_before_s=float(base["avg_aoi_s"]),
-                objective_constant=float(weights.get("constant", 0.0)), solver=str(c["solver"]),
+                instance.layout,
+                base["trips"],
+                float(weights["energy"]),
+                float(weights["aoi_sum"]),
+                energy_before_j=float(base["energy_j"]),
+                avg_aoi_before_s=float(base["avg_aoi_s"]),
+                objective_constant=float(weights.get("constant", 0.0)),
+                solver=str(c["solver"]),
             )
         except RefinementError as exc:
             notes.append(f"{label}: the recomputed refinement failed its check: {exc}")
             continue
         stored = c.get("objective")
-        out.append(Trajectory(
-            problem=str(c["problem_label"]), conic_solver=str(c["solver"]),
-            depot_xy=np.asarray(instance.layout.depot_xy, dtype=float),
-            sensors_xy=np.asarray(instance.layout.sensors_xy, dtype=float),
-            trips=[list(t) for t in ref.trips], passes={int(p.sensor): p.waypoints for p in ref.passes
-                                                        if p.sensor is not None},
-            radius_m=float(ref.radius_m),
-            stored_objective=None if stored is None or pd.isna(stored) else float(stored),
-            recomputed_objective=float(ref.objective_after) if ref.objective_after is not None else float("nan"),
-            energy_before_j=ref.energy_before_j, energy_after_j=ref.energy_after_j,
-            avg_aoi_before_s=ref.avg_aoi_before_s, avg_aoi_after_s=ref.avg_aoi_after_s,
-        ))
+        out.append(
+            Trajectory(
+                problem=str(c["problem_label"]),
+                conic_solver=str(c["solver"]),
+                depot_xy=np.asarray(instance.layout.depot_xy, dtype=float),
+                sensors_xy=np.asarray(instance.layout.sensors_xy, dtype=float),
+                trips=[list(t) for t in ref.trips],
+                passes={int(p.sensor): p.waypoints for p in ref.passes if p.sensor is not None},
+                radius_m=float(ref.radius_m),
+                stored_objective=None if stored is None or pd.isna(stored) else float(stored),
+                recomputed_objective=float(ref.objective_after) if ref.objective_after is not None else float("nan"),
+                energy_before_j=ref.energy_before_j,
+                energy_after_j=ref.energy_after_j,
+                avg_aoi_before_s=ref.avg_aoi_before_s,
+                avg_aoi_after_s=ref.avg_aoi_after_s,
+            )
+        )
     return out, notes

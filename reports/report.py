@@ -91,9 +91,15 @@ def _summary(b: _Builder, state: str, lines: list[str]) -> Section:
     level = {"complete": "ok", "partial": "warning", "empty": "warning"}[state]
     s.add(Notice(tuple(lines), level))
     if not b.data.empty:
-        s.add(b.table(T.status_table(b.data.cells), "cells-by-status", "Cells by class and final status",
-                      "Final status after the independent checker and the cross-route check; not_applicable cells "
-                      "never ran (the store keeps the reason with each)."))
+        s.add(
+            b.table(
+                T.status_table(b.data.cells),
+                "cells-by-status",
+                "Cells by class and final status",
+                "Final status after the independent checker and the cross-route check; not_applicable cells "
+                "never ran (the store keeps the reason with each).",
+            )
+        )
     return s
 
 
@@ -106,18 +112,50 @@ def _correctness(b: _Builder) -> Section:
     if mism.empty and dis.empty:
         checked = int(cells["status"].isin(T.CHECKED).sum()) if not cells.empty else 0
         groups = int(cells["group_key"].dropna().nunique()) if not cells.empty else 0
-        s.add(Notice((f"No mismatch and no cross-route disagreement: {checked} cells with a checked answer, "
-                      f"compared within {groups} same-problem groups.",), "ok"))
+        s.add(
+            Notice(
+                (
+                    f"No mismatch and no cross-route disagreement: {checked} cells with a checked answer, "
+                    f"compared within {groups} same-problem groups.",
+                ),
+                "ok",
+            )
+        )
     else:
-        s.add(Notice((f"{len(mism)} cell(s) are a mismatch and {len(dis)} cross-route disagreement(s) are recorded: "
-                      "each is listed below.",), "error"))
-    s.add(b.table(mism, "mismatches", "Mismatches",
-                  "Cells whose claim the independent checker or another route contradicts (final status mismatch)."))
-    s.add(b.table(dis, "disagreements", "Cross-route disagreements",
-                  "worse_than_other: a route claims optimal, but another found a cheaper checked solution; "
-                  "bound_above_solution: a route's proven bound exceeds another's checked solution."))
-    s.add(b.table(fail, "failures", "Failed cells",
-                  f"Cells that ended {', '.join(FAILURE_STATUSES)}, with the first line of their message."))
+        s.add(
+            Notice(
+                (
+                    f"{len(mism)} cell(s) are a mismatch and {len(dis)} cross-route disagreement(s) are recorded: "
+                    "each is listed below.",
+                ),
+                "error",
+            )
+        )
+    s.add(
+        b.table(
+            mism,
+            "mismatches",
+            "Mismatches",
+            "Cells whose claim the independent checker or another route contradicts (final status mismatch).",
+        )
+    )
+    s.add(
+        b.table(
+            dis,
+            "disagreements",
+            "Cross-route disagreements",
+            "worse_than_other: a route claims optimal, but another found a cheaper checked solution; "
+            "bound_above_solution: a route's proven bound exceeds another's checked solution.",
+        )
+    )
+    s.add(
+        b.table(
+            fail,
+            "failures",
+            "Failed cells",
+            f"Cells that ended {', '.join(FAILURE_STATUSES)}, with the first line of their message.",
+        )
+    )
     return s
 
 
@@ -126,20 +164,31 @@ def _timing(b: _Builder, sc: pd.DataFrame, rp: pd.DataFrame) -> Section:
     if rp.empty:
         return s.add(Text("No routing cell is stored, so there is no timing to report."))
     timing = T.timing_table(rp)
-    s.add(b.table(timing, "timing", "Solve time per route (shifted geometric mean, shift 10 s)",
-                  "Per class of problems: sgm_solve_s is the shifted geometric mean of the solve time over all the "
-                  "class's problems, a problem the route did not solve (or did not run, or could not take) counted at "
-                  "its time limit; scaled divides it by the best route's; sgm_solve_ran_s and sgm_build_s are the same "
-                  "means of solve time and of model-build time over the problems the route ran. The virtual best "
-                  "takes, per problem, the fastest route that solved it. Routes that answer without proving "
-                  f"optimality (the star, the heuristic) form the classes '..., {T.ANSWERS_WITHOUT_PROOF}': there "
-                  "solved counts the problems they answered (a checked answer), at the time they took, proven how "
-                  "many of those answers were proven optimal; they are not failures and are not compared with the "
-                  "exact routes (no scaled time, no virtual best)."))
+    s.add(
+        b.table(
+            timing,
+            "timing",
+            "Solve time per route (shifted geometric mean, shift 10 s)",
+            "Per class of problems: sgm_solve_s is the shifted geometric mean of the solve time over all the "
+            "class's problems, a problem the route did not solve (or did not run, or could not take) counted at "
+            "its time limit; scaled divides it by the best route's; sgm_solve_ran_s and sgm_build_s are the same "
+            "means of solve time and of model-build time over the problems the route ran. The virtual best "
+            "takes, per problem, the fastest route that solved it. Routes that answer without proving "
+            f"optimality (the star, the heuristic) form the classes '..., {T.ANSWERS_WITHOUT_PROOF}': there "
+            "solved counts the problems they answered (a checked answer), at the time they took, proven how "
+            "many of those answers were proven optimal; they are not failures and are not compared with the "
+            "exact routes (no scaled time, no virtual best).",
+        )
+    )
     idle = T.idle_routes(rp)
     if idle:
-        s.add(Text("Left out of the table, as they could take no problem of the class (not applicable): "
-                   + "; ".join(f"{cls}: {', '.join(routes)}" for cls, routes in idle.items()) + "."))
+        s.add(
+            Text(
+                "Left out of the table, as they could take no problem of the class (not applicable): "
+                + "; ".join(f"{cls}: {', '.join(routes)}" for cls, routes in idle.items())
+                + "."
+            )
+        )
     panels = []
     for cls in sorted(rp["cls"].unique()):
         costs = T.time_matrix(rp, cls)
@@ -156,30 +205,55 @@ def _timing(b: _Builder, sc: pd.DataFrame, rp: pd.DataFrame) -> Section:
         long.insert(0, "class", cls)
         b.table(long, f"performance-ratios-time-{slug(cls)}", f"Performance ratios of time, {cls}")
     if panels:
-        s.add(b.figure(F.profile_figure(panels, "log2 τ  (time within a factor τ of the best route)",
-                                        "Performance profiles of solve time"),
-                       "profile-time", "Performance profiles of solve time (Dolan-Moré)",
-                       f"Share of problems each route solved within a factor τ of the fastest route; unsolved "
-                       f"problems never count. Times below {PROFILE_TIME_FLOOR_S * 1e3:g} ms are counted as "
-                       f"{PROFILE_TIME_FLOOR_S * 1e3:g} ms. At most {F.MAX_PROFILE_CURVES} routes per panel (the "
-                       "fastest by shifted geometric mean); the ratios of every route are in the performance-ratios "
-                       "CSVs."))
+        s.add(
+            b.figure(
+                F.profile_figure(
+                    panels, "log2 τ  (time within a factor τ of the best route)", "Performance profiles of solve time"
+                ),
+                "profile-time",
+                "Performance profiles of solve time (Dolan-Moré)",
+                f"Share of problems each route solved within a factor τ of the fastest route; unsolved "
+                f"problems never count. Times below {PROFILE_TIME_FLOOR_S * 1e3:g} ms are counted as "
+                f"{PROFILE_TIME_FLOOR_S * 1e3:g} ms. At most {F.MAX_PROFILE_CURVES} routes per panel (the "
+                "fastest by shifted geometric mean); the ratios of every route are in the performance-ratios "
+                "CSVs.",
+            )
+        )
     node_panels = _node_profiles(rp)
     if node_panels:
-        s.add(b.figure(F.profile_figure(node_panels, "log2 τ  (nodes within a factor τ of the fewest)",
-                                        "Performance profiles of branch-and-bound nodes", ncols=3, size=(4.4, 3.2)),
-                       "profile-nodes", "Performance profiles of nodes (same solver, MILP formulations)",
-                       "Node counts are compared only where they mean the same thing: MILP formulations of one class "
-                       "under one solver. Node counts of 0 (solved at the root) are counted as 1."))
+        s.add(
+            b.figure(
+                F.profile_figure(
+                    node_panels,
+                    "log2 τ  (nodes within a factor τ of the fewest)",
+                    "Performance profiles of branch-and-bound nodes",
+                    ncols=3,
+                    size=(4.4, 3.2),
+                ),
+                "profile-nodes",
+                "Performance profiles of nodes (same solver, MILP formulations)",
+                "Node counts are compared only where they mean the same thing: MILP formulations of one class "
+                "under one solver. Node counts of 0 (solved at the root) are counted as 1.",
+            )
+        )
     else:
-        s.add(Text("No performance profile of nodes: no class has two MILP formulations with node counts under one "
-                   "solver."))
+        s.add(
+            Text(
+                "No performance profile of nodes: no class has two MILP formulations with node counts under one solver."
+            )
+        )
     for cls in sorted(rp["cls"].unique()):
         if rp.loc[rp["cls"] == cls, "num_sensors"].nunique() < 1:
             continue
-        s.add(b.figure(F.time_vs_k_figure(rp, cls), f"time-vs-k-{slug(cls)}", f"Solve time versus K, {cls}",
-                       "Median over the problems of each K of the solve time (a problem not solved counted at the time "
-                       "limit, drawn dashed); log scale."))
+        s.add(
+            b.figure(
+                F.time_vs_k_figure(rp, cls),
+                f"time-vs-k-{slug(cls)}",
+                f"Solve time versus K, {cls}",
+                "Median over the problems of each K of the solve time (a problem not solved counted at the time "
+                "limit, drawn dashed); log scale.",
+            )
+        )
     return s
 
 
@@ -204,39 +278,76 @@ def _gaps(b: _Builder, sc: pd.DataFrame) -> Section:
     if sc.empty:
         return s.add(Text("No routing cell is stored, so there are no gaps to report."))
     summary = T.gap_summary(sc)
-    s.add(b.table(summary, "gap-summary", "Final gap per route",
-                  "Relative gap between the route's answer and its own bound at the end of the solve "
-                  "(as the solver or decomposition reports it); open counts gaps above 1e-6."))
+    s.add(
+        b.table(
+            summary,
+            "gap-summary",
+            "Final gap per route",
+            "Relative gap between the route's answer and its own bound at the end of the solve "
+            "(as the solver or decomposition reports it); open counts gaps above 1e-6.",
+        )
+    )
     if summary["with_root_gap"].sum() == 0:
-        s.add(Text("Root gap: no stored cell records one (none of the solver adapters stores the root node's bound), "
-                   "so the root-gap columns are empty."))
-    s.add(b.table(T.best_bound_table(sc), "best-bound", "Best bound versus best known value, per problem",
-                  "best_known: the least checked cost any route found; best_bound: the greatest bound any route "
-                  "proved; both in the cost the routes minimise (without the normalisation constant, as the "
-                  "cross-check compares); gap = (best_known - best_bound) / |best_known|."))
+        s.add(
+            Text(
+                "Root gap: no stored cell records one (none of the solver adapters stores the root node's bound), "
+                "so the root-gap columns are empty."
+            )
+        )
+    s.add(
+        b.table(
+            T.best_bound_table(sc),
+            "best-bound",
+            "Best bound versus best known value, per problem",
+            "best_known: the least checked cost any route found; best_bound: the greatest bound any route "
+            "proved; both in the cost the routes minimise (without the normalisation constant, as the "
+            "cross-check compares); gap = (best_known - best_bound) / |best_known|.",
+        )
+    )
     s.add(b.table(T.gap_cells(sc), "gap-cells", "Objective, bound and gap of every routing cell that ran", fold=True))
     iters = T.benders_iterations(sc)
     if iters.empty:
-        s.add(Text("No cell stores Benders iterations (the classic Benders routes keep their lower and upper bound "
-                   "per iteration in the cell's trace; none ran)."))
+        s.add(
+            Text(
+                "No cell stores Benders iterations (the classic Benders routes keep their lower and upper bound "
+                "per iteration in the cell's trace; none ran)."
+            )
+        )
         return s
-    s.add(b.table(T.benders_table(iters, sc), "benders", "Benders decomposition: bounds per cell",
-                  "Routes that store per-iteration bounds in their trace (the classic Benders loop); branch-and-cut "
-                  "Benders variants add their cuts inside one search and store none.", fold=True))
+    s.add(
+        b.table(
+            T.benders_table(iters, sc),
+            "benders",
+            "Benders decomposition: bounds per cell",
+            "Routes that store per-iteration bounds in their trace (the classic Benders loop); branch-and-cut "
+            "Benders variants add their cuts inside one search and store none.",
+            fold=True,
+        )
+    )
     b.table(iters, "benders-iterations", "Benders lower and upper bound per iteration")
-    s.add(b.figure(F.benders_figure(iters), "benders-convergence", "Benders convergence",
-                   "Lower bound (solid) and best upper bound (dashed) per iteration, in the cost the route minimises; "
-                   "every iteration is in benders-iterations.csv."))
+    s.add(
+        b.figure(
+            F.benders_figure(iters),
+            "benders-convergence",
+            "Benders convergence",
+            "Lower bound (solid) and best upper bound (dashed) per iteration, in the cost the route minimises; "
+            "every iteration is in benders-iterations.csv.",
+        )
+    )
     return s
 
 
 def _pareto(b: _Builder, sc: pd.DataFrame, compute: bool) -> Section:
     s = Section("pareto", "Pareto quality")
     if not compute:
-        return s.add(Text("The store holds no Pareto fronts: the matrix stores single solves. Run the report with "
-                          "--fronts to compute the exact front of each instance with the bi-objective dynamic program "
-                          "and judge the weighted-sum and epsilon-constraint fronts and each route's own points "
-                          "against it."))
+        return s.add(
+            Text(
+                "The store holds no Pareto fronts: the matrix stores single solves. Run the report with "
+                "--fronts to compute the exact front of each instance with the bi-objective dynamic program "
+                "and judge the weighted-sum and epsilon-constraint fronts and each route's own points "
+                "against it."
+            )
+        )
     if sc.empty:
         return s.add(Text("No routing cell is stored, so there is no instance to compute fronts of."))
     from uavbench.reports.recompute import compute_fronts
@@ -244,24 +355,49 @@ def _pareto(b: _Builder, sc: pd.DataFrame, compute: bool) -> Section:
     result = compute_fronts(sc, progress=b.say)
     for note in result.notes:
         s.add(Text(note))
-    s.add(Notice(("Computed by this report on request (--fronts), not read from the store; the exact front is the "
-                  "reference of every indicator.",), "warning"))
+    s.add(
+        Notice(
+            (
+                "Computed by this report on request (--fronts), not read from the store; the exact front is the "
+                "reference of every indicator.",
+            ),
+            "warning",
+        )
+    )
     q = result.quality
     stored = q["origin"].str.startswith("stored")
-    s.add(b.table(q[~stored].reset_index(drop=True), "pareto-quality", "Pareto quality per instance and method",
-                  "share_of_exact: share of the exact front's points found; hypervolume_ratio, IGD+ and the additive "
-                  "epsilon are in objectives normalised by the exact front's extremes (moocore); time_s is the "
-                  "method's wall time here."))
-    s.add(b.table(q[stored].reset_index(drop=True), "pareto-quality-matrix",
-                  "Pareto quality of each route's stored solves",
-                  "The points of one route's stored solves at the matrix's lambdas, judged as a front against the "
-                  "exact one; time_s is their summed solve time.", fold=True))
+    s.add(
+        b.table(
+            q[~stored].reset_index(drop=True),
+            "pareto-quality",
+            "Pareto quality per instance and method",
+            "share_of_exact: share of the exact front's points found; hypervolume_ratio, IGD+ and the additive "
+            "epsilon are in objectives normalised by the exact front's extremes (moocore); time_s is the "
+            "method's wall time here.",
+        )
+    )
+    s.add(
+        b.table(
+            q[stored].reset_index(drop=True),
+            "pareto-quality-matrix",
+            "Pareto quality of each route's stored solves",
+            "The points of one route's stored solves at the matrix's lambdas, judged as a front against the "
+            "exact one; time_s is their summed solve time.",
+            fold=True,
+        )
+    )
     for mode in ("multi", "single"):
         panels = [p for p in result.panels if p.mode == mode]
         if panels:
-            s.add(b.figure(F.fronts_figure(panels, mode), f"fronts-{mode}", f"Energy-AoI fronts, {mode} mode",
-                           "Exact front (black dots), weighted-sum front over the dynamic program with lambda step "
-                           "0.01 (open red circles), and the matrix's stored solves (green crosses)."))
+            s.add(
+                b.figure(
+                    F.fronts_figure(panels, mode),
+                    f"fronts-{mode}",
+                    f"Energy-AoI fronts, {mode} mode",
+                    "Exact front (black dots), weighted-sum front over the dynamic program with lambda step "
+                    "0.01 (open red circles), and the matrix's stored solves (green crosses).",
+                )
+            )
     return s
 
 
@@ -271,21 +407,39 @@ def _stored_fronts(b: _Builder, fronts: list) -> Section:
 
     s = Section("fronts", "Pareto fronts (stored)")
     q = SF.quality_table(fronts)
-    s.add(b.table(q, "fronts-quality", "Stored fronts and their quality",
-                  "Read from the store, nothing recomputed. Reference per instance: a complete (proven exact) "
-                  "stored front, else the union of the stored fronts (column reference). share_of_exact, "
-                  "hypervolume_ratio, IGD+ and additive epsilon (moocore) in objectives normalised by the "
-                  "reference's extremes; hv_gap: a certified front's relative hypervolume gap to its lower "
-                  "bound set."))
-    s.add(b.figure(SF.fronts_figure(fronts), "fronts-stored", "Stored fronts",
-                   "Each stored front's points (large dots: proven complete) and, for certified fronts, the "
-                   "lower bound set (line): the exact front lies between."))
+    s.add(
+        b.table(
+            q,
+            "fronts-quality",
+            "Stored fronts and their quality",
+            "Read from the store, nothing recomputed. Reference per instance: a complete (proven exact) "
+            "stored front, else the union of the stored fronts (column reference). share_of_exact, "
+            "hypervolume_ratio, IGD+ and additive epsilon (moocore) in objectives normalised by the "
+            "reference's extremes; hv_gap: a certified front's relative hypervolume gap to its lower "
+            "bound set.",
+        )
+    )
+    s.add(
+        b.figure(
+            SF.fronts_figure(fronts),
+            "fronts-stored",
+            "Stored fronts",
+            "Each stored front's points (large dots: proven complete) and, for certified fronts, the "
+            "lower bound set (line): the exact front lies between.",
+        )
+    )
     any_t = SF.anytime_table(fronts)
     if not any_t.empty:
         b.table(any_t, "fronts-anytime", "Hypervolume against time per method")
-        s.add(b.figure(SF.anytime_figure(any_t), "fronts-anytime", "Anytime curves",
-                       "Hypervolume of the points found by each time, relative to the reference front's, per "
-                       "method (from each point's stored found_s)."))
+        s.add(
+            b.figure(
+                SF.anytime_figure(any_t),
+                "fronts-anytime",
+                "Anytime curves",
+                "Hypervolume of the points found by each time, relative to the reference front's, per "
+                "method (from each point's stored found_s).",
+            )
+        )
     return s
 
 
@@ -294,19 +448,35 @@ def _refinement(b: _Builder, cells: pd.DataFrame, compute: bool) -> Section:
     rc = T.refinement_cells(cells)
     if rc.empty:
         return s.add(Text("The store holds no SCA refinement cell (the matrix config has no [refine] section)."))
-    s.add(b.table(T.refinement_table(rc), "refinement", "SCA refinement of a base route",
-                  "Energy and average AoI of the base route's fly-hover trajectory and after refining every pass "
-                  "(the refined route is checked independently)."))
+    s.add(
+        b.table(
+            T.refinement_table(rc),
+            "refinement",
+            "SCA refinement of a base route",
+            "Energy and average AoI of the base route's fly-hover trajectory and after refining every pass "
+            "(the refined route is checked independently).",
+        )
+    )
     hist = T.sca_history(rc)
     if not hist.empty:
         b.table(hist, "sca-history", "SCA iterations of every pass")
-        s.add(b.figure(F.sca_convergence_figure(hist), "sca-convergence", "SCA convergence per pass",
-                       "Relative change of each pass's true objective from one SCA iteration to the next (what the "
-                       "stopping rule tests), from the stored iteration history."))
+        s.add(
+            b.figure(
+                F.sca_convergence_figure(hist),
+                "sca-convergence",
+                "SCA convergence per pass",
+                "Relative change of each pass's true objective from one SCA iteration to the next (what the "
+                "stopping rule tests), from the stored iteration history.",
+            )
+        )
     if not compute:
-        return s.add(Text("Refined trajectories: the store keeps no waypoints of the refined passes (a cell keeps "
-                          "each pass's iteration history only), so no trajectory is drawn. Run the report with "
-                          "--trajectories to recompute them from the stored trips and weights."))
+        return s.add(
+            Text(
+                "Refined trajectories: the store keeps no waypoints of the refined passes (a cell keeps "
+                "each pass's iteration history only), so no trajectory is drawn. Run the report with "
+                "--trajectories to recompute them from the stored trips and weights."
+            )
+        )
     from uavbench.reports.recompute import compute_trajectories
 
     trajectories, notes = compute_trajectories(rc, progress=b.say)
@@ -326,8 +496,14 @@ def _runs(b: _Builder) -> Section:
     else:
         s.add(b.table(T.runs_table(runs), "runs", "Runs", "Each invocation of the runner, and the machine it ran on."))
     if not b.data.cells.empty:
-        s.add(b.table(T.machines_table(b.data.cells), "machines", "Where the cells ran",
-                      "As each worker reported its machine."))
+        s.add(
+            b.table(
+                T.machines_table(b.data.cells),
+                "machines",
+                "Where the cells ran",
+                "As each worker reported its machine.",
+            )
+        )
     if not runs.empty:
         s.add(b.table(T.packages_table(runs), "packages", "Package versions per run"))
         seen: dict[str, list[str]] = {}
@@ -372,16 +548,29 @@ def _markdown(title: str, meta: list[str], sections: list[Section], base: Path) 
             elif isinstance(block, F.FigureFile):
                 rel = Path(os.path.relpath(block.png, base)).as_posix()
                 svg = Path(os.path.relpath(block.svg, base)).as_posix()
-                out += [f"### {md_text(block.title)}", "", f"![{link_text(block.title)}]({rel})", "",
-                        f"{e(block.caption)} ([SVG]({svg}))", ""]
+                out += [
+                    f"### {md_text(block.title)}",
+                    "",
+                    f"![{link_text(block.title)}]({rel})",
+                    "",
+                    f"{e(block.caption)} ([SVG]({svg}))",
+                    "",
+                ]
             elif isinstance(block, Pre):
                 fence = md_fence(block.text)
                 out += [f"### {md_text(block.title)}", "", f"{fence}toml", block.text.rstrip(), fence, ""]
     return "\n".join(out) + "\n"
 
 
-def build_report(db: str | Path, out_dir: str | Path, *, fronts: bool = False, trajectories: bool = False,
-                 revision: str | None = None, progress: Callable[[str], None] | None = None) -> ReportResult:
+def build_report(
+    db: str | Path,
+    out_dir: str | Path,
+    *,
+    fronts: bool = False,
+    trajectories: bool = False,
+    revision: str | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> ReportResult:
     """Read the store ``db`` and write the report into ``out_dir`` (made if missing)."""
     start = time.perf_counter()
     data = read_store(db, revision)
@@ -426,5 +615,13 @@ def build_report(db: str | Path, out_dir: str | Path, *, fronts: bool = False, t
     html_path.write_text(page, encoding="utf-8")
     md_path = out / "report.md"
     md_path.write_text(_markdown(TITLE, meta, sections, out), encoding="utf-8")
-    return ReportResult(html=html_path, markdown=md_path, state=comp.state, cells=len(data.cells),
-                        tables=b.tables, figures=b.figures, notes=comp.lines, seconds=time.perf_counter() - start)
+    return ReportResult(
+        html=html_path,
+        markdown=md_path,
+        state=comp.state,
+        cells=len(data.cells),
+        tables=b.tables,
+        figures=b.figures,
+        notes=comp.lines,
+        seconds=time.perf_counter() - start,
+    )

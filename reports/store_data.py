@@ -104,13 +104,19 @@ def read_store(path: str | Path, revision: str | None = None) -> StoreData:
         counts = cells["code_revision"].fillna("?").value_counts()
         others = {str(k): int(v) for k, v in counts.items() if k != chosen}
         if revision is not None and chosen not in counts.index:
-            raise UserError(f"the store holds no cells of revision {revision!r} "
-                            f"(it has: {', '.join(map(str, counts.index))})")
+            raise UserError(
+                f"the store holds no cells of revision {revision!r} (it has: {', '.join(map(str, counts.index))})"
+            )
         cells = cells[cells["code_revision"] == chosen].reset_index(drop=True)
     return StoreData(
-        path=str(p), cells=cells, disagreements=frames["disagreements"], runs=runs,
-        normalisations=frames["normalisations"], instance_sets=frames["instance_sets"],
-        missing_tables=[t for t in TABLES if t not in names], other_revisions=others,
+        path=str(p),
+        cells=cells,
+        disagreements=frames["disagreements"],
+        runs=runs,
+        normalisations=frames["normalisations"],
+        instance_sets=frames["instance_sets"],
+        missing_tables=[t for t in TABLES if t not in names],
+        other_revisions=others,
     )
 
 
@@ -131,8 +137,9 @@ def completeness(data: StoreData) -> Completeness:
     """Plain sentences on what the store holds: empty, partial or complete."""
     lines: list[str] = []
     if data.missing_tables:
-        lines.append(f"The store lacks the table(s) {', '.join(data.missing_tables)}; "
-                     "what they would show is left out.")
+        lines.append(
+            f"The store lacks the table(s) {', '.join(data.missing_tables)}; what they would show is left out."
+        )
     if data.empty:
         if data.other_revisions:
             lines.insert(0, "The store holds no cells of the chosen code revision.")
@@ -151,10 +158,15 @@ def completeness(data: StoreData) -> Completeness:
             name = run.get("config_name")
             if state != "complete":
                 judged = not pd.isna(run.get("heartbeat_at", None))
-                how = {"running": "still running" if judged else "still running, or stopped without a word (killed)",
-                       "interrupted": "interrupted", "failed": "failed"}.get(str(state), str(state))
-                line = (f"Run {run.get('run_id')} of matrix {name!r} is {how}: {_int(run.get('cells_run'))} cell(s) "
-                        f"stored by it of {_int(run.get('cells_planned'))} planned")
+                how = {
+                    "running": "still running" if judged else "still running, or stopped without a word (killed)",
+                    "interrupted": "interrupted",
+                    "failed": "failed",
+                }.get(str(state), str(state))
+                line = (
+                    f"Run {run.get('run_id')} of matrix {name!r} is {how}: {_int(run.get('cells_run'))} cell(s) "
+                    f"stored by it of {_int(run.get('cells_planned'))} planned"
+                )
                 if state != "running" and _completed_later(runs, run):
                     lines.append(line + "; another run of the same matrix and code completed it.")
                     continue
@@ -170,8 +182,10 @@ def completeness(data: StoreData) -> Completeness:
                 partial = True
     if data.other_revisions:
         rest = ", ".join(f"{n} of {rev}" for rev, n in data.other_revisions.items())
-        lines.append(f"Cells of other code revisions are left out ({rest}); this report covers "
-                     f"{len(data.cells)} cells of revision {data.cells['code_revision'].iloc[0]}.")
+        lines.append(
+            f"Cells of other code revisions are left out ({rest}); this report covers "
+            f"{len(data.cells)} cells of revision {data.cells['code_revision'].iloc[0]}."
+        )
     if partial:
         lines.insert(0, "This store is partial: the tables and figures below cover only the cells it holds.")
         return Completeness("partial", lines)

@@ -57,16 +57,26 @@ def quality_table(fronts: list[dict[str, Any]]) -> pd.DataFrame:
     rows = []
     for f in fronts:
         row: dict[str, Any] = {
-            "instance": f["instance_name"], "K": f["num_sensors"], "method": f["method"],
+            "instance": f["instance_name"],
+            "K": f["num_sensors"],
+            "method": f["method"],
             "route": f"{f['route']}/{f['solver']}" if f.get("solver") not in (None, "", "none") else f["route"],
-            "status": f["status"], "complete": f["complete"], "points": len(f["points"]), "time_s": f["time_s"],
+            "status": f["status"],
+            "complete": f["complete"],
+            "points": len(f["points"]),
+            "time_s": f["time_s"],
             "hv_gap": f.get("hv_gap"),
         }
         ref = refs.get(f["instance_hash"])
         if ref is not None and f["points"]:
             q = front_quality(_points(f), ref[0])
-            row.update(reference=ref[1], share_of_exact=q.share_recovered, hypervolume_ratio=q.hypervolume_ratio,
-                       igd_plus=q.igd_plus, epsilon_additive=q.epsilon_additive)
+            row.update(
+                reference=ref[1],
+                share_of_exact=q.share_recovered,
+                hypervolume_ratio=q.hypervolume_ratio,
+                igd_plus=q.igd_plus,
+                epsilon_additive=q.epsilon_additive,
+            )
         rows.append(row)
     return pd.DataFrame(rows)
 
@@ -84,9 +94,15 @@ def anytime_table(fronts: list[dict[str, Any]]) -> pd.DataFrame:
         timed = sorted(f["points"], key=lambda p: p["found_s"] if p["found_s"] is not None else np.inf)
         for n in range(1, len(timed) + 1):
             pts = np.array([(p["energy_j"], p["avg_aoi_s"]) for p in timed[:n]])
-            rows.append({"instance": f["instance_name"], "method": f["method"],
-                         "time_s": timed[n - 1]["found_s"], "points": n,
-                         "hypervolume_ratio": hypervolume(pts, ext) / hv_ref if hv_ref > 0 else np.nan})
+            rows.append(
+                {
+                    "instance": f["instance_name"],
+                    "method": f["method"],
+                    "time_s": timed[n - 1]["found_s"],
+                    "points": n,
+                    "hypervolume_ratio": hypervolume(pts, ext) / hv_ref if hv_ref > 0 else np.nan,
+                }
+            )
     return pd.DataFrame(rows)
 
 
@@ -99,8 +115,14 @@ def fronts_figure(fronts: list[dict[str, Any]]) -> Any:
         for i, f in enumerate(x for x in fronts if x["instance_name"] == name):
             pts = _points(f)
             if len(pts):
-                ax.plot(pts[:, 0] / 1e3, pts[:, 1], "o" if f["complete"] else ".", ms=3, color=_colour(i),
-                        label=f"{f['method']} ({len(pts)} pts{', complete' if f['complete'] else ''})")
+                ax.plot(
+                    pts[:, 0] / 1e3,
+                    pts[:, 1],
+                    "o" if f["complete"] else ".",
+                    ms=3,
+                    color=_colour(i),
+                    label=f"{f['method']} ({len(pts)} pts{', complete' if f['complete'] else ''})",
+                )
             if f.get("lower_bound_set"):
                 lb = np.array(f["lower_bound_set"])
                 ax.plot(lb[:, 0] / 1e3, lb[:, 1], "-", lw=1, color=_colour(i), label=f"{f['method']} lower bound set")

@@ -140,8 +140,18 @@ def annotate(cells: pd.DataFrame) -> pd.DataFrame:
     """Every cell with its route, class, problem, objective label, solved flag and counted time."""
     out = cells.copy()
     if out.empty:
-        for column in ("route", "cls", "problem", "problem_label", "objective_label", "solved", "attempted",
-                       "exact", "done", "counted_s"):
+        for column in (
+            "route",
+            "cls",
+            "problem",
+            "problem_label",
+            "objective_label",
+            "solved",
+            "attempted",
+            "exact",
+            "done",
+            "counted_s",
+        ):
             out[column] = pd.Series(dtype=object)
         return out
     out["route"] = [route_label(f, s) for f, s in zip(out["formulation"], out["solver"], strict=True)]
@@ -174,28 +184,54 @@ def route_problem(sc: pd.DataFrame) -> pd.DataFrame:
     answers without proof, whose rows go to its class's "answers without proof"); its time is their
     mean counted time; ``proven`` when every cell that ran is optimal."""
     if sc.empty:
-        return pd.DataFrame(columns=["cls", "route", "problem", "attempted", "solved", "proven", "counted_s",
-                                     "build_s", "time_limit_s", "nodes", "num_sensors", "problem_label",
-                                     "formulation", "solver", "formulation_kind", "cells"])
+        return pd.DataFrame(
+            columns=[
+                "cls",
+                "route",
+                "problem",
+                "attempted",
+                "solved",
+                "proven",
+                "counted_s",
+                "build_s",
+                "time_limit_s",
+                "nodes",
+                "num_sensors",
+                "problem_label",
+                "formulation",
+                "solver",
+                "formulation_kind",
+                "cells",
+            ]
+        )
     rows = []
     for (cls, route, problem), g in sc.groupby(["cls", "route", "problem"], sort=True):
         ran = g[g["attempted"]]
         attempted = not ran.empty
         solved = attempted and bool(ran["done"].all())
         nodes = pd.to_numeric(ran["nodes"], errors="coerce")
-        rows.append({
-            "cls": cls if bool(g["exact"].iloc[0]) else answer_class(cls), "route": route, "problem": problem,
-            "attempted": attempted, "solved": solved, "proven": attempted and bool(ran["solved"].all()),
-            "counted_s": float(ran["counted_s"].mean()) if attempted else float(g["time_limit_s"].max()),
-            "build_s": float(pd.to_numeric(ran["build_time_s"], errors="coerce").fillna(0).mean()) if attempted
-            else float("nan"),
-            "time_limit_s": float(g["time_limit_s"].max()),
-            "nodes": float(nodes.mean()) if attempted and nodes.notna().all() else float("nan"),
-            "num_sensors": int(g["num_sensors"].iloc[0]),
-            "problem_label": g["problem_label"].iloc[0],
-            "formulation": g["formulation"].iloc[0], "solver": g["solver"].iloc[0],
-            "formulation_kind": g["formulation_kind"].iloc[0], "cells": len(g),
-        })
+        rows.append(
+            {
+                "cls": cls if bool(g["exact"].iloc[0]) else answer_class(cls),
+                "route": route,
+                "problem": problem,
+                "attempted": attempted,
+                "solved": solved,
+                "proven": attempted and bool(ran["solved"].all()),
+                "counted_s": float(ran["counted_s"].mean()) if attempted else float(g["time_limit_s"].max()),
+                "build_s": float(pd.to_numeric(ran["build_time_s"], errors="coerce").fillna(0).mean())
+                if attempted
+                else float("nan"),
+                "time_limit_s": float(g["time_limit_s"].max()),
+                "nodes": float(nodes.mean()) if attempted and nodes.notna().all() else float("nan"),
+                "num_sensors": int(g["num_sensors"].iloc[0]),
+                "problem_label": g["problem_label"].iloc[0],
+                "formulation": g["formulation"].iloc[0],
+                "solver": g["solver"].iloc[0],
+                "formulation_kind": g["formulation_kind"].iloc[0],
+                "cells": len(g),
+            }
+        )
     return pd.DataFrame(rows)
 
 
@@ -240,15 +276,22 @@ def timing_table(rp: pd.DataFrame, shift: float = SHIFT_S, include_idle: bool = 
             ran = g[g["attempted"]]
             if ran.empty and not include_idle:
                 continue
-            block.append({
-                "class": cls, "route": route, "formulation": g["formulation"].iloc[0], "solver": g["solver"].iloc[0],
-                "problems": len(limits), "attempted": int(g["attempted"].sum()), "solved": int(g["solved"].sum()),
-                "proven": int(g["proven"].sum()),
-                "sgm_solve_s": shifted_geometric_mean(counted[route], shift),
-                "sgm_solve_ran_s": shifted_geometric_mean(ran["counted_s"], shift) if len(ran) else float("nan"),
-                "sgm_build_s": shifted_geometric_mean(ran["build_s"], shift) if len(ran) else float("nan"),
-                "max_solve_ran_s": float(ran["counted_s"].max()) if len(ran) else float("nan"),
-            })
+            block.append(
+                {
+                    "class": cls,
+                    "route": route,
+                    "formulation": g["formulation"].iloc[0],
+                    "solver": g["solver"].iloc[0],
+                    "problems": len(limits),
+                    "attempted": int(g["attempted"].sum()),
+                    "solved": int(g["solved"].sum()),
+                    "proven": int(g["proven"].sum()),
+                    "sgm_solve_s": shifted_geometric_mean(counted[route], shift),
+                    "sgm_solve_ran_s": shifted_geometric_mean(ran["counted_s"], shift) if len(ran) else float("nan"),
+                    "sgm_build_s": shifted_geometric_mean(ran["build_s"], shift) if len(ran) else float("nan"),
+                    "max_solve_ran_s": float(ran["counted_s"].max()) if len(ran) else float("nan"),
+                }
+            )
         if is_answer_class(cls):  # answers are not compared: no virtual best, no scaled time
             for r in block:
                 r["scaled"] = float("nan")
@@ -257,20 +300,42 @@ def timing_table(rp: pd.DataFrame, shift: float = SHIFT_S, include_idle: bool = 
             continue
         best_time = times.min(axis=1)
         virtual = np.where(np.isfinite(best_time), best_time, limits.reindex(times.index))
-        block.append({
-            "class": cls, "route": VIRTUAL_BEST, "formulation": "", "solver": "",
-            "problems": len(limits), "attempted": len(limits), "solved": int(np.isfinite(best_time).sum()),
-            "proven": int(np.isfinite(best_time).sum()),
-            "sgm_solve_s": shifted_geometric_mean(virtual, shift), "sgm_solve_ran_s": float("nan"),
-            "sgm_build_s": float("nan"), "max_solve_ran_s": float(np.max(virtual)) if len(virtual) else float("nan"),
-        })
+        block.append(
+            {
+                "class": cls,
+                "route": VIRTUAL_BEST,
+                "formulation": "",
+                "solver": "",
+                "problems": len(limits),
+                "attempted": len(limits),
+                "solved": int(np.isfinite(best_time).sum()),
+                "proven": int(np.isfinite(best_time).sum()),
+                "sgm_solve_s": shifted_geometric_mean(virtual, shift),
+                "sgm_solve_ran_s": float("nan"),
+                "sgm_build_s": float("nan"),
+                "max_solve_ran_s": float(np.max(virtual)) if len(virtual) else float("nan"),
+            }
+        )
         best = min((r["sgm_solve_s"] for r in block if r["route"] != VIRTUAL_BEST), default=float("nan"))
         for r in block:
             r["scaled"] = r["sgm_solve_s"] / best if best > 0 else float("nan")
         block.sort(key=lambda r: (r["route"] != VIRTUAL_BEST, r["scaled"], r["route"]))
         rows.extend(block)
-    columns = ["class", "route", "formulation", "solver", "problems", "attempted", "solved", "proven", "sgm_solve_s",
-               "scaled", "sgm_solve_ran_s", "sgm_build_s", "max_solve_ran_s"]
+    columns = [
+        "class",
+        "route",
+        "formulation",
+        "solver",
+        "problems",
+        "attempted",
+        "solved",
+        "proven",
+        "sgm_solve_s",
+        "scaled",
+        "sgm_solve_ran_s",
+        "sgm_build_s",
+        "max_solve_ran_s",
+    ]
     return pd.DataFrame(rows, columns=columns)
 
 
@@ -316,16 +381,42 @@ def _root_gap(row: pd.Series) -> float:
 
 def gap_cells(sc: pd.DataFrame) -> pd.DataFrame:
     """Every routing cell with an answer: objective, bound, final gap, and root gap where stored."""
-    columns = ["class", "problem", "route", "status", "objective", "bound", "gap", "root_gap", "optimised_cost",
-               "optimised_bound", "nodes", "solve_time_s"]
+    columns = [
+        "class",
+        "problem",
+        "route",
+        "status",
+        "objective",
+        "bound",
+        "gap",
+        "root_gap",
+        "optimised_cost",
+        "optimised_bound",
+        "nodes",
+        "solve_time_s",
+    ]
     if sc.empty:
         return pd.DataFrame(columns=columns)
     part = sc[sc["attempted"]].copy()
     part["root_gap"] = part.apply(_root_gap, axis=1) if len(part) else []
     part = part.rename(columns={"cls": "class", "problem_label": "problem_name"})
     part = part.sort_values(["class", "problem_name", "route"])
-    out = part[["class", "problem_name", "route", "status", "objective", "bound", "gap", "root_gap",
-                "optimised_cost", "optimised_bound", "nodes", "solve_time_s"]]
+    out = part[
+        [
+            "class",
+            "problem_name",
+            "route",
+            "status",
+            "objective",
+            "bound",
+            "gap",
+            "root_gap",
+            "optimised_cost",
+            "optimised_bound",
+            "nodes",
+            "solve_time_s",
+        ]
+    ]
     return out.rename(columns={"problem_name": "problem"}).reset_index(drop=True)
 
 
@@ -337,16 +428,33 @@ def gap_summary(sc: pd.DataFrame) -> pd.DataFrame:
     for (cls, route), g in gc.groupby(["class", "route"]):
         gaps = pd.to_numeric(g["gap"], errors="coerce").dropna()
         roots = pd.to_numeric(g["root_gap"], errors="coerce").dropna()
-        rows.append({
-            "class": cls, "route": route, "cells": len(g), "with_gap": len(gaps),
-            "open": int((gaps > GAP_CLOSED).sum()),
-            "median_gap": float(gaps.median()) if len(gaps) else float("nan"),
-            "max_gap": float(gaps.max()) if len(gaps) else float("nan"),
-            "with_root_gap": len(roots),
-            "median_root_gap": float(roots.median()) if len(roots) else float("nan"),
-        })
-    return pd.DataFrame(rows, columns=["class", "route", "cells", "with_gap", "open", "median_gap", "max_gap",
-                                       "with_root_gap", "median_root_gap"])
+        rows.append(
+            {
+                "class": cls,
+                "route": route,
+                "cells": len(g),
+                "with_gap": len(gaps),
+                "open": int((gaps > GAP_CLOSED).sum()),
+                "median_gap": float(gaps.median()) if len(gaps) else float("nan"),
+                "max_gap": float(gaps.max()) if len(gaps) else float("nan"),
+                "with_root_gap": len(roots),
+                "median_root_gap": float(roots.median()) if len(roots) else float("nan"),
+            }
+        )
+    return pd.DataFrame(
+        rows,
+        columns=[
+            "class",
+            "route",
+            "cells",
+            "with_gap",
+            "open",
+            "median_gap",
+            "max_gap",
+            "with_root_gap",
+            "median_root_gap",
+        ],
+    )
 
 
 def _routes_at(rows: pd.DataFrame, values: pd.Series, target: float, rtol: float) -> str:
@@ -362,8 +470,19 @@ def best_bound_table(sc: pd.DataFrame, rtol: float = GAP_CLOSED) -> pd.DataFrame
     """Per problem: the best known value (least checked cost of any route) and the best bound
     (greatest proven bound of any route), which routes gave them, and the gap between the two. Costs
     are those the routes minimise, without the normalisation constant (as the cross-check compares)."""
-    columns = ["class", "problem", "K", "best_known", "best_known_by", "best_bound", "best_bound_by", "gap",
-               "closed", "routes_ran", "routes_solved"]
+    columns = [
+        "class",
+        "problem",
+        "K",
+        "best_known",
+        "best_known_by",
+        "best_bound",
+        "best_bound_by",
+        "gap",
+        "closed",
+        "routes_ran",
+        "routes_solved",
+    ]
     rows = []
     for (cls, _problem), g in sc.groupby(["cls", "problem"]) if not sc.empty else []:
         checked = g[g["status"].isin(CHECKED)]
@@ -373,14 +492,21 @@ def best_bound_table(sc: pd.DataFrame, rtol: float = GAP_CLOSED) -> pd.DataFrame
         bound = float(bounds.max()) if bounds.notna().any() else float("nan")
 
         gap = (known - bound) / max(abs(known), 1e-12) if not (math.isnan(known) or math.isnan(bound)) else math.nan
-        rows.append({
-            "class": cls, "problem": g["problem_label"].iloc[0], "K": int(g["num_sensors"].iloc[0]),
-            "best_known": known, "best_known_by": _routes_at(checked, costs, known, rtol), "best_bound": bound,
-            "best_bound_by": _routes_at(checked, bounds, bound, rtol), "gap": gap,
-            "closed": bool(gap <= rtol) if not math.isnan(gap) else False,
-            "routes_ran": int(g.loc[g["attempted"], "route"].nunique()),
-            "routes_solved": int(g.loc[g["solved"], "route"].nunique()),
-        })
+        rows.append(
+            {
+                "class": cls,
+                "problem": g["problem_label"].iloc[0],
+                "K": int(g["num_sensors"].iloc[0]),
+                "best_known": known,
+                "best_known_by": _routes_at(checked, costs, known, rtol),
+                "best_bound": bound,
+                "best_bound_by": _routes_at(checked, bounds, bound, rtol),
+                "gap": gap,
+                "closed": bool(gap <= rtol) if not math.isnan(gap) else False,
+                "routes_ran": int(g.loc[g["attempted"], "route"].nunique()),
+                "routes_solved": int(g.loc[g["solved"], "route"].nunique()),
+            }
+        )
     return pd.DataFrame(rows, columns=columns).sort_values(["class", "K", "problem"]).reset_index(drop=True)
 
 
@@ -392,15 +518,32 @@ def benders_iterations(sc: pd.DataFrame) -> pd.DataFrame:
         if not (isinstance(trace, list) and trace and isinstance(trace[0], dict) and "lower_bound" in trace[0]):
             continue
         for it in trace:
-            rows.append({
-                "cell_key": cell["cell_key"], "class": cell["cls"], "problem": cell["problem_label"],
-                "route": cell["route"], "iteration": it.get("iteration"),
-                "lower_bound": it.get("lower_bound"), "upper_bound": it.get("upper_bound"),
-                "best_upper_bound": it.get("best_upper_bound"), "cut_type": it.get("cut_type"),
-                "master_time_s": it.get("master_time_s"),
-            })
-    columns = ["cell_key", "class", "problem", "route", "iteration", "lower_bound", "upper_bound", "best_upper_bound",
-               "cut_type", "master_time_s"]
+            rows.append(
+                {
+                    "cell_key": cell["cell_key"],
+                    "class": cell["cls"],
+                    "problem": cell["problem_label"],
+                    "route": cell["route"],
+                    "iteration": it.get("iteration"),
+                    "lower_bound": it.get("lower_bound"),
+                    "upper_bound": it.get("upper_bound"),
+                    "best_upper_bound": it.get("best_upper_bound"),
+                    "cut_type": it.get("cut_type"),
+                    "master_time_s": it.get("master_time_s"),
+                }
+            )
+    columns = [
+        "cell_key",
+        "class",
+        "problem",
+        "route",
+        "iteration",
+        "lower_bound",
+        "upper_bound",
+        "best_upper_bound",
+        "cut_type",
+        "master_time_s",
+    ]
     return pd.DataFrame(rows, columns=columns)
 
 
@@ -415,16 +558,35 @@ def benders_table(iterations: pd.DataFrame, sc: pd.DataFrame) -> pd.DataFrame:
         ub = pd.to_numeric(g["best_upper_bound"], errors="coerce")
         last_lb = float(lb.dropna().iloc[-1]) if lb.notna().any() else math.nan
         last_ub = float(ub.dropna().iloc[-1]) if ub.notna().any() else math.nan
-        gap = (last_ub - last_lb) / max(abs(last_ub), 1e-12) if not (math.isnan(last_lb) or math.isnan(last_ub)) \
+        gap = (
+            (last_ub - last_lb) / max(abs(last_ub), 1e-12)
+            if not (math.isnan(last_lb) or math.isnan(last_ub))
             else math.nan
-        rows.append({
-            "class": g["class"].iloc[0], "problem": g["problem"].iloc[0], "route": g["route"].iloc[0],
-            "status": status.get(key, ""), "iterations": len(g),
-            "first_lower_bound": float(lb.dropna().iloc[0]) if lb.notna().any() else math.nan,
-            "last_lower_bound": last_lb, "last_best_upper_bound": last_ub, "gap": gap,
-        })
-    columns = ["class", "problem", "route", "status", "iterations", "first_lower_bound", "last_lower_bound",
-               "last_best_upper_bound", "gap"]
+        )
+        rows.append(
+            {
+                "class": g["class"].iloc[0],
+                "problem": g["problem"].iloc[0],
+                "route": g["route"].iloc[0],
+                "status": status.get(key, ""),
+                "iterations": len(g),
+                "first_lower_bound": float(lb.dropna().iloc[0]) if lb.notna().any() else math.nan,
+                "last_lower_bound": last_lb,
+                "last_best_upper_bound": last_ub,
+                "gap": gap,
+            }
+        )
+    columns = [
+        "class",
+        "problem",
+        "route",
+        "status",
+        "iterations",
+        "first_lower_bound",
+        "last_lower_bound",
+        "last_best_upper_bound",
+        "gap",
+    ]
     out = pd.DataFrame(rows, columns=columns)
     return out.sort_values(["class", "problem", "route"]).reset_index(drop=True) if len(out) else out
 
@@ -442,13 +604,26 @@ def mismatch_table(cells: pd.DataFrame) -> pd.DataFrame:
     for _, c in a[a["status"] == Status.MISMATCH.value].iterrows():
         checker = c.get("checker") if isinstance(c.get("checker"), dict) else {}
         cross = c.get("cross_check") if isinstance(c.get("cross_check"), dict) else {}
-        ck = "" if not checker else ("agrees" if checker.get("agrees") else
-                                     f"disagrees (relative difference {checker.get('relative_difference')})")
-        rows.append({
-            "route": c["route"], "problem": c["problem_label"], "K": c["num_sensors"], "run_status": c["run_status"],
-            "checker": ck, "cross_check": "; ".join(cross.get("disagreements", []) or []),
-            "message": _first_line(c.get("message")),
-        })
+        ck = (
+            ""
+            if not checker
+            else (
+                "agrees"
+                if checker.get("agrees")
+                else f"disagrees (relative difference {checker.get('relative_difference')})"
+            )
+        )
+        rows.append(
+            {
+                "route": c["route"],
+                "problem": c["problem_label"],
+                "K": c["num_sensors"],
+                "run_status": c["run_status"],
+                "checker": ck,
+                "cross_check": "; ".join(cross.get("disagreements", []) or []),
+                "message": _first_line(c.get("message")),
+            }
+        )
     return pd.DataFrame(rows, columns=columns)
 
 
@@ -466,12 +641,17 @@ def disagreement_table(disagreements: pd.DataFrame, cells: pd.DataFrame) -> pd.D
     for _, d in part.iterrows():
         own = a.loc[d["cell_key"]] if d["cell_key"] in a.index else None
         other = a.loc[d["other_cell_key"]] if d["other_cell_key"] in a.index else None
-        rows.append({
-            "kind": d.get("kind"), "problem": own["problem_label"] if own is not None else "",
-            "at_fault": own["route"] if own is not None else d["cell_key"],
-            "contradicted_by": other["route"] if other is not None else d["other_cell_key"],
-            "value": d.get("value"), "other_value": d.get("other_value"), "detail": d.get("detail"),
-        })
+        rows.append(
+            {
+                "kind": d.get("kind"),
+                "problem": own["problem_label"] if own is not None else "",
+                "at_fault": own["route"] if own is not None else d["cell_key"],
+                "contradicted_by": other["route"] if other is not None else d["other_cell_key"],
+                "value": d.get("value"),
+                "other_value": d.get("other_value"),
+                "detail": d.get("detail"),
+            }
+        )
     return pd.DataFrame(rows, columns=columns)
 
 
@@ -483,10 +663,16 @@ def failure_table(cells: pd.DataFrame, statuses: Iterable[str]) -> pd.DataFrame:
         return pd.DataFrame(columns=columns)
     part = a[a["status"].isin(list(statuses))]
     label = np.where(part["kind"].fillna("solve") == "refine", "sca/" + part["solver"].astype(str), part["route"])
-    out = pd.DataFrame({
-        "status": part["status"], "route": label, "problem": part["problem_label"], "K": part["num_sensors"],
-        "wall_time_s": part["wall_time_s"], "message": part["message"].map(_first_line),
-    })
+    out = pd.DataFrame(
+        {
+            "status": part["status"],
+            "route": label,
+            "problem": part["problem_label"],
+            "K": part["num_sensors"],
+            "wall_time_s": part["wall_time_s"],
+            "message": part["message"].map(_first_line),
+        }
+    )
     return out.sort_values(["status", "route"]).reset_index(drop=True)
 
 
@@ -510,22 +696,50 @@ def refinement_table(rc: pd.DataFrame) -> pd.DataFrame:
         spec = extra.get("refine") or {}
         before, after = ref.get("before") or {}, ref.get("after") or {}
         trace = c.get("trace") if isinstance(c.get("trace"), list) else []
-        rows.append({
-            "problem": c["problem_label"], "K": c["num_sensors"],
-            "base_route": route_label(spec.get("route", "?"), spec.get("route_solver")),
-            "conic_solver": c["solver"], "status": c["status"],
-            "energy_before_j": before.get("energy_j"), "energy_after_j": after.get("energy_j"),
-            "energy_change": (ref.get("change") or {}).get("energy"),
-            "avg_aoi_before_s": before.get("avg_aoi_s"), "avg_aoi_after_s": after.get("avg_aoi_s"),
-            "avg_aoi_change": (ref.get("change") or {}).get("avg_aoi"),
-            "objective_before": before.get("objective"), "objective_after": after.get("objective"),
-            "passes": len(trace), "sca_iterations": int(sum(int(p.get("iterations") or 0) for p in trace)),
-            "compile_s": c.get("build_time_s"), "solve_s": c.get("solve_time_s"),
-            "message": _first_line(c.get("message")) if c["status"] not in (Status.FEASIBLE, Status.OPTIMAL) else "",
-        })
-    columns = ["problem", "K", "base_route", "conic_solver", "status", "energy_before_j", "energy_after_j",
-               "energy_change", "avg_aoi_before_s", "avg_aoi_after_s", "avg_aoi_change", "objective_before",
-               "objective_after", "passes", "sca_iterations", "compile_s", "solve_s", "message"]
+        rows.append(
+            {
+                "problem": c["problem_label"],
+                "K": c["num_sensors"],
+                "base_route": route_label(spec.get("route", "?"), spec.get("route_solver")),
+                "conic_solver": c["solver"],
+                "status": c["status"],
+                "energy_before_j": before.get("energy_j"),
+                "energy_after_j": after.get("energy_j"),
+                "energy_change": (ref.get("change") or {}).get("energy"),
+                "avg_aoi_before_s": before.get("avg_aoi_s"),
+                "avg_aoi_after_s": after.get("avg_aoi_s"),
+                "avg_aoi_change": (ref.get("change") or {}).get("avg_aoi"),
+                "objective_before": before.get("objective"),
+                "objective_after": after.get("objective"),
+                "passes": len(trace),
+                "sca_iterations": int(sum(int(p.get("iterations") or 0) for p in trace)),
+                "compile_s": c.get("build_time_s"),
+                "solve_s": c.get("solve_time_s"),
+                "message": _first_line(c.get("message"))
+                if c["status"] not in (Status.FEASIBLE, Status.OPTIMAL)
+                else "",
+            }
+        )
+    columns = [
+        "problem",
+        "K",
+        "base_route",
+        "conic_solver",
+        "status",
+        "energy_before_j",
+        "energy_after_j",
+        "energy_change",
+        "avg_aoi_before_s",
+        "avg_aoi_after_s",
+        "avg_aoi_change",
+        "objective_before",
+        "objective_after",
+        "passes",
+        "sca_iterations",
+        "compile_s",
+        "solve_s",
+        "message",
+    ]
     return pd.DataFrame(rows, columns=columns)
 
 
@@ -535,13 +749,28 @@ def sca_history(rc: pd.DataFrame) -> pd.DataFrame:
     for _, c in rc.iterrows():
         for p in c.get("trace") if isinstance(c.get("trace"), list) else []:
             for h in p.get("history") or []:
-                rows.append({
-                    "cell_key": c["cell_key"], "problem": c["problem_label"], "conic_solver": c["solver"],
-                    "sensor": p.get("sensor"), "iteration": h.get("iteration"), "stage": h.get("stage"),
-                    "true_objective": h.get("true_objective"), "relative_change": h.get("relative_change"),
-                })
-    columns = ["cell_key", "problem", "conic_solver", "sensor", "iteration", "stage", "true_objective",
-               "relative_change"]
+                rows.append(
+                    {
+                        "cell_key": c["cell_key"],
+                        "problem": c["problem_label"],
+                        "conic_solver": c["solver"],
+                        "sensor": p.get("sensor"),
+                        "iteration": h.get("iteration"),
+                        "stage": h.get("stage"),
+                        "true_objective": h.get("true_objective"),
+                        "relative_change": h.get("relative_change"),
+                    }
+                )
+    columns = [
+        "cell_key",
+        "problem",
+        "conic_solver",
+        "sensor",
+        "iteration",
+        "stage",
+        "true_objective",
+        "relative_change",
+    ]
     return pd.DataFrame(rows, columns=columns)
 
 
@@ -553,19 +782,48 @@ def runs_table(runs: pd.DataFrame) -> pd.DataFrame:
     rows = []
     for _, r in runs.sort_values("started_at").iterrows() if not runs.empty else []:
         machine = r.get("machine") if isinstance(r.get("machine"), dict) else {}
-        rows.append({
-            "run_id": r.get("run_id"), "config": r.get("config_name"), "source": r.get("config_source"),
-            "state": r.get("state"), "started_at": r.get("started_at"), "finished_at": r.get("finished_at"),
-            "cells_planned": r.get("cells_planned"), "cells_run": r.get("cells_run"),
-            "wall_time_s": r.get("wall_time_s"), "executor": r.get("executor"),
-            "code_revision": r.get("code_revision"), "git_revision": r.get("git_revision"),
-            "hostname": machine.get("hostname"), "cpu_model": machine.get("cpu_model"),
-            "cpu_count": machine.get("cpu_count"), "usable_cores": machine.get("usable_cores"),
-            "python": machine.get("python"), "platform": machine.get("platform"),
-        })
-    columns = ["run_id", "config", "source", "state", "started_at", "finished_at", "cells_planned", "cells_run",
-               "wall_time_s", "executor", "code_revision", "git_revision", "hostname", "cpu_model", "cpu_count",
-               "usable_cores", "python", "platform"]
+        rows.append(
+            {
+                "run_id": r.get("run_id"),
+                "config": r.get("config_name"),
+                "source": r.get("config_source"),
+                "state": r.get("state"),
+                "started_at": r.get("started_at"),
+                "finished_at": r.get("finished_at"),
+                "cells_planned": r.get("cells_planned"),
+                "cells_run": r.get("cells_run"),
+                "wall_time_s": r.get("wall_time_s"),
+                "executor": r.get("executor"),
+                "code_revision": r.get("code_revision"),
+                "git_revision": r.get("git_revision"),
+                "hostname": machine.get("hostname"),
+                "cpu_model": machine.get("cpu_model"),
+                "cpu_count": machine.get("cpu_count"),
+                "usable_cores": machine.get("usable_cores"),
+                "python": machine.get("python"),
+                "platform": machine.get("platform"),
+            }
+        )
+    columns = [
+        "run_id",
+        "config",
+        "source",
+        "state",
+        "started_at",
+        "finished_at",
+        "cells_planned",
+        "cells_run",
+        "wall_time_s",
+        "executor",
+        "code_revision",
+        "git_revision",
+        "hostname",
+        "cpu_model",
+        "cpu_count",
+        "usable_cores",
+        "python",
+        "platform",
+    ]
     return pd.DataFrame(rows, columns=columns)
 
 

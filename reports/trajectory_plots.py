@@ -46,8 +46,9 @@ def plot_pass(
     v = _speeds(q, t)
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4.8), gridspec_kw={"width_ratios": [1.1, 1]})
     ax.add_patch(Circle(tuple(w), radius_m, fill=False, ls="--", color="0.5", label=f"coverage disc ({radius_m:g} m)"))
-    ax.plot([q[0, 0], w[0], q[-1, 0]], [q[0, 1], w[1], q[-1, 1]], color=FLY_HOVER_COLOUR, lw=1.2,
-            label="fly-hover path")
+    ax.plot(
+        [q[0, 0], w[0], q[-1, 0]], [q[0, 1], w[1], q[-1, 1]], color=FLY_HOVER_COLOUR, lw=1.2, label="fly-hover path"
+    )
     segs = np.stack([q[:-1], q[1:]], axis=1)
     lc = LineCollection(list(segs), cmap="plasma", linewidths=2.2)
     lc.set_array(v)
@@ -100,8 +101,14 @@ def plot_route(
     first = True
     for trip in trips:
         stops = np.vstack([depot, *(sensors[s - 1] for s in trip), depot])
-        ax.plot(stops[:, 0], stops[:, 1], color=FLY_HOVER_COLOUR, lw=1.0, alpha=0.8,
-                label="fly-hover route" if first else None)
+        ax.plot(
+            stops[:, 0],
+            stops[:, 1],
+            color=FLY_HOVER_COLOUR,
+            lw=1.0,
+            alpha=0.8,
+            label="fly-hover route" if first else None,
+        )
         refined = [depot]
         for s in trip:
             if int(s) in passes:
@@ -120,8 +127,16 @@ def plot_route(
     ax.legend(loc="best", fontsize=8)
     ax.set_title(title or "refined route")
     if info:
-        ax.text(0.01, 0.01, info, transform=ax.transAxes, va="bottom", fontsize=8, family="monospace",
-                bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "0.8"})
+        ax.text(
+            0.01,
+            0.01,
+            info,
+            transform=ax.transAxes,
+            va="bottom",
+            fontsize=8,
+            family="monospace",
+            bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "0.8"},
+        )
     fig.tight_layout()
     out = Path(path)
     fig.savefig(out, dpi=130)

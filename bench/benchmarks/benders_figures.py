@@ -58,8 +58,9 @@ def exact_weights(instance: Instance, lam: float) -> tuple[Weights, dict[str, An
     a_trips = solve_dp(instance, Weights(0.0, 1.0), Weights(1.0, 0.0), "multi")
     e_trips = solve_dp(instance, Weights(1.0, 0.0), Weights(0.0, 1.0), "multi")
     a_ev, e_ev = evaluate(instance, a_trips), evaluate(instance, e_trips)
-    norm = Normalisation(e_min=e_ev.energy_j, e_max=a_ev.energy_j, a_min=a_ev.avg_aoi_s, a_max=e_ev.avg_aoi_s,
-                         method="dp")
+    norm = Normalisation(
+        e_min=e_ev.energy_j, e_max=a_ev.energy_j, a_min=a_ev.avg_aoi_s, a_max=e_ev.avg_aoi_s, method="dp"
+    )
     weights = norm.weights(lam, instance.num_sensors)
     return weights, {**norm.to_dict(), "lambda": lam, "constant": weights.constant}
 
@@ -73,11 +74,25 @@ def build_cases(sizes: list[int], folder: Path) -> list[dict[str, Any]]:
         path = folder / f"{inst.name}-K{inst.num_sensors}.json"
         save(inst, path)
         if label.startswith("reference"):
-            cases.append({"case": f"{label}, w 1,1", "k": inst.num_sensors, "path": str(path),
-                          "weights": (1.0, 1.0), "normalisation": None})
+            cases.append(
+                {
+                    "case": f"{label}, w 1,1",
+                    "k": inst.num_sensors,
+                    "path": str(path),
+                    "weights": (1.0, 1.0),
+                    "normalisation": None,
+                }
+            )
         w, extremes = exact_weights(inst, 0.5)
-        cases.append({"case": f"{label}, lambda 0.5", "k": inst.num_sensors, "path": str(path),
-                      "weights": (w.energy, w.aoi_sum), "normalisation": extremes})
+        cases.append(
+            {
+                "case": f"{label}, lambda 0.5",
+                "k": inst.num_sensors,
+                "path": str(path),
+                "weights": (w.energy, w.aoi_sum),
+                "normalisation": extremes,
+            }
+        )
     return cases
 
 
@@ -109,11 +124,26 @@ def uavbench_command() -> list[str]:
     return [exe] if exe else [sys.executable, "-m", "uavbench"]
 
 
-def run_cell(case: dict[str, Any], formulation: str, solver: str | None, limit: float,
-             subproblem: str | None = None) -> dict[str, Any]:
+def run_cell(
+    case: dict[str, Any], formulation: str, solver: str | None, limit: float, subproblem: str | None = None
+) -> dict[str, Any]:
     a, b = case["weights"]
-    cmd = ["timeout", "-k", "10", f"{limit + GRACE_S:g}", *uavbench_command(), "solve", case["path"],
-           "-f", formulation, "--weights", f"{a!r},{b!r}", "--threads", "1", "--json"]
+    cmd = [
+        "timeout",
+        "-k",
+        "10",
+        f"{limit + GRACE_S:g}",
+        *uavbench_command(),
+        "solve",
+        case["path"],
+        "-f",
+        formulation,
+        "--weights",
+        f"{a!r},{b!r}",
+        "--threads",
+        "1",
+        "--json",
+    ]
     if solver is not None:
         cmd += ["-s", solver, "--time-limit", f"{limit:g}"]
     if subproblem is not None:
@@ -121,16 +151,24 @@ def run_cell(case: dict[str, Any], formulation: str, solver: str | None, limit: 
     start = time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
     wall = time.perf_counter() - start
-    row: dict[str, Any] = {"case": case["case"], "k": case["k"], "formulation": formulation,
-                           "solver": solver or "none", "subproblem": subproblem, "wall_s": wall,
-                           "returncode": proc.returncode}
+    row: dict[str, Any] = {
+        "case": case["case"],
+        "k": case["k"],
+        "formulation": formulation,
+        "solver": solver or "none",
+        "subproblem": subproblem,
+        "wall_s": wall,
+        "returncode": proc.returncode,
+    }
     try:
         result = json.loads(proc.stdout)
     except json.JSONDecodeError:
         killed = proc.returncode in (124, 137)
         last = (proc.stderr.strip().splitlines() or [f"exit code {proc.returncode}"])[-1]
-        row.update(status="killed" if killed else "crashed",
-                   message=f"no answer within {limit + GRACE_S:g} s" if killed else last)
+        row.update(
+            status="killed" if killed else "crashed",
+            message=f"no answer within {limit + GRACE_S:g} s" if killed else last,
+        )
         return row
     extra = result.get("extra", {})
     row.update(
@@ -192,8 +230,13 @@ def time_cell(row: dict[str, Any]) -> str:
     return status
 
 
-def markdown(rows: list[dict[str, Any]], sub_rows: list[dict[str, Any]], cases: list[dict[str, Any]],
-             args: argparse.Namespace, started: float) -> str:
+def markdown(
+    rows: list[dict[str, Any]],
+    sub_rows: list[dict[str, Any]],
+    cases: list[dict[str, Any]],
+    args: argparse.Namespace,
+    started: float,
+) -> str:
     names = [c["case"] for c in cases]
     lines = [
         f"# Benders routes vs the direct model ({time.strftime('%Y-%m-%d %H:%M')})",
@@ -264,14 +307,19 @@ def markdown(rows: list[dict[str, Any]], sub_rows: list[dict[str, Any]], cases: 
                 f"| {fmt(r.get('nodes'))} | {fmt(r.get('suspect_cuts'))} "
                 f"| {fmt(r.get('max_dual_infeasibility'), '.1e')} | {fmt(r.get('max_optimality_cut_error'), '.1e')} |"
             )
-    odd = [r for r in rows + sub_rows if r["status"] in ("error", "mismatch", "crashed", "killed")
-           or r.get("vs_dp") == "WRONG"]
+    odd = [
+        r
+        for r in rows + sub_rows
+        if r["status"] in ("error", "mismatch", "crashed", "killed") or r.get("vs_dp") == "WRONG"
+    ]
     if odd:
         lines += ["", "## Cells that failed or disagree", ""]
         for r in odd:
             sub = f" (subproblem {r['subproblem']})" if r.get("subproblem") else ""
-            lines.append(f"- {r['case']} / {r['formulation']} / {r['solver']}{sub}: {r['status']} "
-                         f"{r.get('vs_dp', '')} - {r.get('message', '')}")
+            lines.append(
+                f"- {r['case']} / {r['formulation']} / {r['solver']}{sub}: {r['status']} "
+                f"{r.get('vs_dp', '')} - {r.get('message', '')}"
+            )
     return "\n".join(lines) + "\n"
 
 
@@ -294,8 +342,14 @@ def main() -> None:
     optimum: dict[str, float | None] = {}
 
     def save_all(sub_rows: list[dict[str, Any]]) -> None:
-        payload = {"time_limit_s": args.time_limit, "threads": 1, "cases": cases, "cells": rows,
-                   "subproblem_cells": sub_rows, "masters": masters}
+        payload = {
+            "time_limit_s": args.time_limit,
+            "threads": 1,
+            "cases": cases,
+            "cells": rows,
+            "subproblem_cells": sub_rows,
+            "masters": masters,
+        }
         (out / "benders_figures.json").write_text(json.dumps(payload, indent=1, default=str) + "\n")
         (out / "benders_figures.md").write_text(markdown(rows, sub_rows, cases, args, started))
 
@@ -303,9 +357,17 @@ def main() -> None:
         for formulation, solver in cell_list(masters):
             key = (formulation, solver or "none")
             if key in ran_out and ran_out[key] <= case["k"]:
-                rows.append({"case": case["case"], "k": case["k"], "formulation": formulation,
-                             "solver": solver or "none", "subproblem": None, "status": "skipped",
-                             "message": f"ran out of time at K = {ran_out[key]}"})
+                rows.append(
+                    {
+                        "case": case["case"],
+                        "k": case["k"],
+                        "formulation": formulation,
+                        "solver": solver or "none",
+                        "subproblem": None,
+                        "status": "skipped",
+                        "message": f"ran out of time at K = {ran_out[key]}",
+                    }
+                )
                 continue
             row = run_cell(case, formulation, solver, args.time_limit)
             if formulation == "dp":
@@ -314,8 +376,11 @@ def main() -> None:
             if row["status"] in ("time_limit", "killed"):
                 ran_out.setdefault(key, case["k"])
             rows.append(row)
-            print(f"{case['case']:28s} {formulation:18s} {solver or 'none':13s} {row['status']:14s} "
-                  f"{fmt(row.get('time_s'), '.2f'):>8s} {row.get('vs_dp', '')}", flush=True)
+            print(
+                f"{case['case']:28s} {formulation:18s} {solver or 'none':13s} {row['status']:14s} "
+                f"{fmt(row.get('time_s'), '.2f'):>8s} {row.get('vs_dp', '')}",
+                flush=True,
+            )
             save_all([])
     sub_rows: list[dict[str, Any]] = []
     if not args.no_subproblem:
@@ -325,8 +390,11 @@ def main() -> None:
                     row = run_cell(case, SUBPROBLEM_ROUTE, master, args.time_limit, subproblem=sub)
                     row["vs_dp"] = judge(row, optimum.get(case["case"]))
                     sub_rows.append(row)
-                    print(f"{case['case']:28s} {SUBPROBLEM_ROUTE} {master:8s} sub={sub:12s} {row['status']:12s} "
-                          f"{fmt(row.get('time_s'), '.2f'):>8s} {row.get('vs_dp', '')}", flush=True)
+                    print(
+                        f"{case['case']:28s} {SUBPROBLEM_ROUTE} {master:8s} sub={sub:12s} {row['status']:12s} "
+                        f"{fmt(row.get('time_s'), '.2f'):>8s} {row.get('vs_dp', '')}",
+                        flush=True,
+                    )
                     save_all(sub_rows)
     save_all(sub_rows)
     print((out / "benders_figures.md").read_text())

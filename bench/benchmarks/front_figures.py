@@ -75,8 +75,14 @@ def run_one(part: str, k: int, seed: int, limit: float) -> dict[str, Any]:
     rec: dict[str, Any] = {"part": part, "K": k, "seed": seed, "limit_s": limit, "started": time.strftime("%H:%M:%S")}
     if part in ("exact", "small"):
         front = exact_front(inst, highs, time_limit_s=limit, force_route="two-phase" if part == "small" else None)
-        rec.update(method="exact", route=front.extra.get("exact_route"), complete=front.complete,
-                   points=len(front.points), time_s=front.time_s, solves=front.solves)
+        rec.update(
+            method="exact",
+            route=front.extra.get("exact_route"),
+            complete=front.complete,
+            points=len(front.points),
+            time_s=front.time_s,
+            solves=front.solves,
+        )
         proof = front.extra.get("proof")
         if proof:
             rec["pairs"] = len(proof["pairs"])
@@ -88,8 +94,14 @@ def run_one(part: str, k: int, seed: int, limit: float) -> dict[str, Any]:
             rec["same_as_dp"] = _same(front.objective_array(), dp)
     elif part == "certified":
         front = build_front(inst, "certified", "dp", None, time_limit_s=limit)
-        rec.update(method="certified", points=len(front.points), time_s=front.time_s, hv_gap=front.hv_gap,
-                   weights=front.solves, lower_vertices=len(front.lower_bound_set or []))
+        rec.update(
+            method="certified",
+            points=len(front.points),
+            time_s=front.time_s,
+            hv_gap=front.hv_gap,
+            weights=front.solves,
+            lower_vertices=len(front.lower_bound_set or []),
+        )
         rec["front"] = front.objective_array().tolist()
         rec["lower_bound_set"] = front.lower_bound_set
     elif part == "weighted-sum":
@@ -99,27 +111,34 @@ def run_one(part: str, k: int, seed: int, limit: float) -> dict[str, Any]:
             from uavbench.formulations import get_formulation
 
             ws = build_front(inst, "weighted-sum", get_formulation("position-rcf"), highs, time_limit_s=limit)
-        rec.update(method="weighted-sum", points=len(ws.points), time_s=ws.time_s, status=ws.status,
-                   solves=ws.solves)
+        rec.update(method="weighted-sum", points=len(ws.points), time_s=ws.time_s, status=ws.status, solves=ws.solves)
         rec["front"] = ws.objective_array().tolist()
         if k <= 15:
             dp, dp_s = _dp_front(inst)
             q = front_quality(ws.objective_array(), dp)
-            rec.update(reference="pareto-dp", reference_points=len(dp), share_of_exact=q.share_recovered,
-                       hypervolume_ratio=q.hypervolume_ratio)
+            rec.update(
+                reference="pareto-dp",
+                reference_points=len(dp),
+                share_of_exact=q.share_recovered,
+                hypervolume_ratio=q.hypervolume_ratio,
+            )
     rec["finished"] = time.strftime("%H:%M:%S")
     return rec
 
 
 def table(path: Path) -> str:
     rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
-    out = ["| part | K | seed | method | complete | points | time s | hv gap | same as DP / share of exact |",
-           "|---|---|---|---|---|---|---|---|---|"]
+    out = [
+        "| part | K | seed | method | complete | points | time s | hv gap | same as DP / share of exact |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in sorted(rows, key=lambda r: (r["part"], r["K"], r["seed"])):
         extra = r.get("same_as_dp", r.get("share_of_exact", ""))
         gap = "" if r.get("hv_gap") is None else f"{100 * r['hv_gap']:.2f}%"
-        out.append(f"| {r['part']} | {r['K']} | {r['seed']} | {r.get('method')} | {r.get('complete', '')} | "
-                   f"{r.get('points')} | {r.get('time_s', 0):.1f} | {gap} | {extra} |")
+        out.append(
+            f"| {r['part']} | {r['K']} | {r['seed']} | {r.get('method')} | {r.get('complete', '')} | "
+            f"{r.get('points')} | {r.get('time_s', 0):.1f} | {gap} | {extra} |"
+        )
     return "\n".join(out)
 
 
@@ -145,8 +164,11 @@ def main() -> None:
             cpu0 = time.process_time()
             rec = run_one(args.part, k, seed, args.limit)
             rec["cpu_s"] = time.process_time() - cpu0
-            rec["machine"] = {"cpus": os.cpu_count(), "python": platform.python_version(),
-                              "load_1min": os.getloadavg()[0]}
+            rec["machine"] = {
+                "cpus": os.cpu_count(),
+                "python": platform.python_version(),
+                "load_1min": os.getloadavg()[0],
+            }
             with args.jsonl.open("a") as fh:
                 fh.write(json.dumps(rec, default=float) + "\n")
             print({k_: v for k_, v in rec.items() if k_ not in ("front", "lower_bound_set")}, flush=True)

@@ -39,8 +39,13 @@ REVISION = "fault-bench"
 
 
 def _uavbench(args: list[str], session: bool = False) -> subprocess.Popen[str]:
-    return subprocess.Popen([sys.executable, "-m", "uavbench", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=session)
+    return subprocess.Popen(
+        [sys.executable, "-m", "uavbench", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=session,
+    )
 
 
 def _run_args(db: Path, dask: bool) -> list[str]:
@@ -89,9 +94,17 @@ def _trial(kind: str, dask: bool, delay: float, folder: Path, reference: dict[st
     resume.communicate(timeout=900)
     final = _rows(db)
     lost = len(reference) - len(final) + sum(1 for k, (_, r) in first.items() if final.get(k, ("", ""))[1] != r)
-    return {"fault": kind, "dask": dask, "delay_s": round(delay, 1), "stored_before": len(first),
-            "ended_before_fault": ended_before, "invented": len(invented), "lost": lost,
-            "resume_rc": resume.returncode, "report_complete": _complete(db, folder)}
+    return {
+        "fault": kind,
+        "dask": dask,
+        "delay_s": round(delay, 1),
+        "stored_before": len(first),
+        "ended_before_fault": ended_before,
+        "invented": len(invented),
+        "lost": lost,
+        "resume_rc": resume.returncode,
+        "report_complete": _complete(db, folder),
+    }
 
 
 def _two_runners(delay: float, folder: Path, reference: dict[str, str]) -> dict[str, Any]:
@@ -106,10 +119,17 @@ def _two_runners(delay: float, folder: Path, reference: dict[str, str]) -> dict[
     final = _rows(db)
     invented = [k for k, (s, _) in final.items() if s in FAILED and reference.get(k) not in FAILED]
     twice = "stored meanwhile by another run" in out_b
-    return {"fault": "two runners, one SIGKILLed", "dask": False, "delay_s": round(delay, 1),
-            "stored_before": None, "ended_before_fault": False, "invented": len(invented),
-            "lost": len(reference) - len(final) + int(twice), "resume_rc": b.returncode,
-            "report_complete": _complete(db, folder)}
+    return {
+        "fault": "two runners, one SIGKILLed",
+        "dask": False,
+        "delay_s": round(delay, 1),
+        "stored_before": None,
+        "ended_before_fault": False,
+        "invented": len(invented),
+        "lost": len(reference) - len(final) + int(twice),
+        "resume_rc": b.returncode,
+        "report_complete": _complete(db, folder),
+    }
 
 
 def main() -> int:
@@ -118,8 +138,12 @@ def main() -> int:
     ap.add_argument("--trials", type=int, default=3, help="trials per local fault")
     ap.add_argument("--dask-trials", type=int, default=2, help="trials per Dask fault")
     ap.add_argument("--seed", type=int, default=13)
-    ap.add_argument("--dask-delay", type=float, default=3.0,
-                    help="earliest fault on Dask, s (its cluster takes a while to start on a loaded machine)")
+    ap.add_argument(
+        "--dask-delay",
+        type=float,
+        default=3.0,
+        help="earliest fault on Dask, s (its cluster takes a while to start on a loaded machine)",
+    )
     args = ap.parse_args()
     rng = random.Random(args.seed)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -146,21 +170,34 @@ def main() -> int:
         n += 1
         trials.append(_two_runners(rng.uniform(5.0, span), args.out / f"t{n:02d}", reference))
         print(json.dumps(trials[-1]), flush=True)
-    survived = [t for t in trials if not t["invented"] and not t["lost"] and t["resume_rc"] in (0, 4)
-                and t["report_complete"]]
+    survived = [
+        t for t in trials if not t["invented"] and not t["lost"] and t["resume_rc"] in (0, 4) and t["report_complete"]
+    ]
     load = os.getloadavg()
-    summary = {"reference_cells": len(reference), "reference_wall_s": round(reference_wall, 1),
-               "trials": len(trials), "survived": len(survived), "load_avg": [round(x, 2) for x in load],
-               "cpus": os.cpu_count(), "wall_s": round(time.monotonic() - t0, 1)}
+    summary = {
+        "reference_cells": len(reference),
+        "reference_wall_s": round(reference_wall, 1),
+        "trials": len(trials),
+        "survived": len(survived),
+        "load_avg": [round(x, 2) for x in load],
+        "cpus": os.cpu_count(),
+        "wall_s": round(time.monotonic() - t0, 1),
+    }
     (args.out / "matrix_faults.json").write_text(json.dumps({"summary": summary, "trials": trials}, indent=2))
-    lines = [f"# Matrix fault injection ({len(survived)} of {len(trials)} faults survived, nothing lost or invented)",
-             "", f"Matrix `smoke` ({len(reference)} cells, 2 jobs, reference run {reference_wall:.0f} s); machine "
-             f"load average {load[0]:.1f} on {os.cpu_count()} cores (shared).", "",
-             "| fault | executor | at s | stored before | invented | lost | resume exit | report complete |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = [
+        f"# Matrix fault injection ({len(survived)} of {len(trials)} faults survived, nothing lost or invented)",
+        "",
+        f"Matrix `smoke` ({len(reference)} cells, 2 jobs, reference run {reference_wall:.0f} s); machine "
+        f"load average {load[0]:.1f} on {os.cpu_count()} cores (shared).",
+        "",
+        "| fault | executor | at s | stored before | invented | lost | resume exit | report complete |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for t in trials:
-        lines.append(f"| {t['fault']} | {'dask' if t['dask'] else 'local'} | {t['delay_s']} | {t['stored_before']} | "
-                     f"{t['invented']} | {t['lost']} | {t['resume_rc']} | {t['report_complete']} |")
+        lines.append(
+            f"| {t['fault']} | {'dask' if t['dask'] else 'local'} | {t['delay_s']} | {t['stored_before']} | "
+            f"{t['invented']} | {t['lost']} | {t['resume_rc']} | {t['report_complete']} |"
+        )
     (args.out / "matrix_faults.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines[:3]))
     return 0 if len(survived) == len(trials) else 1

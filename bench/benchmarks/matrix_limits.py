@@ -72,8 +72,14 @@ def plan_figures(cells: int, folder: Path) -> dict[str, float]:
     t3, c3 = time.perf_counter(), time.process_time()
     store.close()
     assert len(plan) == counted == cells, (len(plan), counted)
-    out.update(cells=len(plan), parse_and_count_s=t1 - t0, expand_and_plan_s=t2 - t1, store_lookup_s=t3 - t2,
-               total_s=t3 - t0, total_cpu_s=c3 - c0)
+    out.update(
+        cells=len(plan),
+        parse_and_count_s=t1 - t0,
+        expand_and_plan_s=t2 - t1,
+        store_lookup_s=t3 - t2,
+        total_s=t3 - t0,
+        total_cpu_s=c3 - c0,
+    )
     t0 = time.perf_counter()
     huge = parse_config(HUGE_CONFIG, "huge.toml", folder)
     huge_count = count_cells(huge, resolve_routes(huge, answer)[0])
@@ -92,22 +98,38 @@ def check_figures(k: int, folder: Path) -> dict[str, float]:
     rng = np.random.default_rng(2026)
     xy = rng.random((k + 1, 2)) * 1000.0
     dist = np.sqrt(((xy[:, None, :] - xy[None, :, :]) ** 2).sum(-1))
-    data = {"format": "uavbench-instance", "version": 1, "name": f"matrix-only-k{k}",
-            "time_s": (dist / 10.0).round(6).tolist(), "energy_j": (dist * 25.0).round(6).tolist()}
+    data = {
+        "format": "uavbench-instance",
+        "version": 1,
+        "name": f"matrix-only-k{k}",
+        "time_s": (dist / 10.0).round(6).tolist(),
+        "energy_j": (dist * 25.0).round(6).tolist(),
+    }
     path = folder / f"k{k}.json"
     path.write_text(json.dumps(data))
     t0 = time.perf_counter()
     trips = ",".join(str(i) for i in range(1, k + 1))  # one trip through every sensor
-    proc = subprocess.run(["/usr/bin/time", "-v", sys.executable, "-m", "uavbench", "check", str(path),
-                           "--trips", trips], capture_output=True, text=True, timeout=600)
+    proc = subprocess.run(
+        ["/usr/bin/time", "-v", sys.executable, "-m", "uavbench", "check", str(path), "--trips", trips],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     wall = time.perf_counter() - t0
     if proc.returncode != 0:
         raise SystemExit(f"uavbench check failed: {proc.stderr[-2000:]}")
     peak_kb = int(re.search(r"Maximum resident set size \(kbytes\): (\d+)", proc.stderr).group(1))
-    cpu = sum(float(re.search(rf"{what} time \(seconds\): ([0-9.]+)", proc.stderr).group(1))
-              for what in ("User", "System"))
-    return {"k": k, "file_mb": path.stat().st_size / 1e6, "wall_s": wall, "cpu_s": cpu,
-            "peak_rss_mb": peak_kb / 1024.0, "warned": float("triangle" in proc.stderr)}
+    cpu = sum(
+        float(re.search(rf"{what} time \(seconds\): ([0-9.]+)", proc.stderr).group(1)) for what in ("User", "System")
+    )
+    return {
+        "k": k,
+        "file_mb": path.stat().st_size / 1e6,
+        "wall_s": wall,
+        "cpu_s": cpu,
+        "peak_rss_mb": peak_kb / 1024.0,
+        "warned": float("triangle" in proc.stderr),
+    }
 
 
 def main() -> None:
@@ -118,14 +140,18 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="uavbench-limits-") as tmp:
         folder = Path(tmp)
         plan = plan_figures(args.cells, folder)
-        print(f"planning {plan['cells']:.0f} cells: {plan['total_s']:.2f} s wall, {plan['total_cpu_s']:.2f} s CPU "
-              f"(parse + count {plan['parse_and_count_s']:.2f}, expand + plan {plan['expand_and_plan_s']:.2f}, "
-              f"store lookup {plan['store_lookup_s']:.2f}); "
-              f"{plan['huge_cells']:.3g}-cell config refused in {plan['huge_refusal_s']:.3f} s")
+        print(
+            f"planning {plan['cells']:.0f} cells: {plan['total_s']:.2f} s wall, {plan['total_cpu_s']:.2f} s CPU "
+            f"(parse + count {plan['parse_and_count_s']:.2f}, expand + plan {plan['expand_and_plan_s']:.2f}, "
+            f"store lookup {plan['store_lookup_s']:.2f}); "
+            f"{plan['huge_cells']:.3g}-cell config refused in {plan['huge_refusal_s']:.3f} s"
+        )
         check = check_figures(args.k, folder)
-        print(f"uavbench check, K = {check['k']} matrix-only ({check['file_mb']:.0f} MB file): "
-              f"{check['wall_s']:.2f} s wall ({check['cpu_s']:.2f} s CPU), peak RSS {check['peak_rss_mb']:.0f} MB "
-              f"(/usr/bin/time -v)")
+        print(
+            f"uavbench check, K = {check['k']} matrix-only ({check['file_mb']:.0f} MB file): "
+            f"{check['wall_s']:.2f} s wall ({check['cpu_s']:.2f} s CPU), peak RSS {check['peak_rss_mb']:.0f} MB "
+            f"(/usr/bin/time -v)"
+        )
 
 
 if __name__ == "__main__":

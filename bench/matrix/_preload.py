@@ -7,8 +7,14 @@ from __future__ import annotations
 import importlib
 
 for _name in (
-    "numpy", "scipy.sparse", "uavbench.solve", "uavbench.normalisation", "uavbench.instances.fileformat",
-    "uavbench.instances.generate", "uavbench.formulations.solvers.base", "uavbench.matrix.worker",
+    "numpy",
+    "scipy.sparse",
+    "uavbench.solve",
+    "uavbench.normalisation",
+    "uavbench.instances.fileformat",
+    "uavbench.instances.generate",
+    "uavbench.formulations.solvers.base",
+    "uavbench.matrix.worker",
 ):
     try:
         importlib.import_module(_name)

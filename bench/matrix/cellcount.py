@@ -54,8 +54,14 @@ def _lambdas_near(lambdas: Sequence[float], values: set[float]) -> int:
     return sum(1 for lam in lambdas if any(abs(lam - v) < 1e-12 for v in values))
 
 
-def _objectives_kept(config: MatrixConfig, route: Route, set_name: str, size: int | None,
-                     lambdas: Sequence[float], weights: Sequence[tuple[float, float]]) -> int:
+def _objectives_kept(
+    config: MatrixConfig,
+    route: Route,
+    set_name: str,
+    size: int | None,
+    lambdas: Sequence[float],
+    weights: Sequence[tuple[float, float]],
+) -> int:
     rules = [r for r in config.skip if _rule_applies(r, route[0], route[1], set_name, size)]
     if any(not r.lambdas for r in rules):
         return 0  # a rule without 'lambda' removes every objective, weights included
@@ -99,11 +105,14 @@ def count_cells(config: MatrixConfig, routes_by_set: dict[str, list[Route]]) -> 
             else:
                 r_lambdas, r_weights = ref.lambdas or (), ref.weights or ()
         for size, instances in _sizes(config, iset):
-            per_instance = sum(_objectives_kept(config, route, iset.name, size, lambdas, weights)
-                               for route in routes_by_set[iset.name])
+            per_instance = sum(
+                _objectives_kept(config, route, iset.name, size, lambdas, weights) for route in routes_by_set[iset.name]
+            )
             if refine_here and ref is not None:
-                per_instance += sum(_objectives_kept(config, ("sca", conic), iset.name, size, r_lambdas, r_weights)
-                                    for conic in ref.solvers)
+                per_instance += sum(
+                    _objectives_kept(config, ("sca", conic), iset.name, size, r_lambdas, r_weights)
+                    for conic in ref.solvers
+                )
             total += instances * per_instance * repeats
     return total
 

@@ -71,6 +71,7 @@ else:  # Python 3.10
 #: configurations shipped with the package (bench/NAME.toml)
 EMBEDDED = ("default", "smoke", "paper")
 
+
 def _normalisation_method(where: str, value: object) -> str:
     if value not in ("exact", "approx"):
         raise UserError(f"{where}: normalisation_method must be 'exact' or 'approx', not {value!r}")
@@ -78,15 +79,42 @@ def _normalisation_method(where: str, value: object) -> str:
 
 
 TOP_KEYS = {
-    "name", "description", "time_limit_s", "grace_s", "memory_mb", "threads", "repeats", "lambdas",
-    "weights", "formulations", "solvers", "normalisation_solver", "normalisation_time_limit_s",
+    "name",
+    "description",
+    "time_limit_s",
+    "grace_s",
+    "memory_mb",
+    "threads",
+    "repeats",
+    "lambdas",
+    "weights",
+    "formulations",
+    "solvers",
+    "normalisation_solver",
+    "normalisation_time_limit_s",
     "normalisation_method",
-    "check_rtol", "instances", "skip", "refine", "extra_solvers", "jobs", "routes", "fronts",
+    "check_rtol",
+    "instances",
+    "skip",
+    "refine",
+    "extra_solvers",
+    "jobs",
+    "routes",
+    "fronts",
 }
 #: what an instance set may override for its own cells
 SET_OVERRIDES = {"lambdas", "weights", "routes", "formulations", "solvers"}
 GENERATOR_KEYS = {
-    "name", "sensors", "seeds", "layout", "depot", "speed", "side_m", "data_mbit", "hover_power", "clusters",
+    "name",
+    "sensors",
+    "seeds",
+    "layout",
+    "depot",
+    "speed",
+    "side_m",
+    "data_mbit",
+    "hover_power",
+    "clusters",
 } | SET_OVERRIDES
 FILE_KEYS = {"name", "files"} | SET_OVERRIDES
 SKIP_KEYS = {"formulation", "solver", "set", "sensors_above", "sensors_below", "lambda"}
@@ -111,18 +139,29 @@ class GeneratorSpec:
 
     def to_dict(self) -> dict[str, Any]:
         return {
-            "sensors": self.sensors, "seed": self.seed, "layout": self.layout, "depot": self.depot,
-            "speed": self.speed, "side_m": self.side_m,
+            "sensors": self.sensors,
+            "seed": self.seed,
+            "layout": self.layout,
+            "depot": self.depot,
+            "speed": self.speed,
+            "side_m": self.side_m,
             "data_mbit": list(self.data_mbit) if isinstance(self.data_mbit, tuple) else self.data_mbit,
-            "hover_power": self.hover_power, "clusters": self.clusters,
+            "hover_power": self.hover_power,
+            "clusters": self.clusters,
         }
 
     def build(self) -> Any:
         from uavbench.instances.generate import generate
 
         return generate(
-            self.sensors, seed=self.seed, layout=self.layout, side_m=self.side_m, depot=self.depot,
-            speed=self.speed, data_mbit=self.data_mbit, hover_power_source=self.hover_power,
+            self.sensors,
+            seed=self.seed,
+            layout=self.layout,
+            side_m=self.side_m,
+            depot=self.depot,
+            speed=self.speed,
+            data_mbit=self.data_mbit,
+            hover_power_source=self.hover_power,
             clusters=self.clusters,
         )
 
@@ -170,8 +209,17 @@ class GeneratorGrid:
                 for depot in self.depots:
                     for speed in self.speeds:
                         for seed in self.seeds:
-                            yield GeneratorSpec(k, seed, layout, depot, speed, self.side_m, self.data_mbit,
-                                                self.hover_power, self.clusters)
+                            yield GeneratorSpec(
+                                k,
+                                seed,
+                                layout,
+                                depot,
+                                speed,
+                                self.side_m,
+                                self.data_mbit,
+                                self.hover_power,
+                                self.clusters,
+                            )
 
 
 @dataclass(frozen=True)
@@ -468,7 +516,7 @@ def _route_list(where: str, value: Any) -> tuple[tuple[str, str | None], ...]:
     out = []
     for item in _as_list(value):
         if not isinstance(item, str) or not item or item.count("/") > 1:
-            raise _fail(where, f"'routes' entries look like \"dp\" or \"flow-strong/highs\", got {item!r}")
+            raise _fail(where, f'\'routes\' entries look like "dp" or "flow-strong/highs", got {item!r}')
         form, _, solver = item.partition("/")
         out.append((form, solver or None))
     return tuple(dict.fromkeys(out))
@@ -551,8 +599,7 @@ def _instance_set(index: int, raw: Any, base: Path) -> InstanceSet:
     if hover not in ("table", "model"):
         raise _fail(where, f"'hover_power' must be 'table' or 'model', got {hover!r}")
     clusters = _number(where, "clusters", raw.get("clusters", 3), positive=True, integer=True)
-    gens = GeneratorGrid(_frozen(sensors), layouts, depots, tuple(speeds), _frozen(seeds), side, data, hover,
-                         clusters)
+    gens = GeneratorGrid(_frozen(sensors), layouts, depots, tuple(speeds), _frozen(seeds), side, data, hover, clusters)
     return InstanceSet(name, generators=gens, **_overrides(where, raw))
 
 
@@ -584,7 +631,7 @@ def _refine(raw: Any) -> RefineSpec:
     _check_keys(where, raw, REFINE_KEYS)
     route = raw.get("route", "dp")
     if not isinstance(route, str) or not route:
-        raise _fail(where, "'route' must name a formulation, e.g. \"dp\" or \"flow-strong/highs\"")
+        raise _fail(where, '\'route\' must name a formulation, e.g. "dp" or "flow-strong/highs"')
     form, _, solver = route.partition("/")
     solvers = _strings(where, "solvers", raw.get("solvers", raw.get("solver", "clarabel")))
     limit = raw.get("time_limit_s")
@@ -610,7 +657,7 @@ def _front(index: int, raw: Any) -> FrontSpec:
             raise _fail(where, f"unknown front method {m!r} (known: {', '.join(FRONT_METHODS)})")
     route = raw.get("route")
     if route is not None and (not isinstance(route, str) or route.count("/") > 1):
-        raise _fail(where, f"'route' looks like \"dp\", \"position/highs\" or \"/highs\", got {route!r}")
+        raise _fail(where, f'\'route\' looks like "dp", "position/highs" or "/highs", got {route!r}')
     form, _, solver = (route or "").partition("/")
     step = _number(where, "lambda_step", raw.get("lambda_step", 0.01), positive=True)
     return FrontSpec(
@@ -645,10 +692,15 @@ def parse_config(text: str, source: str, base: Path) -> MatrixConfig:
     top_routes = _routes(where, raw)
     extra = raw.get("extra_solvers", {})
     if not isinstance(extra, dict) or not all(isinstance(v, str) and ":" in v for v in extra.values()):
-        raise _fail(where, "[extra_solvers] maps names to \"module:Class\" or \"file.py:Class\"")
-    extra = {k: (v if not v.split(":")[0].endswith(".py") or Path(v.split(":")[0]).is_absolute()
-                 else str((base / v.split(":")[0]).resolve()) + ":" + v.split(":", 1)[1])
-             for k, v in extra.items()}
+        raise _fail(where, '[extra_solvers] maps names to "module:Class" or "file.py:Class"')
+    extra = {
+        k: (
+            v
+            if not v.split(":")[0].endswith(".py") or Path(v.split(":")[0]).is_absolute()
+            else str((base / v.split(":")[0]).resolve()) + ":" + v.split(":", 1)[1]
+        )
+        for k, v in extra.items()
+    }
     jobs = raw.get("jobs")
     return MatrixConfig(
         name=str(name),

@@ -61,11 +61,13 @@ def check_group(rows: list[dict[str, Any]], rtol: float = 1e-6) -> tuple[dict[st
     solver, repeat): its final status and a summary of what it was checked against; plus every
     disagreement found."""
     solutions = [
-        (r, float(r["optimised_cost"])) for r in rows
+        (r, float(r["optimised_cost"]))
+        for r in rows
         if r.get("run_status") in CHECKED and r.get("optimised_cost") is not None
     ]
     bounds = [
-        (r, float(r["optimised_bound"])) for r in rows
+        (r, float(r["optimised_bound"]))
+        for r in rows
         if r.get("run_status") in CHECKED and r.get("optimised_bound") is not None
     ]
     found: list[Disagreement] = []
@@ -75,18 +77,30 @@ def check_group(rows: list[dict[str, Any]], rtol: float = 1e-6) -> tuple[dict[st
         cost = float(r["optimised_cost"])
         for other, value in solutions:
             if other["cell_key"] != r["cell_key"] and value < cost and not close(value, cost, rtol):
-                found.append(Disagreement(
-                    r["cell_key"], other["cell_key"], "worse_than_other", cost, value,
-                    f"{_label(r)} claims optimal {cost:.12g}, but {_label(other)} found {value:.12g}",
-                ))
+                found.append(
+                    Disagreement(
+                        r["cell_key"],
+                        other["cell_key"],
+                        "worse_than_other",
+                        cost,
+                        value,
+                        f"{_label(r)} claims optimal {cost:.12g}, but {_label(other)} found {value:.12g}",
+                    )
+                )
     for r, bound in bounds:
         for other, value in solutions:
             if bound > value and not close(bound, value, rtol):
-                found.append(Disagreement(
-                    r["cell_key"], other["cell_key"], "bound_above_solution", bound, value,
-                    f"{_label(r)} proves bound {bound:.12g}, above the checked solution {value:.12g} "
-                    f"of {_label(other)}",
-                ))
+                found.append(
+                    Disagreement(
+                        r["cell_key"],
+                        other["cell_key"],
+                        "bound_above_solution",
+                        bound,
+                        value,
+                        f"{_label(r)} proves bound {bound:.12g}, above the checked solution {value:.12g} "
+                        f"of {_label(other)}",
+                    )
+                )
     at_fault: dict[str, list[Disagreement]] = {}
     for d in found:
         at_fault.setdefault(d.cell_key, []).append(d)

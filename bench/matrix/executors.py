@@ -161,8 +161,10 @@ def security_from(
     scheme = address.split("://", 1)[0].lower() if "://" in address else ""
     if scheme not in ("tls", "tcp"):
         shown = f"'{scheme}://'" if scheme else "no scheme"
-        raise UserError(f"scheduler address {address!r} has {shown}: use tls://HOST:PORT "
-                        "(or tcp://HOST:PORT with --insecure on a network you trust)")
+        raise UserError(
+            f"scheduler address {address!r} has {shown}: use tls://HOST:PORT "
+            "(or tcp://HOST:PORT with --insecure on a network you trust)"
+        )
     try:
         _, location = parse_address(address)
         host, port = parse_host_port(location)
@@ -175,9 +177,11 @@ def security_from(
         if given:
             raise UserError("TLS files were given, but the scheduler address is tcp://: write tls://HOST:PORT")
         if not insecure:
-            raise UserError(f"refusing the unencrypted, unauthenticated scheduler {address}: anyone who reaches it "
-                            "can run code here; use tls:// with --tls-ca-file/--tls-cert/--tls-key, or pass "
-                            "--insecure on a network you trust")
+            raise UserError(
+                f"refusing the unencrypted, unauthenticated scheduler {address}: anyone who reaches it "
+                "can run code here; use tls:// with --tls-ca-file/--tls-cert/--tls-key, or pass "
+                "--insecure on a network you trust"
+            )
         return Security()
     if insecure:
         raise UserError("--insecure is only for a tcp:// scheduler; a tls:// one needs no exception")
@@ -185,11 +189,15 @@ def security_from(
     client_cert = cert or dask.config.get("distributed.comm.tls.client.cert", None)
     client_key = key or dask.config.get("distributed.comm.tls.client.key", None)
     if not ca:
-        raise UserError(f"the tls:// scheduler {address} needs --tls-ca-file PEM (the CA that signed the "
-                        "cluster's certificates), or distributed.comm.tls.ca-file in Dask's config")
+        raise UserError(
+            f"the tls:// scheduler {address} needs --tls-ca-file PEM (the CA that signed the "
+            "cluster's certificates), or distributed.comm.tls.ca-file in Dask's config"
+        )
     if not client_cert:
-        raise UserError(f"the tls:// scheduler {address} needs --tls-cert PEM (this client's certificate, "
-                        "signed by the same CA; add --tls-key unless the file holds the key)")
+        raise UserError(
+            f"the tls:// scheduler {address} needs --tls-cert PEM (this client's certificate, "
+            "signed by the same CA; add --tls-key unless the file holds the key)"
+        )
     files = {"tls_ca_file": _tls_file("--tls-ca-file", ca), "tls_client_cert": _tls_file("--tls-cert", client_cert)}
     if client_key:
         files["tls_client_key"] = _tls_file("--tls-key", client_key)
@@ -208,8 +216,14 @@ class DaskExecutor(Executor):
     that no other local user can submit work to it. No HTTP server serves anything unless
     ``dashboard`` asks for Dask's dashboard (on 127.0.0.1)."""
 
-    def __init__(self, jobs: int, address: str | None = None, security: Any = None,
-                 connect_timeout_s: float = 30.0, dashboard: bool = False) -> None:
+    def __init__(
+        self,
+        jobs: int,
+        address: str | None = None,
+        security: Any = None,
+        connect_timeout_s: float = 30.0,
+        dashboard: bool = False,
+    ) -> None:
         super().__init__()
         self.jobs = jobs
         try:
@@ -228,16 +242,25 @@ class DaskExecutor(Executor):
                 except ImportError as exc:
                     raise UserError(f"the local Dask cluster needs the 'cryptography' package for TLS: {exc}") from None
                 self.cluster = LocalCluster(
-                    n_workers=jobs, threads_per_worker=1, processes=True, host="127.0.0.1", protocol="tls",
-                    security=credentials, dashboard_address=DASHBOARD_ADDRESS if dashboard else None,
-                    worker_dashboard_address=None, memory_limit=0, silence_logs=50,
+                    n_workers=jobs,
+                    threads_per_worker=1,
+                    processes=True,
+                    host="127.0.0.1",
+                    protocol="tls",
+                    security=credentials,
+                    dashboard_address=DASHBOARD_ADDRESS if dashboard else None,
+                    worker_dashboard_address=None,
+                    memory_limit=0,
+                    silence_logs=50,
                     scheduler_kwargs=None if dashboard else {"dashboard_address": "127.0.0.1:0"},
                 )
                 self.client = Client(self.cluster, timeout=connect_timeout_s)
                 if dashboard:
                     self.dashboard_link = self.cluster.dashboard_link
-                self.description = (f"dask LocalCluster, {jobs} worker{'s' if jobs != 1 else ''} on 127.0.0.1 "
-                                    "(TLS, temporary credentials)")
+                self.description = (
+                    f"dask LocalCluster, {jobs} worker{'s' if jobs != 1 else ''} on 127.0.0.1 "
+                    "(TLS, temporary credentials)"
+                )
             else:
                 kwargs = {"security": security} if security is not None else {}
                 self.client = Client(address, timeout=connect_timeout_s, **kwargs)
@@ -267,7 +290,12 @@ class DaskExecutor(Executor):
 
     def submit(self, tag: Any, task: Task, limits: Limits, priority: int = 0) -> None:
         future = self.client.submit(
-            _dask_task, task, limits.to_dict(), self.stop_name, pure=False, priority=priority,
+            _dask_task,
+            task,
+            limits.to_dict(),
+            self.stop_name,
+            pure=False,
+            priority=priority,
             key=f"uavbench-{task.kind}-{uuid.uuid4().hex}",
         )
         self._pending[tag] = future

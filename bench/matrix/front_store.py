@@ -86,8 +86,14 @@ def put_front(store: Any, row: dict[str, Any], points: list[dict[str, Any]], rep
     db = _db(store)
     ensure_tables(db)
     cols = [c for c in FRONT_COLUMNS if c in row]
-    values = [json.dumps(row[c], default=float) if c in _JSON and row[c] is not None
-              else int(row[c]) if isinstance(row[c], bool) else row[c] for c in cols]
+    values = [
+        json.dumps(row[c], default=float)
+        if c in _JSON and row[c] is not None
+        else int(row[c])
+        if isinstance(row[c], bool)
+        else row[c]
+        for c in cols
+    ]
     quoted = ", ".join(f'"{c}"' for c in cols)
     db.execute("BEGIN IMMEDIATE")
     try:
@@ -100,8 +106,18 @@ def put_front(store: Any, row: dict[str, Any], points: list[dict[str, Any]], rep
         db.execute(f"INSERT INTO fronts ({quoted}) VALUES ({', '.join('?' * len(cols))})", values)
         db.executemany(
             "INSERT INTO front_points VALUES (?, ?, ?, ?, ?, ?, ?)",
-            [(row["front_key"], i, p["energy_j"], p["avg_aoi_s"], p.get("aoi_sum_s"), p.get("found_s"),
-              json.dumps(p.get("trips"))) for i, p in enumerate(points)],
+            [
+                (
+                    row["front_key"],
+                    i,
+                    p["energy_j"],
+                    p["avg_aoi_s"],
+                    p.get("aoi_sum_s"),
+                    p.get("found_s"),
+                    json.dumps(p.get("trips")),
+                )
+                for i, p in enumerate(points)
+            ],
         )
         db.execute("COMMIT")
     except BaseException:
@@ -126,9 +142,12 @@ def load_fronts(store: Any) -> list[dict[str, Any]]:
         d["complete"] = bool(d.get("complete"))
         pts = db.execute(
             "SELECT energy_j, avg_aoi_s, aoi_sum_s, found_s, trips FROM front_points WHERE front_key = ? "
-            "ORDER BY energy_j, avg_aoi_s", (d["front_key"],)
+            "ORDER BY energy_j, avg_aoi_s",
+            (d["front_key"],),
         ).fetchall()
-        d["points"] = [{"energy_j": e, "avg_aoi_s": a, "aoi_sum_s": s, "found_s": f,
-                        "trips": json.loads(t) if t else None} for e, a, s, f, t in pts]
+        d["points"] = [
+            {"energy_j": e, "avg_aoi_s": a, "aoi_sum_s": s, "found_s": f, "trips": json.loads(t) if t else None}
+            for e, a, s, f, t in pts
+        ]
         out.append(d)
     return out

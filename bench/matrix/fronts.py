@@ -56,12 +56,21 @@ def plan_fronts(config: MatrixConfig, instances: list[tuple[str, Any]], revision
 
 
 def _cell(spec: FrontSpec, method: str, set_name: str, inst: Any, config: MatrixConfig, revision: str) -> FrontCell:
-    payload = {"v": KEY_VERSION, "revision": revision, "instance": inst.hash, "method": method,
-               "route": spec.route, "solver": spec.solver, "time_limit_s": spec.time_limit_s,
-               "threads": config.threads, "lambda_step": spec.lambda_step}
+    payload = {
+        "v": KEY_VERSION,
+        "revision": revision,
+        "instance": inst.hash,
+        "method": method,
+        "route": spec.route,
+        "solver": spec.solver,
+        "time_limit_s": spec.time_limit_s,
+        "threads": config.threads,
+        "lambda_step": spec.lambda_step,
+    }
     key = hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:32]
-    return FrontCell(key, set_name, inst, method, spec.route, spec.solver, spec.time_limit_s, config.threads,
-                     spec.lambda_step)
+    return FrontCell(
+        key, set_name, inst, method, spec.route, spec.solver, spec.time_limit_s, config.threads, spec.lambda_step
+    )
 
 
 def front_task(task: FrontTask) -> dict[str, Any]:
@@ -86,8 +95,15 @@ def front_task(task: FrontTask) -> dict[str, Any]:
             form = resolve_formulation(name)
             if name not in ("dp", "dp-hamiltonian") and getattr(form.info, "kind", "") != "direct":
                 adapter = resolve_solver(solver or "highs")
-        front = build_front(instance, method, form, adapter, time_limit_s=task.time_limit_s,
-                            threads=int(task.threads), lambda_step=float(task.lambda_step))
+        front = build_front(
+            instance,
+            method,
+            form,
+            adapter,
+            time_limit_s=task.time_limit_s,
+            threads=int(task.threads),
+            lambda_step=float(task.lambda_step),
+        )
     except (UserError, FormulationError) as exc:
         return {"result": None, "status": "error", "message": str(exc)}
     data = front.to_dict()
@@ -97,33 +113,67 @@ def front_task(task: FrontTask) -> dict[str, Any]:
     return {"result": data}
 
 
-def _row(cell: FrontCell, run_id: str, config: MatrixConfig, revision: str, outcome: TaskOutcome
-         ) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+def _row(
+    cell: FrontCell, run_id: str, config: MatrixConfig, revision: str, outcome: TaskOutcome
+) -> tuple[dict[str, Any], list[dict[str, Any]]]:
     payload = outcome.answer
     res = payload.get("result")
     row: dict[str, Any] = {
-        "front_key": cell.key, "run_id": run_id, "config_name": config.name, "code_revision": revision,
-        "instance_set": cell.set_name, "instance_name": cell.instance.name, "instance_hash": cell.instance.hash,
-        "num_sensors": cell.instance.num_sensors, "method": cell.method, "route": cell.route or "",
-        "solver": cell.solver or "", "time_limit_s": cell.time_limit_s, "threads": cell.threads,
+        "front_key": cell.key,
+        "run_id": run_id,
+        "config_name": config.name,
+        "code_revision": revision,
+        "instance_set": cell.set_name,
+        "instance_name": cell.instance.name,
+        "instance_hash": cell.instance.hash,
+        "num_sensors": cell.instance.num_sensors,
+        "method": cell.method,
+        "route": cell.route or "",
+        "solver": cell.solver or "",
+        "time_limit_s": cell.time_limit_s,
+        "threads": cell.threads,
         "finished_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
     }
     if outcome.outcome == "ok" and res is not None:
-        row.update({"status": res["status"], "complete": bool(res["complete"]), "time_s": res["time_s"],
-                    "points": len(res["points"]), "hv_gap": res.get("hv_gap"),
-                    "lower_bound_set": res.get("lower_bound_set"), "message": res.get("message", ""),
-                    "route": res.get("formulation", row["route"]), "solver": res.get("solver", row["solver"]),
-                    "extra": res.get("extra", {})})
+        row.update(
+            {
+                "status": res["status"],
+                "complete": bool(res["complete"]),
+                "time_s": res["time_s"],
+                "points": len(res["points"]),
+                "hv_gap": res.get("hv_gap"),
+                "lower_bound_set": res.get("lower_bound_set"),
+                "message": res.get("message", ""),
+                "route": res.get("formulation", row["route"]),
+                "solver": res.get("solver", row["solver"]),
+                "extra": res.get("extra", {}),
+            }
+        )
         return row, res["points"]
     status = payload.get("status") if outcome.outcome == "ok" else outcome.outcome
-    row.update({"status": status or "error", "complete": False, "time_s": outcome.wall_time_s,
-                "points": 0, "message": payload.get("message") or (outcome.log_tail or "")[-300:],
-                "extra": {}})
+    row.update(
+        {
+            "status": status or "error",
+            "complete": False,
+            "time_s": outcome.wall_time_s,
+            "points": 0,
+            "message": payload.get("message") or (outcome.log_tail or "")[-300:],
+            "extra": {},
+        }
+    )
     return row, []
 
 
-def run_fronts(config: MatrixConfig, store: Any, executor: Any, instances: list[tuple[str, Any]], run_id: str,
-               revision: str, rerun: str, stream: TextIO) -> int:
+def run_fronts(
+    config: MatrixConfig,
+    store: Any,
+    executor: Any,
+    instances: list[tuple[str, Any]],
+    run_id: str,
+    revision: str,
+    rerun: str,
+    stream: TextIO,
+) -> int:
     """Run and store the front cells; returns how many were stored."""
     front_store.ensure_tables(store)
     cells = plan_fronts(config, instances, revision)
@@ -131,13 +181,23 @@ def run_fronts(config: MatrixConfig, store: Any, executor: Any, instances: list[
     todo = [c for c in cells if c.key not in known or rerun == "all" or (rerun == "failed" and known[c.key] in FAILED)]
     if not cells:
         return 0
-    print(f"uavbench: {len(cells)} front cells, {len(cells) - len(todo)} already stored, {len(todo)} to run",
-          file=stream)
+    print(
+        f"uavbench: {len(cells)} front cells, {len(cells) - len(todo)} already stored, {len(todo)} to run", file=stream
+    )
     by_key = {c.key: c for c in todo}
     for c in todo:
-        task = FrontTask(instance=c.instance.data, instance_hash=c.instance.hash, instance_name=c.instance.name,
-                         method=c.method, route=c.route, solver=c.solver, time_limit_s=c.time_limit_s,
-                         threads=c.threads, lambda_step=c.lambda_step, extra_solvers=dict(config.extra_solvers))
+        task = FrontTask(
+            instance=c.instance.data,
+            instance_hash=c.instance.hash,
+            instance_name=c.instance.name,
+            method=c.method,
+            route=c.route,
+            solver=c.solver,
+            time_limit_s=c.time_limit_s,
+            threads=c.threads,
+            lambda_step=c.lambda_step,
+            extra_solvers=dict(config.extra_solvers),
+        )
         executor.submit(("front", c.key), task, Limits(c.time_limit_s, config.grace_s, config.memory_mb))
     stored = 0
     while executor.pending:
@@ -148,6 +208,8 @@ def run_fronts(config: MatrixConfig, store: Any, executor: Any, instances: list[
             row, points = _row(cell, run_id, config, revision, outcome)
             if front_store.put_front(store, row, points, replace=cell.key in known):
                 stored += 1
-            print(f"uavbench: front {cell.instance.name} {cell.method}: {row['status']}, {row['points']} points",
-                  file=stream)
+            print(
+                f"uavbench: front {cell.instance.name} {cell.method}: {row['status']}, {row['points']} points",
+                file=stream,
+            )
     return stored

@@ -118,8 +118,12 @@ class _Spawned:
         with open(log_path, "wb") as log:
             self.proc = subprocess.Popen(
                 [sys.executable, "-m", "uavbench.matrix.worker", task_path, result_path],
-                stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT, cwd=workdir,
-                env=_child_env(threads), start_new_session=True,
+                stdin=subprocess.DEVNULL,
+                stdout=log,
+                stderr=subprocess.STDOUT,
+                cwd=workdir,
+                env=_child_env(threads),
+                start_new_session=True,
             )
         self.pid = self.proc.pid
         self.status: int | None = None
@@ -315,7 +319,11 @@ def run_isolated(
 
 def _write_task(path: str, task: Task, limits: Limits, mode: str) -> None:
     """The task file the worker reads: the task with how it is launched."""
-    launch = Launch(hard_limit_s=limits.hard_limit_s, memory_mb=limits.memory_mb, isolation=mode,
-                    parent_pid=os.getpid() if mode == "spawn" else None)
+    launch = Launch(
+        hard_limit_s=limits.hard_limit_s,
+        memory_mb=limits.memory_mb,
+        isolation=mode,
+        parent_pid=os.getpid() if mode == "spawn" else None,
+    )
     with open(path, "w") as fh:
         json.dump(task.with_launch(launch).to_dict(), fh)

@@ -36,8 +36,13 @@ except ImportError:  # without it a process is judged by its pid alone
 
 DEFAULT_LEASE_S = 60.0
 #: columns the runs table gains for its owner
-OWNER_COLUMNS = {"owner_host": "TEXT", "owner_node": "TEXT", "owner_pid": "INTEGER", "owner_started": "REAL",
-                 "heartbeat_at": "REAL"}
+OWNER_COLUMNS = {
+    "owner_host": "TEXT",
+    "owner_node": "TEXT",
+    "owner_pid": "INTEGER",
+    "owner_started": "REAL",
+    "heartbeat_at": "REAL",
+}
 LEASES_SCHEMA = "CREATE TABLE IF NOT EXISTS leases (cell_key TEXT PRIMARY KEY, run_id TEXT, expires_at REAL)"
 
 
@@ -108,8 +113,13 @@ def process_alive(pid: int, started: float | None) -> bool:
 def owner() -> dict[str, Any]:
     """This process as the owner of a run."""
     pid = os.getpid()
-    return {"owner_host": socket.gethostname(), "owner_node": node_id(), "owner_pid": pid,
-            "owner_started": process_started(pid), "heartbeat_at": time.time()}
+    return {
+        "owner_host": socket.gethostname(),
+        "owner_node": node_id(),
+        "owner_pid": pid,
+        "owner_started": process_started(pid),
+        "heartbeat_at": time.time(),
+    }
 
 
 def is_dead(run: dict[str, Any], now: float | None = None, here: str | None = None) -> bool:
@@ -161,8 +171,14 @@ def mark_dead(db: sqlite3.Connection) -> list[str]:
     return dead
 
 
-def claim(db: sqlite3.Connection, run_id: str, keys: list[str], expected: dict[str, str | None],
-          limit: int | None = None, ttl: float | None = None) -> tuple[list[str], list[str], list[str]]:
+def claim(
+    db: sqlite3.Connection,
+    run_id: str,
+    keys: list[str],
+    expected: dict[str, str | None],
+    limit: int | None = None,
+    ttl: float | None = None,
+) -> tuple[list[str], list[str], list[str]]:
     """Lease up to ``limit`` of the cells ``keys`` for ``run_id``, in their order. A cell is taken
     unless a live run holds an unexpired lease on it, or it has been stored since it was planned (its
     stored ``run_id`` differs from ``expected``, None meaning "not stored"). Returns (claimed, stored
@@ -176,13 +192,19 @@ def claim(db: sqlite3.Connection, run_id: str, keys: list[str], expected: dict[s
     db.execute("BEGIN IMMEDIATE")
     try:
         for i in range(0, len(keys), 400):
-            chunk = keys[i: i + 400]
+            chunk = keys[i : i + 400]
             marks = ",".join("?" * len(chunk))
-            held = {r[0] for r in db.execute(
-                f"SELECT l.cell_key FROM leases l JOIN runs r ON r.run_id = l.run_id WHERE l.cell_key IN ({marks}) "
-                "AND l.run_id != ? AND l.expires_at > ? AND r.state = 'running'", (*chunk, run_id, now))}
-            stored = {r[0]: r[1] for r in db.execute(
-                f"SELECT cell_key, run_id FROM cells WHERE cell_key IN ({marks})", chunk)}
+            held = {
+                r[0]
+                for r in db.execute(
+                    f"SELECT l.cell_key FROM leases l JOIN runs r ON r.run_id = l.run_id WHERE l.cell_key IN ({marks}) "
+                    "AND l.run_id != ? AND l.expires_at > ? AND r.state = 'running'",
+                    (*chunk, run_id, now),
+                )
+            }
+            stored = {
+                r[0]: r[1] for r in db.execute(f"SELECT cell_key, run_id FROM cells WHERE cell_key IN ({marks})", chunk)
+            }
             take: list[str] = []
             for key in chunk:
                 if key in stored and stored[key] != expected.get(key):

@@ -14,8 +14,16 @@ from uavbench.status import Status, in_order
 FAILURES = in_order(FAILED)
 #: the closing summary's status columns, in order, with their short headings: one per stored status
 SUMMARY_COLUMNS = {
-    "optimal": "solved", "feasible": "feas", "time_limit": "limit", "not_applicable": "n/a", "infeasible": "infeas",
-    "unbounded": "unbdd", "error": "error", "crashed": "crash", "killed": "killed", "memory": "memory",
+    "optimal": "solved",
+    "feasible": "feas",
+    "time_limit": "limit",
+    "not_applicable": "n/a",
+    "infeasible": "infeas",
+    "unbounded": "unbdd",
+    "error": "error",
+    "crashed": "crash",
+    "killed": "killed",
+    "memory": "memory",
     "mismatch": "mismatch",
 }
 
@@ -32,8 +40,9 @@ def _clock(seconds: float) -> str:
 class Progress:
     """A bar redrawn in place on a terminal; on anything else a line every ``every_s`` seconds."""
 
-    def __init__(self, total: int, stream: TextIO | None = None, enabled: bool = True, every_s: float = 10.0,
-                 width: int = 24) -> None:
+    def __init__(
+        self, total: int, stream: TextIO | None = None, enabled: bool = True, every_s: float = 10.0, width: int = 24
+    ) -> None:
         self.total = total
         self.done = 0
         self.failed = 0
@@ -73,8 +82,7 @@ class Progress:
         eta = self.eta_s()
         left = "?" if eta is None else _clock(eta)
         elapsed = _clock(time.monotonic() - self.start)
-        return (f"[{bar}] {self.done}/{self.total} cells, {self.failed} failed, "
-                f"{elapsed} elapsed, ~{left} left")
+        return f"[{bar}] {self.done}/{self.total} cells, {self.failed} failed, {elapsed} elapsed, ~{left} left"
 
     def draw(self, force: bool = False) -> None:
         if not self.enabled:
@@ -120,12 +128,14 @@ def summary_table(rows: list[dict[str, Any]]) -> str:
         counts = Counter(r["status"] for r in cells)
         times = sorted(
             (r.get("solve_time_s") or 0.0) + (r.get("build_time_s") or 0.0)
-            for r in cells if r["status"] != Status.NOT_APPLICABLE
+            for r in cells
+            if r["status"] != Status.NOT_APPLICABLE
         )
         median = f"{times[len(times) // 2]:.3f}" if times else "-"
         longest = f"{times[-1]:.2f}" if times else "-"
         lines.append(
-            f"{form:<18} {solver:<13} {len(cells):>5} " + " ".join(f"{counts.get(c, 0):>8}" for c in present)
+            f"{form:<18} {solver:<13} {len(cells):>5} "
+            + " ".join(f"{counts.get(c, 0):>8}" for c in present)
             + f" {median:>9} {longest:>8}"
         )
     lines.append("-" * len(head))

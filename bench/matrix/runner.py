@@ -54,8 +54,20 @@ from uavbench.matrix.tasks import Limits, ProbeTask
 _cell_key = cell_key
 _KeyTemplate = KeyTemplate
 __all__ = [
-    "KEY_VERSION", "RERUN_CHOICES", "Cell", "InstanceRef", "RunOptions", "RunReport", "expand_instances",
-    "format_report", "instant_row", "outcome_row", "plan_cells", "resolve_routes", "run_matrix", "should_run",
+    "KEY_VERSION",
+    "RERUN_CHOICES",
+    "Cell",
+    "InstanceRef",
+    "RunOptions",
+    "RunReport",
+    "expand_instances",
+    "format_report",
+    "instant_row",
+    "outcome_row",
+    "plan_cells",
+    "resolve_routes",
+    "run_matrix",
+    "should_run",
 ]
 
 
@@ -77,7 +89,6 @@ class RunOptions:
     max_cells: int | None = None
     #: with dask: serve Dask's dashboard (on loopback) for the local cluster
     dashboard: bool = False
-
 
 
 def _make_executor(opts: RunOptions) -> Executor:
@@ -158,21 +169,34 @@ class _MatrixRun:
         if self.ctx is None:  # stopped before the matrix was even planned
             raise KeyboardInterrupt
         if self.ctx.foreign_code:
-            self.notes.append("some cells ran on workers whose uavbench source differs from this one "
-                              "(see worker_code_revision)")
+            self.notes.append(
+                "some cells ran on workers whose uavbench source differs from this one (see worker_code_revision)"
+            )
         return self._report(self.interrupted)
 
     def _report(self, interrupted: bool) -> RunReport:
         assert self.ctx is not None and self.executor is not None
-        return build_report(self.store, self.ctx, self.plan, self.to_run, self.counts, self.skipped_stored,
-                            interrupted, self.started, self.notes, self.executor)
+        return build_report(
+            self.store,
+            self.ctx,
+            self.plan,
+            self.to_run,
+            self.counts,
+            self.skipped_stored,
+            interrupted,
+            self.started,
+            self.notes,
+            self.executor,
+        )
 
     def _plan_and_execute(self) -> RunReport | None:
         """Plan, then run what is not stored yet; the report at once for a dry run."""
         config, store, stream = self.config, self.store, self.stream
         for dead in store.mark_dead_runs():
-            print(f"uavbench: note: run {dead} was left 'running' by a runner that is gone; "
-                  "marked interrupted", file=stream)
+            print(
+                f"uavbench: note: run {dead} was left 'running' by a runner that is gone; marked interrupted",
+                file=stream,
+            )
         self.executor = executor = self.executor or _make_executor(self.opts)
         link = getattr(executor, "dashboard_link", None)
         if link:
@@ -182,14 +206,25 @@ class _MatrixRun:
             return self._report(False)
         self._begin(instances)
         assert self.ctx is not None
-        cells = CellRun(config, store, executor, self.ctx, self.to_run, self.existing, self.expected, self.counts,
-                        stream, show_progress=self.opts.progress)
+        cells = CellRun(
+            config,
+            store,
+            executor,
+            self.ctx,
+            self.to_run,
+            self.existing,
+            self.expected,
+            self.counts,
+            stream,
+            show_progress=self.opts.progress,
+        )
         self.interrupted = cells.run()
         if config.fronts and not self.interrupted:
             from uavbench.matrix.fronts import run_fronts
 
-            self.counts.stored += run_fronts(config, store, executor, instances, self.run_id, self.revision,
-                                             self.opts.rerun, stream)
+            self.counts.stored += run_fronts(
+                config, store, executor, instances, self.run_id, self.revision, self.opts.rerun, stream
+            )
         if self.interrupted:
             print("\nuavbench: interrupted: stopped; every finished cell is stored", file=stream)
         return None
@@ -216,17 +251,32 @@ class _MatrixRun:
         """Record the run in the store and start renewing its leases."""
         config, ctx, store, opts = self.config, self.ctx, self.store, self.opts
         assert ctx is not None and self.executor is not None
-        store.begin_run({
-            "run_id": self.run_id, "config_name": config.name, "config_source": config.source,
-            "config_text": config.text, "started_at": now_iso(), "state": "running",
-            "code_revision": self.revision, "git_revision": ctx.git, "executor": self.executor.description,
-            "jobs": opts.jobs, "argv": json.dumps(opts.argv), "machine": ctx.machine,
-            "packages": ctx.packages, "cells_planned": len(self.plan), **ownership.owner(),
-        })
+        store.begin_run(
+            {
+                "run_id": self.run_id,
+                "config_name": config.name,
+                "config_source": config.source,
+                "config_text": config.text,
+                "started_at": now_iso(),
+                "state": "running",
+                "code_revision": self.revision,
+                "git_revision": ctx.git,
+                "executor": self.executor.description,
+                "jobs": opts.jobs,
+                "argv": json.dumps(opts.argv),
+                "machine": ctx.machine,
+                "packages": ctx.packages,
+                "cells_planned": len(self.plan),
+                **ownership.owner(),
+            }
+        )
         self.heartbeat = Heartbeat(store.path, self.run_id)
         store.put_instance_sets([(config.name, s, i.hash, i.name, i.spec) for s, i in instances])
-        print(f"uavbench: {len(self.plan)} cells in matrix {config.name!r}, {self.skipped_stored} already stored, "
-              f"{len(self.to_run)} to run ({self.executor.description})", file=self.stream)
+        print(
+            f"uavbench: {len(self.plan)} cells in matrix {config.name!r}, {self.skipped_stored} already stored, "
+            f"{len(self.to_run)} to run ({self.executor.description})",
+            file=self.stream,
+        )
 
     def _close(self) -> None:
         """Stop the heartbeat, close an executor of our own, record how the run ended."""
@@ -239,8 +289,13 @@ class _MatrixRun:
                 return
             state = "failed" if self.failed else "interrupted" if self.interrupted else "complete"
             try:
-                self.store.end_run(self.run_id, finished_at=now_iso(), state=state, cells_run=self.counts.stored,
-                                   wall_time_s=time.monotonic() - self.started)
+                self.store.end_run(
+                    self.run_id,
+                    finished_at=now_iso(),
+                    state=state,
+                    cells_run=self.counts.stored,
+                    wall_time_s=time.monotonic() - self.started,
+                )
             except UserError:
                 if not self.failed:
                     raise

@@ -44,6 +44,7 @@ class SigTerm:
     def __enter__(self) -> SigTerm:
         self.old = None
         if threading.current_thread() is threading.main_thread():
+
             def handler(signum: int, frame: Any) -> None:
                 raise KeyboardInterrupt
 

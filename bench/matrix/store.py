@@ -112,12 +112,21 @@ CELL_COLUMNS: dict[str, str] = {
     "finished_at": "TEXT",
 }
 JSON_COLUMNS = (
-    "instance_spec", "weights", "trips", "trace", "normalisation", "checker", "cross_check", "extra", "packages",
+    "instance_spec",
+    "weights",
+    "trips",
+    "trace",
+    "normalisation",
+    "checker",
+    "cross_check",
+    "extra",
+    "packages",
 )
 #: statuses ``--rerun failed`` runs again: the one definition of a failed cell, which reports count too
 FAILED_STATUSES = in_order(FAILURES)
 
-_SCHEMA = f"""
+_SCHEMA = (
+    f"""
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT);
 CREATE TABLE IF NOT EXISTS cells ({", ".join(f'"{c}" {t}' for c, t in CELL_COLUMNS.items())});
 CREATE INDEX IF NOT EXISTS cells_group ON cells (group_key, code_revision);
@@ -142,7 +151,10 @@ CREATE TABLE IF NOT EXISTS instance_sets (
     config_name TEXT, set_name TEXT, instance_hash TEXT, instance_name TEXT, spec TEXT,
     PRIMARY KEY (config_name, set_name, instance_hash)
 );
-""" + ownership.LEASES_SCHEMA + ";\n"
+"""
+    + ownership.LEASES_SCHEMA
+    + ";\n"
+)
 
 
 def now_iso() -> str:
@@ -174,8 +186,10 @@ def describe_error(path: str, exc: BaseException) -> str:
     if "disk is full" in low or "database or disk is full" in low:
         return f"{where}: disk full ({text}); every cell stored before is kept, free space and run again to resume"
     if "locked" in low or "busy" in low:
-        return (f"{where} is locked by another process (waited {lock_timeout_s():g} s; "
-                "UAVBENCH_LOCK_TIMEOUT_S waits longer)")
+        return (
+            f"{where} is locked by another process (waited {lock_timeout_s():g} s; "
+            "UAVBENCH_LOCK_TIMEOUT_S waits longer)"
+        )
     if "readonly" in low or "read-only" in low:
         return f"{where} is read-only ({text}): give --db a writable file"
     if "malformed" in low or "not a database" in low or "corrupt" in low:
@@ -236,15 +250,19 @@ class Store:
             self.db.execute(f"PRAGMA busy_timeout={int(lock_timeout_s() * 1000)}")
             why = foreign_reason(self.db)
             if why is not None:
-                raise UserError(f"{self.path!r} is not a uavbench results store: {why}; "
-                                "give --db a new file (this one is left untouched)")
+                raise UserError(
+                    f"{self.path!r} is not a uavbench results store: {why}; "
+                    "give --db a new file (this one is left untouched)"
+                )
             mode = self.db.execute("PRAGMA journal_mode=WAL").fetchone()[0]
             self.db.execute("PRAGMA synchronous=FULL")
             if str(mode).lower() != "wal":
                 raise UserError(f"results store {self.path!r} cannot use WAL mode (journal mode {mode})")
             # one transaction: a second runner opening the file meanwhile sees no half-made store
-            self.db.executescript(f"BEGIN IMMEDIATE;\n{_SCHEMA}\nINSERT OR IGNORE INTO meta VALUES "
-                                  f"('schema_version', '{SCHEMA_VERSION}');\nCOMMIT;")
+            self.db.executescript(
+                f"BEGIN IMMEDIATE;\n{_SCHEMA}\nINSERT OR IGNORE INTO meta VALUES "
+                f"('schema_version', '{SCHEMA_VERSION}');\nCOMMIT;"
+            )
             self._write(self._migrate)
             problem = read_problem(self.db, decode_json=False)  # before hours of work go into it
             if problem is not None:
@@ -266,8 +284,7 @@ class Store:
             have = {r[1] for r in self.db.execute(f"PRAGMA table_info({table})")}
             for column, sql_type in columns.items():
                 if column not in have:
-                    self.db.execute(
-                        f'ALTER TABLE {table} ADD COLUMN "{column}" {sql_type.replace(" PRIMARY KEY", "")}')
+                    self.db.execute(f'ALTER TABLE {table} ADD COLUMN "{column}" {sql_type.replace(" PRIMARY KEY", "")}')
 
     def _write(self, work: Callable[[], Any]) -> Any:
         """Run ``work`` in one write transaction. A failed COMMIT may already have rolled back
@@ -299,7 +316,7 @@ class Store:
         """Stored cells among ``keys``: key -> (status, run_id)."""
         out: dict[str, tuple[str, str | None]] = {}
         for i in range(0, len(keys), 500):
-            chunk = keys[i: i + 500]
+            chunk = keys[i : i + 500]
             q = f"SELECT cell_key, status, run_id FROM cells WHERE cell_key IN ({','.join('?' * len(chunk))})"
             out.update({r[0]: (r[1], r[2]) for r in self.db.execute(q, chunk)})
         return out
@@ -315,8 +332,10 @@ class Store:
                     try:
                         d[c] = json.loads(d[c])
                     except (TypeError, ValueError):
-                        raise UserError(f"results store {self.path!r} is corrupt: cell {d.get('cell_key')!r} "
-                                        f"holds no valid JSON in column {c!r}") from None
+                        raise UserError(
+                            f"results store {self.path!r} is corrupt: cell {d.get('cell_key')!r} "
+                            f"holds no valid JSON in column {c!r}"
+                        ) from None
             out.append(d)
         return out
 
@@ -347,25 +366,31 @@ class Store:
 
     @_guarded
     def put_normalisation(self, instance_hash: str, code_revision: str, data: dict[str, Any]) -> None:
-        self._write(lambda: self.db.execute(
-            "INSERT OR REPLACE INTO normalisations VALUES (?, ?, ?)",
-            (instance_hash, code_revision, json.dumps(data, sort_keys=True)),
-        ))
+        self._write(
+            lambda: self.db.execute(
+                "INSERT OR REPLACE INTO normalisations VALUES (?, ?, ?)",
+                (instance_hash, code_revision, json.dumps(data, sort_keys=True)),
+            )
+        )
 
     @_guarded
     def put_instance_sets(self, rows: list[tuple[str, str, str, str, dict[str, Any]]]) -> None:
-        self._write(lambda: self.db.executemany(
-            "INSERT OR REPLACE INTO instance_sets VALUES (?, ?, ?, ?, ?)",
-            [(c, s, h, n, json.dumps(spec, sort_keys=True)) for c, s, h, n, spec in rows],
-        ))
+        self._write(
+            lambda: self.db.executemany(
+                "INSERT OR REPLACE INTO instance_sets VALUES (?, ?, ?, ?, ?)",
+                [(c, s, h, n, json.dumps(spec, sort_keys=True)) for c, s, h, n, spec in rows],
+            )
+        )
 
     @_guarded
     def begin_run(self, run: dict[str, Any]) -> None:
         cols = list(run)
-        self._write(lambda: self.db.execute(
-            f"INSERT INTO runs ({', '.join(cols)}) VALUES ({', '.join('?' * len(cols))})",
-            [json.dumps(v, sort_keys=True) if isinstance(v, (dict, list)) else v for v in run.values()],
-        ))
+        self._write(
+            lambda: self.db.execute(
+                f"INSERT INTO runs ({', '.join(cols)}) VALUES ({', '.join('?' * len(cols))})",
+                [json.dumps(v, sort_keys=True) if isinstance(v, (dict, list)) else v for v in run.values()],
+            )
+        )
 
     @_guarded
     def end_run(self, run_id: str, **fields: Any) -> None:
@@ -384,8 +409,9 @@ class Store:
         return ownership.mark_dead(self.db)
 
     @_guarded
-    def claim(self, run_id: str, keys: list[str], expected: dict[str, str | None],
-              limit: int | None = None) -> tuple[list[str], list[str], list[str]]:
+    def claim(
+        self, run_id: str, keys: list[str], expected: dict[str, str | None], limit: int | None = None
+    ) -> tuple[list[str], list[str], list[str]]:
         """Lease up to ``limit`` cells for ``run_id``: (claimed, stored meanwhile by another run, leased
         by another live run)."""
         return ownership.claim(self.db, run_id, keys, expected, limit)
@@ -414,11 +440,14 @@ class Store:
         return bool(self._write(work))
 
     def _check_group(self, group: str, revision: str) -> None:
-        rows = [dict(r) for r in self.db.execute(
-            "SELECT cell_key, run_status, status, cross_check, optimised_cost, optimised_bound, formulation, "
-            "solver, repeat FROM cells WHERE group_key = ? AND code_revision = ?",
-            (group, revision),
-        )]
+        rows = [
+            dict(r)
+            for r in self.db.execute(
+                "SELECT cell_key, run_status, status, cross_check, optimised_cost, optimised_bound, formulation, "
+                "solver, repeat FROM cells WHERE group_key = ? AND code_revision = ?",
+                (group, revision),
+            )
+        ]
         verdicts, found = check_group(rows, self.rtol)
         for r in rows:
             v = verdicts[r["cell_key"]]
@@ -503,8 +532,10 @@ def open_for_reading(path: str | Path) -> sqlite3.Connection:
             raise UserError(describe_error(str(p), exc)) from None
         wal = Path(str(p) + "-wal")
         if wal.exists() and wal.stat().st_size > 0:
-            raise UserError(f"cannot read results store {str(p)!r} here ({exc}): its {wal.name} file holds cells "
-                            "that only a writable copy can read; copy the store with its -wal file elsewhere") from None
+            raise UserError(
+                f"cannot read results store {str(p)!r} here ({exc}): its {wal.name} file holds cells "
+                "that only a writable copy can read; copy the store with its -wal file elsewhere"
+            ) from None
         try:
             db = sqlite3.connect(_uri(p, "immutable=1"), uri=True)
             db.execute("SELECT count(*) FROM sqlite_master").fetchone()

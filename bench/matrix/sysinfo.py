@@ -16,13 +16,31 @@ from typing import Any
 
 #: the distributions whose versions go with every stored cell
 PACKAGES = (
-    "uavbench", "numpy", "scipy", "highspy", "pyscipopt", "ortools", "pulp", "pyomo", "cvxpy",
-    "clarabel", "ecos", "scs", "osqp", "gurobipy", "dask", "distributed",
+    "uavbench",
+    "numpy",
+    "scipy",
+    "highspy",
+    "pyscipopt",
+    "ortools",
+    "pulp",
+    "pyomo",
+    "cvxpy",
+    "clarabel",
+    "ecos",
+    "scs",
+    "osqp",
+    "gurobipy",
+    "dask",
+    "distributed",
 )
 #: the project's packages whose source makes up the code revision
 SOURCE_PACKAGES = (
-    "uavbench", "uavbench.instances", "uavbench.formulations", "uavbench.formulations.solvers",
-    "uavbench.reports", "uavbench.matrix",
+    "uavbench",
+    "uavbench.instances",
+    "uavbench.formulations",
+    "uavbench.formulations.solvers",
+    "uavbench.reports",
+    "uavbench.matrix",
 )
 
 
@@ -83,7 +101,10 @@ def git_revision() -> str | None:
         if sha.returncode != 0:
             return None
         dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"], cwd=cwd, capture_output=True, text=True,
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=cwd,
+            capture_output=True,
+            text=True,
             timeout=10,
         )
     except (OSError, subprocess.SubprocessError):

@@ -22,7 +22,6 @@ import time
 import traceback
 from typing import Any
 
-from uavbench.status import HAS_ANSWER, Status
 from uavbench.matrix.tasks import (
     CellTask,
     FrontTask,
@@ -33,6 +32,7 @@ from uavbench.matrix.tasks import (
     TaskSchemaError,
     task_from_dict,
 )
+from uavbench.status import HAS_ANSWER, Status
 
 _T0 = time.perf_counter()
 
@@ -113,8 +113,9 @@ def _instance(task: InstanceTask) -> Any:
     instance = instance_from_dict(task.instance, name=task.instance_name)
     expected = task.instance_hash
     if expected and instance.content_hash() != expected:
-        raise RuntimeError(f"instance {instance.name} arrived with hash {instance.content_hash()[:12]}, "
-                           f"expected {expected[:12]}")
+        raise RuntimeError(
+            f"instance {instance.name} arrived with hash {instance.content_hash()[:12]}, expected {expected[:12]}"
+        )
     return instance
 
 
@@ -230,8 +231,11 @@ def prepare(task: PrepareTask) -> dict[str, Any]:
                 built = form.build(instance, Weights(1.0, 1.0))
                 m = built.model
                 out["models"][fname] = {
-                    "variables": m.num_vars, "integer": m.num_integer, "rows": m.num_rows,
-                    "nonzeros": int(m.matrix.nnz), "lazy": built.separator is not None,
+                    "variables": m.num_vars,
+                    "integer": m.num_integer,
+                    "rows": m.num_rows,
+                    "nonzeros": int(m.matrix.nnz),
+                    "lazy": built.separator is not None,
                     "build_s": time.perf_counter() - t0,
                 }
         except FormulationError as exc:
@@ -264,8 +268,20 @@ def _refine_cell(task: CellTask, instance: Any, base: Any) -> dict[str, Any]:
     result = base.to_dict()
     refine = task.refine
     assert refine is not None
-    base_summary = {k: result.get(k) for k in ("formulation", "solver", "status", "objective", "energy_j",
-                                                "avg_aoi_s", "solve_time_s", "build_time_s", "trips")}
+    base_summary = {
+        k: result.get(k)
+        for k in (
+            "formulation",
+            "solver",
+            "status",
+            "objective",
+            "energy_j",
+            "avg_aoi_s",
+            "solve_time_s",
+            "build_time_s",
+            "trips",
+        )
+    }
     result["formulation"] = "sca"
     result["solver"] = refine.solver
     result["extra"] = {"base_route": base_summary}
@@ -282,9 +298,14 @@ def _refine_cell(task: CellTask, instance: Any, base: Any) -> dict[str, Any]:
     w = base.weights
     try:
         ref = refine_route(
-            instance.layout, base.trips, w["energy"], w["aoi_sum"],
-            energy_before_j=base.energy_j, avg_aoi_before_s=base.avg_aoi_s,
-            objective_constant=w.get("constant", 0.0), solver=refine.solver,
+            instance.layout,
+            base.trips,
+            w["energy"],
+            w["aoi_sum"],
+            energy_before_j=base.energy_j,
+            avg_aoi_before_s=base.avg_aoi_s,
+            objective_constant=w.get("constant", 0.0),
+            solver=refine.solver,
         )
     except RefinementError as exc:
         result["status"] = Status.MISMATCH.value
@@ -295,8 +316,11 @@ def _refine_cell(task: CellTask, instance: Any, base: Any) -> dict[str, Any]:
     assert isinstance(passes, list)
     result["trace"] = [
         {
-            "sensor": p.get("sensor"), "status": p.get("status"), "iterations": p.get("iterations"),
-            "objective": p.get("objective"), "initial_objective": p.get("initial_objective"),
+            "sensor": p.get("sensor"),
+            "status": p.get("status"),
+            "iterations": p.get("iterations"),
+            "objective": p.get("objective"),
+            "initial_objective": p.get("initial_objective"),
             "history": p.get("history", []),
         }
         for p in passes
@@ -322,16 +346,18 @@ def cell(task: CellTask) -> dict[str, Any]:
     norm = Normalisation(**task.normalisation) if task.normalisation else None
     lam = task.lam
     weights = task.weights_ab or ()
-    kwargs: dict[str, Any] = (
-        {"lam": lam, "normalisation": norm} if lam is not None else {"weights": tuple(weights)}
-    )
+    kwargs: dict[str, Any] = {"lam": lam, "normalisation": norm} if lam is not None else {"weights": tuple(weights)}
     refine = task.refine
     formulation = refine.route if refine else task.formulation
     solver = refine.route_solver if refine else task.solver
     try:
         result = run_solve(
-            instance, formulation, solver if solver not in (None, "none") else None,
-            time_limit_s=task.time_limit_s, threads=int(task.threads), **kwargs,
+            instance,
+            formulation,
+            solver if solver not in (None, "none") else None,
+            time_limit_s=task.time_limit_s,
+            threads=int(task.threads),
+            **kwargs,
         )
     except UserError as exc:
         return {"result": None, "status": "error", "message": str(exc)}
@@ -465,14 +491,19 @@ def main(argv: list[str]) -> None:
         _limit_self(task)
         launch = task.launch
         threading.Thread(
-            target=_watchdog, args=(launch.parent_pid if launch else None, launch.hard_limit_s if launch else None),
+            target=_watchdog,
+            args=(launch.parent_pid if launch else None, launch.hard_limit_s if launch else None),
             daemon=True,
         ).start()
     started = time.perf_counter()
     payload = _answer(task, schema_error)
     isolation = task.launch.isolation if task is not None and task.launch is not None else None
-    payload["worker_timing"] = {"startup_s": started - _T0, "task_s": time.perf_counter() - started,
-                                "max_rss_mb": _max_rss_mb(), "isolation": isolation}
+    payload["worker_timing"] = {
+        "startup_s": started - _T0,
+        "task_s": time.perf_counter() - started,
+        "max_rss_mb": _max_rss_mb(),
+        "isolation": isolation,
+    }
     _add_context(payload)
     try:
         _write(result_path, payload)

@@ -137,8 +137,15 @@ class Zygote:
         env.pop("PYTHONSTARTUP", None)
         self.home = tempfile.mkdtemp(prefix="uavbench-zygote-")  # neutral: empty, ours alone
         self.proc = subprocess.Popen(
-            [sys.executable, "-c", _BOOT], stdin=subprocess.PIPE, stdout=subprocess.PIPE, cwd=self.home,
-            stderr=subprocess.DEVNULL, env=env, text=True, bufsize=1, start_new_session=True,
+            [sys.executable, "-c", _BOOT],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            cwd=self.home,
+            stderr=subprocess.DEVNULL,
+            env=env,
+            text=True,
+            bufsize=1,
+            start_new_session=True,
         )
         self._lock = threading.Lock()
         self._ids = itertools.count(1)
@@ -201,8 +208,9 @@ class Zygote:
             self._by_id[rid] = w
             assert self.proc.stdin is not None
             try:
-                self.proc.stdin.write(json.dumps({"id": rid, "task": task_path, "result": result_path,
-                                                  "log": log_path}) + "\n")
+                self.proc.stdin.write(
+                    json.dumps({"id": rid, "task": task_path, "result": result_path, "log": log_path}) + "\n"
+                )
                 self.proc.stdin.flush()
             except (BrokenPipeError, OSError) as exc:
                 self._by_id.pop(rid, None)

@@ -202,8 +202,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--runs", type=int, default=3, help="suite runs; the timing baseline is their median (3)")
     args = ap.parse_args(argv)
     if not (REPO_ROOT / TEST_FILE).is_file():
-        print(f"refresh: error: no {TEST_FILE} under {REPO_ROOT}: the baselines are refreshed from a checkout "
-              "installed with pip install -e, not from an installed wheel", file=sys.stderr)
+        print(
+            f"refresh: error: no {TEST_FILE} under {REPO_ROOT}: the baselines are refreshed from a checkout "
+            "installed with pip install -e, not from an installed wheel",
+            file=sys.stderr,
+        )
         return 2
     reason = " ".join(args.reason.split())
     if not reason:

@@ -401,8 +401,9 @@ class SolverAdapter(ABC):
             why = f"{attr} is missing" if value is None else _vector_trouble(value, size, attr)
             if why is not None:
                 message = f"{self.name}: {result.status.value} LP answer: {why}"
-                return LPResult(Status.ERROR, message=message, solve_time_s=result.solve_time_s,
-                                build_time_s=result.build_time_s)
+                return LPResult(
+                    Status.ERROR, message=message, solve_time_s=result.solve_time_s, build_time_s=result.build_time_s
+                )
         return result
 
 

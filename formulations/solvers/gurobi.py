@@ -48,9 +48,7 @@ def _row_split(model: LinearModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     index = np.concatenate([idx_eq, idx_le, idx_ge])
     sense = np.array(["="] * len(idx_eq) + ["<"] * len(idx_le) + [">"] * len(idx_ge), dtype="<U1")
     rhs = np.concatenate([lo[idx_eq], up[idx_le], lo[idx_ge]])
-    order = np.argsort(
-        index, kind="stable"
-    )  # keep the model's row order (a ranged row's two halves adjacent)
+    order = np.argsort(index, kind="stable")  # keep the model's row order (a ranged row's two halves adjacent)
     return index[order], sense[order], rhs[order]
 
 
@@ -163,9 +161,7 @@ class GurobiAdapter(SolverAdapter):
         lb = np.where(np.isneginf(model.lb), -big, model.lb)
         ub = np.where(np.isposinf(model.ub), big, model.ub)
         vtype = np.where(model.is_integer, grb.INTEGER, grb.CONTINUOUS)
-        x = m.addMVar(
-            model.num_vars, lb=lb, ub=ub, obj=np.asarray(model.objective, dtype=float), vtype=vtype
-        )
+        x = m.addMVar(model.num_vars, lb=lb, ub=ub, obj=np.asarray(model.objective, dtype=float), vtype=vtype)
         m.ObjCon = float(model.objective_constant)
         m.ModelSense = grb.MINIMIZE
         index, sense, rhs = _row_split(model)
@@ -186,9 +182,7 @@ class GurobiAdapter(SolverAdapter):
             )
         return super()._failure(exc, model)
 
-    def _solve(
-        self, model: LinearModel, options: SolveOptions, separator: Separator | None
-    ) -> SolverResult:
+    def _solve(self, model: LinearModel, options: SolveOptions, separator: Separator | None) -> SolverResult:
         gp = self._import()
         grb = gp.GRB
         with stopwatch() as build:

@@ -64,9 +64,7 @@ def _pyomo_model(pyo: Any, expr_mod: Any, model: LinearModel) -> tuple[Any, list
         if a == b:  # Pyomo rejects a constant constraint: handled by the caller
             empty.append(r)
             return pyo.Constraint.Skip
-        expr = LinearExpression(
-            constant=0.0, linear_coefs=data[a:b], linear_vars=[xs[j] for j in indices[a:b]]
-        )
+        expr = LinearExpression(constant=0.0, linear_coefs=data[a:b], linear_vars=[xs[j] for j in indices[a:b]])
         low, high = float(lo[r]), float(up[r])
         if not (math.isfinite(low) or math.isfinite(high)):  # a free row constrains nothing
             return pyo.Constraint.Skip
@@ -91,9 +89,7 @@ def _pyomo_model(pyo: Any, expr_mod: Any, model: LinearModel) -> tuple[Any, list
 class PyomoHighsAdapter(SolverAdapter):
     name = "pyomo-highs"
     package = "pyomo"
-    description = (
-        "HiGHS MIP/LP through Pyomo's modelling layer (pyomo.contrib.solver HiGHS interface)"
-    )
+    description = "HiGHS MIP/LP through Pyomo's modelling layer (pyomo.contrib.solver HiGHS interface)"
     capabilities = frozenset(
         {
             Capability.MIP,
@@ -139,9 +135,7 @@ class PyomoHighsAdapter(SolverAdapter):
             cfg.load_solutions = False
             cfg.raise_exception_on_nonoptimal_result = False
             cfg.threads = int(options.threads)
-            cfg.time_limit = (
-                None if options.time_limit_s is None else max(0.0, float(options.time_limit_s))
-            )
+            cfg.time_limit = None if options.time_limit_s is None else max(0.0, float(options.time_limit_s))
             cfg.rel_gap = float(options.mip_rel_gap)
             cfg.abs_gap = float(options.mip_abs_gap)
             # the model does not change between set_instance and solve: skip Pyomo's change scan
@@ -198,20 +192,12 @@ class PyomoHighsAdapter(SolverAdapter):
                 values = getter(vars_to_load=variables)
                 x = np.array([values[v] for v in variables], dtype=float)
                 objective = results.incumbent_objective
-                objective = (
-                    None if objective is None else float(objective)
-                )  # includes the constant (HiGHS offset)
+                objective = None if objective is None else float(objective)  # includes the constant (HiGHS offset)
         is_mip = bool(model.is_integer.any())
         bound = results.objective_bound  # mip_dual_bound for a MIP, the objective for a solved LP
         bound = finite_or_none(bound)
-        node_count = getattr(
-            results.extra_info, "mip_node_count", None
-        )  # exposed by Pyomo's extra_info
-        nodes = (
-            (int(node_count) if node_count is not None and node_count >= 0 else None)
-            if is_mip
-            else 0
-        )
+        node_count = getattr(results.extra_info, "mip_node_count", None)  # exposed by Pyomo's extra_info
+        nodes = (int(node_count) if node_count is not None and node_count >= 0 else None) if is_mip else 0
         return SolverResult(
             status=status,
             x=x,

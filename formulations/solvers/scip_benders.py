@@ -106,8 +106,9 @@ def solve_benders_default(adapter: Any, problem: BendersProblem, options: SolveO
         return SolverResult(Status.ERROR, message="scip-benders: master column names are not unique")
     for sub in problem.subproblems:
         if sub.is_integer[[n not in names for n in sub.var_names]].any():
-            return SolverResult(Status.NOT_APPLICABLE,
-                                message="scip-benders: a subproblem has integer columns of its own")
+            return SolverResult(
+                Status.NOT_APPLICABLE, message="scip-benders: a subproblem has integer columns of its own"
+            )
     with stopwatch() as build:
         master, variables = _scip_model(ps, master_model, options, adapter.add_row)
         master.setParam("limits/gap", float(options.mip_rel_gap))
@@ -132,8 +133,12 @@ def solve_benders_default(adapter: Any, problem: BendersProblem, options: SolveO
         objective = float(master.getSolObjVal(sol))
     dual_bound = float(master.getDualbound())
     bound = None if (not math.isfinite(dual_bound) or master.isInfinity(abs(dual_bound))) else dual_bound
-    status_map = {"optimal": Status.OPTIMAL, "gaplimit": Status.OPTIMAL, "infeasible": Status.INFEASIBLE,
-                  "timelimit": Status.TIME_LIMIT}
+    status_map = {
+        "optimal": Status.OPTIMAL,
+        "gaplimit": Status.OPTIMAL,
+        "infeasible": Status.INFEASIBLE,
+        "timelimit": Status.TIME_LIMIT,
+    }
     status = status_map.get(scip_status, Status.ERROR)  # the base errs on optimal without a point
     nodes = int(master.getNTotalNodes())
     try:

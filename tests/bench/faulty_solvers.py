@@ -15,8 +15,11 @@ from uavbench.formulations.solvers.base import Capability, SolverAdapter
 
 class _Faulty(SolverAdapter):
     package = "uavbench"
-    capabilities = frozenset(c for c in Capability if c != Capability.BENDERS_FRAMEWORK) \
-        if hasattr(Capability, "BENDERS_FRAMEWORK") else frozenset(Capability)
+    capabilities = (
+        frozenset(c for c in Capability if c != Capability.BENDERS_FRAMEWORK)
+        if hasattr(Capability, "BENDERS_FRAMEWORK")
+        else frozenset(Capability)
+    )
 
     def _import(self) -> object:
         return None

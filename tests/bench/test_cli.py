@@ -170,8 +170,18 @@ def test_every_option_of_every_subcommand_has_help_and_shows_its_default():
 
     parser = build_parser()
     commands = dict(_subparsers(parser))
-    assert {"demo", "generate", "import-dat", "solve", "check", "export-mps", "front", "refine", "run",
-            "report"} <= set(commands)
+    assert {
+        "demo",
+        "generate",
+        "import-dat",
+        "solve",
+        "check",
+        "export-mps",
+        "front",
+        "refine",
+        "run",
+        "report",
+    } <= set(commands)
     missing = []
     for name, sub in commands.items():
         formatter = sub._get_formatter()
@@ -196,8 +206,14 @@ def test_help_names_the_valid_choices():
 
     def help_text(command: str) -> str:
         env = {**os.environ, "COLUMNS": "2000"}  # no line breaks inside names
-        proc = subprocess.run([sys.executable, "-m", "uavbench", command, "--help"], capture_output=True, text=True,
-                              timeout=60, env=env, check=True)
+        proc = subprocess.run(
+            [sys.executable, "-m", "uavbench", command, "--help"],
+            capture_output=True,
+            text=True,
+            timeout=60,
+            env=env,
+            check=True,
+        )
         return proc.stdout
 
     text = help_text("solve")
@@ -291,8 +307,10 @@ BAD_INPUTS = [
     (["solve", "{inst}", "-f", "dp", "--weights", "1e308,1e308"], "each weight must lie in [0, 1e+06]"),
     (["export-mps", "{inst}", "-f", "flow", "--weights", "1e308,1", "-o", "{tmp}/m.mps"], "must lie in [0, 1e+06]"),
     (["solve", "{inst}", "-f", "dp", "--weights", "nan,1"], "each weight must lie in"),
-    (["solve", "{inst}", "-f", "flow", "-s", "highs", "--weights", "1,30", "--threads", "100000"],
-     "thread count must lie in 1.."),
+    (
+        ["solve", "{inst}", "-f", "flow", "-s", "highs", "--weights", "1,30", "--threads", "100000"],
+        "thread count must lie in 1..",
+    ),
     (["solve", "{inst}", "-f", "flow", "-s", "highs", "--weights", "1,30", "--threads", "0"], "expected a number >= 1"),
     (["front", "{inst}", "--threads", "100000"], "thread count must lie in 1.."),
     (["refine", "{inst}", "-f", "dp", "--lambda", "0.5", "--threads", "100000"], "thread count must lie in 1.."),

@@ -21,8 +21,9 @@ SOLVER_NOISE = re.compile(
 
 def uavbench(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
     env = {k: v for k, v in os.environ.items() if k not in ("UAVBENCH_SOLVER_OUTPUT", "UAVBENCH_DEBUG")}
-    return subprocess.run([sys.executable, "-m", "uavbench", *args], capture_output=True, text=True, cwd=cwd,
-                          timeout=300, env=env)
+    return subprocess.run(
+        [sys.executable, "-m", "uavbench", *args], capture_output=True, text=True, cwd=cwd, timeout=300, env=env
+    )
 
 
 def assert_only_uavbench(proc: subprocess.CompletedProcess[str]) -> None:
@@ -61,12 +62,24 @@ def test_command_prints_only_uavbench_output(case: str, workdir: Path) -> None:
 
 
 def test_verbose_shows_the_solver_output_on_stderr(workdir: Path) -> None:
-    proc = uavbench("--verbose", "export-mps", "k5.json", "-f", "flow-strong", "--weights", "1,30", "-o", "v.mps",
-                    cwd=workdir)
+    proc = uavbench(
+        "--verbose", "export-mps", "k5.json", "-f", "flow-strong", "--weights", "1,30", "-o", "v.mps", cwd=workdir
+    )
     assert proc.returncode == 0
     assert "Running HiGHS" in proc.stderr and "Running HiGHS" not in proc.stdout
-    proc = uavbench("solve", "k5.json", "-f", "benders-bc", "-s", "mathopt-scip", "--weights", "1,30", "--verbose",
-                    "--json", cwd=workdir)
+    proc = uavbench(
+        "solve",
+        "k5.json",
+        "-f",
+        "benders-bc",
+        "-s",
+        "mathopt-scip",
+        "--weights",
+        "1,30",
+        "--verbose",
+        "--json",
+        cwd=workdir,
+    )
     assert proc.returncode == 0
     assert "SCIPcatchEvent" in proc.stderr
     assert json.loads(proc.stdout)["status"] == "optimal"  # stdout stays the result alone

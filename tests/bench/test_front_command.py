@@ -85,14 +85,17 @@ def test_text_output_and_plot(k6, tmp_path):
     assert png.stat().st_size > 1000
 
 
-@pytest.mark.parametrize(("args", "fragment"), [
-    (["-f", "nosuch"], "unknown formulation"),
-    (["-f", "tsp-mtz"], "energy alone"),
-    (["-m", "pareto-dp", "-f", "flow"], "dynamic program only"),
-    (["-f", "dp", "-s", "highs"], "needs no solver"),
-    (["-m", "weighted-sum", "--lambda-step", "0.3"], "divide 1"),
-    (["-f", "flow", "-s", "nosuch"], "unknown solver"),
-])
+@pytest.mark.parametrize(
+    ("args", "fragment"),
+    [
+        (["-f", "nosuch"], "unknown formulation"),
+        (["-f", "tsp-mtz"], "energy alone"),
+        (["-m", "pareto-dp", "-f", "flow"], "dynamic program only"),
+        (["-f", "dp", "-s", "highs"], "needs no solver"),
+        (["-m", "weighted-sum", "--lambda-step", "0.3"], "divide 1"),
+        (["-f", "flow", "-s", "nosuch"], "unknown solver"),
+    ],
+)
 def test_bad_input_is_one_line(k6, args, fragment):
     proc = run("front", str(k6), *args, code=2)
     assert fragment in error_line(proc)

@@ -17,12 +17,29 @@ from uavbench.matrix.store import Store
 
 
 def _row(front, key: str = "k1") -> dict:
-    return {"front_key": key, "run_id": "r", "config_name": "c", "code_revision": "rev", "instance_set": "s",
-            "instance_name": front.instance, "instance_hash": "h", "num_sensors": front.num_sensors,
-            "method": front.method, "route": front.formulation, "solver": front.solver, "time_limit_s": 10.0,
-            "threads": 1, "status": front.status, "complete": front.complete, "time_s": front.time_s,
-            "points": len(front.points), "hv_gap": front.hv_gap, "lower_bound_set": front.lower_bound_set,
-            "message": front.message, "extra": front.extra}
+    return {
+        "front_key": key,
+        "run_id": "r",
+        "config_name": "c",
+        "code_revision": "rev",
+        "instance_set": "s",
+        "instance_name": front.instance,
+        "instance_hash": "h",
+        "num_sensors": front.num_sensors,
+        "method": front.method,
+        "route": front.formulation,
+        "solver": front.solver,
+        "time_limit_s": 10.0,
+        "threads": 1,
+        "status": front.status,
+        "complete": front.complete,
+        "time_s": front.time_s,
+        "points": len(front.points),
+        "hv_gap": front.hv_gap,
+        "lower_bound_set": front.lower_bound_set,
+        "message": front.message,
+        "extra": front.extra,
+    }
 
 
 def test_a_stored_front_round_trips(tmp_path: Path) -> None:
@@ -41,8 +58,7 @@ def test_a_stored_front_round_trips(tmp_path: Path) -> None:
     assert got["hv_gap"] == pytest.approx(front.hv_gap)
     assert got["lower_bound_set"] == front.lower_bound_set
     assert len(got["points"]) == len(front.points)
-    for mine, theirs in zip(got["points"], sorted(points, key=lambda p: (p["energy_j"], p["avg_aoi_s"])),
-                            strict=True):
+    for mine, theirs in zip(got["points"], sorted(points, key=lambda p: (p["energy_j"], p["avg_aoi_s"])), strict=True):
         assert mine["energy_j"] == theirs["energy_j"] and mine["avg_aoi_s"] == theirs["avg_aoi_s"]
         assert mine["trips"] == theirs["trips"] and mine["found_s"] == theirs["found_s"]
     assert stored_keys(again) == {"k1": "certified"}
@@ -57,21 +73,24 @@ def test_an_old_store_without_front_tables_reads_as_no_fronts(tmp_path: Path) ->
 
 def test_fronts_table_of_a_config_is_checked() -> None:
     base = 'name = "x"\n[[instances]]\nname = "u"\nsensors = [5]\n'
-    cfg = parse_config(base + '[[fronts]]\nmethods = ["exact", "weighted-sum"]\nroute = "dp"\ntime_limit_s = 30\n',
-                       "x.toml", Path("."))
+    cfg = parse_config(
+        base + '[[fronts]]\nmethods = ["exact", "weighted-sum"]\nroute = "dp"\ntime_limit_s = 30\n', "x.toml", Path(".")
+    )
     (spec,) = cfg.fronts
     assert spec.methods == ("exact", "weighted-sum") and spec.route == "dp" and spec.time_limit_s == 30
     with pytest.raises(UserError, match="unknown front method"):
         parse_config(base + '[[fronts]]\nmethods = ["magic"]\n', "x.toml", Path("."))
     with pytest.raises(UserError, match="unknown key"):
-        parse_config(base + '[[fronts]]\nwhat = 1\n', "x.toml", Path("."))
+        parse_config(base + "[[fronts]]\nwhat = 1\n", "x.toml", Path("."))
 
 
 def test_matrix_front_cells_are_stored_point_by_point(tmp_path: Path) -> None:
     from uavbench.matrix.runner import RunOptions, run_matrix
 
-    cfg_text = ('name = "fronts"\nroutes = []\ngrace_s = 30\n[[instances]]\nname = "u"\nsensors = [5]\nseeds = [1]\n'
-                '[[fronts]]\nmethods = ["exact", "weighted-sum"]\nroute = "dp"\ntime_limit_s = 60\n')
+    cfg_text = (
+        'name = "fronts"\nroutes = []\ngrace_s = 30\n[[instances]]\nname = "u"\nsensors = [5]\nseeds = [1]\n'
+        '[[fronts]]\nmethods = ["exact", "weighted-sum"]\nroute = "dp"\ntime_limit_s = 60\n'
+    )
     cfg = parse_config(cfg_text, str(tmp_path / "f.toml"), tmp_path)
     db = tmp_path / "f.db"
     run_matrix(cfg, db, RunOptions(progress=False))

@@ -25,8 +25,9 @@ def uavbench(*args: str, timeout: float = 180) -> subprocess.CompletedProcess[st
 
 
 def start(*args: str) -> subprocess.Popen[str]:
-    return subprocess.Popen([sys.executable, "-m", "uavbench", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        [sys.executable, "-m", "uavbench", *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
 
 
 def rows(db: Path, sql: str = "SELECT cell_key, status, run_id, finished_at FROM cells") -> list[tuple]:
@@ -125,8 +126,12 @@ def test_config_errors_are_one_line(tmp_path):
         with pytest.raises(UserError, match=None) as info:
             parse_config(text, "t.toml", tmp_path)
         assert fragment in str(info.value) and "\n" not in str(info.value)
-    cfg = parse_config('lambdas = {start = 0, stop = 1, step = 0.25}\n[[instances]]\nname = "a"\nsensors = [4, 5]\n'
-                       'seeds = "1..3"\nlayout = ["uniform", "clustered"]\n', "t.toml", tmp_path)
+    cfg = parse_config(
+        'lambdas = {start = 0, stop = 1, step = 0.25}\n[[instances]]\nname = "a"\nsensors = [4, 5]\n'
+        'seeds = "1..3"\nlayout = ["uniform", "clustered"]\n',
+        "t.toml",
+        tmp_path,
+    )
     assert cfg.lambdas == (0.0, 0.25, 0.5, 0.75, 1.0)
     assert len(cfg.instance_sets[0].generators) == 2 * 3 * 2
 
@@ -164,14 +169,22 @@ def test_cli_bad_config_is_one_line(tmp_path):
 
 def test_cross_check_rules():
     def row(key, status, cost, bound=None, form="f"):
-        return {"cell_key": key, "run_status": status, "optimised_cost": cost, "optimised_bound": bound,
-                "formulation": form, "solver": key, "repeat": 0}
+        return {
+            "cell_key": key,
+            "run_status": status,
+            "optimised_cost": cost,
+            "optimised_bound": bound,
+            "formulation": form,
+            "solver": key,
+            "repeat": 0,
+        }
 
     ok, found = check_group([row("a", "optimal", 1.0, 1.0), row("b", "optimal", 1.0 + 1e-9, 1.0)])
     assert not found and ok["a"]["status"] == ok["b"]["status"] == "optimal"
     # b claims optimality with a worse answer than a's checked one
-    out, found = check_group([row("a", "optimal", 1.0, 1.0), row("b", "optimal", 1.1, 1.1),
-                              row("c", "time_limit", 1.05, 0.5)])
+    out, found = check_group(
+        [row("a", "optimal", 1.0, 1.0), row("b", "optimal", 1.1, 1.1), row("c", "time_limit", 1.05, 0.5)]
+    )
     assert out["b"]["status"] == "mismatch" and out["a"]["status"] == "optimal"
     assert out["c"]["status"] == "time_limit"
     # c proves a bound above a checked solution: c's bound is wrong
@@ -314,10 +327,12 @@ def test_progress_line_and_summary():
     bar.advance("optimal")
     bar.advance("crashed")
     assert "2/4 cells, 1 failed" in bar.line() and "left" in bar.line() and "~?" not in bar.line()
-    table = summary_table([
-        {"formulation": "dp", "solver": "none", "status": "optimal", "solve_time_s": 0.5, "build_time_s": 0.0},
-        {"formulation": "flow", "solver": "cbc", "status": "not_applicable"},
-    ])
+    table = summary_table(
+        [
+            {"formulation": "dp", "solver": "none", "status": "optimal", "solve_time_s": 0.5, "build_time_s": 0.0},
+            {"formulation": "flow", "solver": "cbc", "status": "not_applicable"},
+        ]
+    )
     assert "dp" in table and "flow: with cbc" in table
 
 
@@ -326,8 +341,17 @@ def test_store_keeps_one_row_per_cell(tmp_path):
 
     store = Store(tmp_path / "s.db")
     assert store.db.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
-    row = {"cell_key": "k1", "code_revision": "r", "status": "optimal", "run_status": "optimal",
-           "formulation": "dp", "solver": "none", "group_key": "g", "optimised_cost": 1.0, "optimised_bound": 1.0}
+    row = {
+        "cell_key": "k1",
+        "code_revision": "r",
+        "status": "optimal",
+        "run_status": "optimal",
+        "formulation": "dp",
+        "solver": "none",
+        "group_key": "g",
+        "optimised_cost": 1.0,
+        "optimised_bound": 1.0,
+    }
     assert store.put_cell(row) is True
     assert store.put_cell(dict(row, status="error", run_status="error")) is False  # another run got there first
     assert store.cells()[0]["status"] == "optimal"

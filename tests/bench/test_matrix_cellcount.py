@@ -103,8 +103,10 @@ def test_count_equals_the_planned_cells_with_skips_overrides_refine_and_repeats(
 def test_a_billion_cells_are_counted_without_being_made(tmp_path):
     cfg = parse_config(HUGE, "huge.toml", tmp_path)
     assert isinstance(cfg.lambdas, LambdaRange) and len(cfg.lambdas) == 1_000_000_001
-    probe = {"formulations": {"dp": {"needs_solver": False}, "flow-strong": {"needs_solver": True}},
-             "solvers": {"highs": {"available": True}}}  # the two routes' entries of a real probe
+    probe = {
+        "formulations": {"dp": {"needs_solver": False}, "flow-strong": {"needs_solver": True}},
+        "solvers": {"highs": {"available": True}},
+    }  # the two routes' entries of a real probe
     routes, _ = resolve_routes(cfg, probe)
     tracemalloc.start()
     t0 = time.perf_counter()
@@ -135,12 +137,27 @@ def test_lazy_lambdas_match_the_listed_ones(tmp_path):
 
 @pytest.mark.parametrize("extra", [{}, {"refine": {"route": "dp", "route_solver": None, "solver": "clarabel"}}])
 def test_fast_cell_keys_are_the_keys_of_earlier_releases(extra):
-    base = {"v": KEY_VERSION, "revision": "r1", "instance": "abc", "kind": "solve", "formulation": "dp",
-            "solver": "none", "time_limit_s": 60.0, "threads": 1, **extra}
+    base = {
+        "v": KEY_VERSION,
+        "revision": "r1",
+        "instance": "abc",
+        "kind": "solve",
+        "formulation": "dp",
+        "solver": "none",
+        "time_limit_s": 60.0,
+        "threads": 1,
+        **extra,
+    }
     template = _KeyTemplate(base)
     assert template.parts is not None
-    for lam, w, rep in [(0.5, None, 0), (None, (1.0, 30.0), 3), (1e-05, None, 12), (0.1 + 0.2, None, 1),
-                        (0.0, None, 0), (1.0, None, 999)]:
+    for lam, w, rep in [
+        (0.5, None, 0),
+        (None, (1.0, 30.0), 3),
+        (1e-05, None, 12),
+        (0.1 + 0.2, None, 1),
+        (0.0, None, 0),
+        (1.0, None, 999),
+    ]:
         assert template.key(lam, w, rep) == _cell_key(dict(base, lam=lam, weights=w, repeat=rep))
     mark = "\x00lam\x00"
     odd = _KeyTemplate(dict(base, revision=mark))  # a name holding the placeholder: the plain way
@@ -149,8 +166,9 @@ def test_fast_cell_keys_are_the_keys_of_earlier_releases(extra):
 
 
 def _cli(*args: str, cwd) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "uavbench", *args], capture_output=True, text=True, timeout=180,
-                          cwd=cwd)
+    return subprocess.run(
+        [sys.executable, "-m", "uavbench", *args], capture_output=True, text=True, timeout=180, cwd=cwd
+    )
 
 
 def test_cli_refuses_an_oversized_matrix_in_one_line_and_max_cells_lets_it_through(tmp_path):
@@ -160,8 +178,11 @@ def test_cli_refuses_an_oversized_matrix_in_one_line_and_max_cells_lets_it_throu
     assert huge.returncode == 2, huge.stderr
     assert huge.stderr.strip().count("\n") == 0 and "more than the limit of 100,000" in huge.stderr
     assert "Traceback" not in huge.stderr and time.monotonic() - t0 < 120
-    (tmp_path / "small.toml").write_text(HUGE.replace("1000000000", "1").replace("0..999999", "0..2")
-                                         .replace('{start = 0, stop = 1, step = 1e-9}', "[0.5]"))
+    (tmp_path / "small.toml").write_text(
+        HUGE.replace("1000000000", "1")
+        .replace("0..999999", "0..2")
+        .replace("{start = 0, stop = 1, step = 1e-9}", "[0.5]")
+    )
     refused = _cli("run", "small.toml", "--db", "s.db", "--dry-run", "--max-cells", "11", cwd=tmp_path)
     assert refused.returncode == 2 and "has 12 cells, more than the limit of 11" in refused.stderr
     allowed = _cli("run", "small.toml", "--db", "s.db", "--dry-run", "--max-cells", "12", cwd=tmp_path)

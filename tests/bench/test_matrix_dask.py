@@ -39,8 +39,9 @@ def test_local_cluster_on_loopback_runs_the_matrix_like_the_local_pool(tmp_path)
         assert executor.cluster.scheduler_address.startswith("tls://127.0.0.1:")
         workers = executor.client.scheduler_info()["workers"]
         assert len(workers) == 2 and all(addr.startswith("tls://127.0.0.1:") for addr in workers)
-        on_dask = run_matrix(cfg, tmp_path / "dask.sqlite",
-                             RunOptions(progress=False, revision="dask-test", executor=executor))
+        on_dask = run_matrix(
+            cfg, tmp_path / "dask.sqlite", RunOptions(progress=False, revision="dask-test", executor=executor)
+        )
     finally:
         executor.close()
     local = run_matrix(cfg, tmp_path / "local.sqlite", RunOptions(jobs=2, progress=False, revision="dask-test"))
@@ -61,13 +62,54 @@ def _openssl(*args: str, cwd: Path) -> None:
 
 def _certificates(folder: Path) -> tuple[Path, Path, Path]:
     """A throw-away CA and one certificate for 127.0.0.1 signed by it."""
-    _openssl("req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", "ca.key", "-out", "ca.pem", "-days", "1",
-             "-subj", "/CN=uavbench test CA", cwd=folder)
-    _openssl("req", "-newkey", "rsa:2048", "-nodes", "-keyout", "node.key", "-out", "node.csr",
-             "-subj", "/CN=127.0.0.1", cwd=folder)
+    _openssl(
+        "req",
+        "-x509",
+        "-newkey",
+        "rsa:2048",
+        "-nodes",
+        "-keyout",
+        "ca.key",
+        "-out",
+        "ca.pem",
+        "-days",
+        "1",
+        "-subj",
+        "/CN=uavbench test CA",
+        cwd=folder,
+    )
+    _openssl(
+        "req",
+        "-newkey",
+        "rsa:2048",
+        "-nodes",
+        "-keyout",
+        "node.key",
+        "-out",
+        "node.csr",
+        "-subj",
+        "/CN=127.0.0.1",
+        cwd=folder,
+    )
     (folder / "ext.cnf").write_text("subjectAltName = IP:127.0.0.1, DNS:localhost\n")
-    _openssl("x509", "-req", "-in", "node.csr", "-CA", "ca.pem", "-CAkey", "ca.key", "-CAcreateserial",
-             "-out", "node.pem", "-days", "1", "-extfile", "ext.cnf", cwd=folder)
+    _openssl(
+        "x509",
+        "-req",
+        "-in",
+        "node.csr",
+        "-CA",
+        "ca.pem",
+        "-CAkey",
+        "ca.key",
+        "-CAcreateserial",
+        "-out",
+        "node.pem",
+        "-days",
+        "1",
+        "-extfile",
+        "ext.cnf",
+        cwd=folder,
+    )
     return folder / "ca.pem", folder / "node.pem", folder / "node.key"
 
 
@@ -78,28 +120,72 @@ def test_tls_scheduler_with_dask_security_settings(tmp_path):
 
     ca, cert, key = _certificates(tmp_path)
     security = Security(
-        require_encryption=True, tls_ca_file=str(ca),
-        tls_scheduler_cert=str(cert), tls_scheduler_key=str(key),
-        tls_worker_cert=str(cert), tls_worker_key=str(key),
-        tls_client_cert=str(cert), tls_client_key=str(key),
+        require_encryption=True,
+        tls_ca_file=str(ca),
+        tls_scheduler_cert=str(cert),
+        tls_scheduler_key=str(key),
+        tls_worker_cert=str(cert),
+        tls_worker_key=str(key),
+        tls_client_cert=str(cert),
+        tls_client_key=str(key),
     )
     config = tmp_path / "small.toml"
-    config.write_text(SMALL.replace('seeds = [1, 2]', 'seeds = [3]'))
-    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, protocol="tls", host="127.0.0.1",
-                      security=security, dashboard_address=None, memory_limit=0) as cluster:
+    config.write_text(SMALL.replace("seeds = [1, 2]", "seeds = [3]"))
+    with LocalCluster(
+        n_workers=1,
+        threads_per_worker=1,
+        processes=True,
+        protocol="tls",
+        host="127.0.0.1",
+        security=security,
+        dashboard_address=None,
+        memory_limit=0,
+    ) as cluster:
         address = cluster.scheduler_address
         assert address.startswith("tls://127.0.0.1:")
         db = tmp_path / "tls.sqlite"
         proc = subprocess.run(
-            [sys.executable, "-m", "uavbench", "run", str(config), "--db", str(db), "--scheduler", address,
-             "--tls-ca-file", str(ca), "--tls-cert", str(cert), "--tls-key", str(key), "-q"],
-            capture_output=True, text=True, timeout=180,
+            [
+                sys.executable,
+                "-m",
+                "uavbench",
+                "run",
+                str(config),
+                "--db",
+                str(db),
+                "--scheduler",
+                address,
+                "--tls-ca-file",
+                str(ca),
+                "--tls-cert",
+                str(cert),
+                "--tls-key",
+                str(key),
+                "-q",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=180,
         )
     assert proc.returncode == 0, proc.stderr
     assert "5 cells stored this run" in proc.stdout and f"dask scheduler {address}" in proc.stdout
     # TLS files with a plain tcp:// address are refused in one line
     bad = subprocess.run(
-        [sys.executable, "-m", "uavbench", "run", str(config), "--db", str(db), "--scheduler", "tcp://127.0.0.1:1",
-         "--tls-ca-file", str(ca)], capture_output=True, text=True, timeout=60,
+        [
+            sys.executable,
+            "-m",
+            "uavbench",
+            "run",
+            str(config),
+            "--db",
+            str(db),
+            "--scheduler",
+            "tcp://127.0.0.1:1",
+            "--tls-ca-file",
+            str(ca),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
     )
     assert bad.returncode == 2 and "tls://" in bad.stderr and bad.stderr.strip().count("\n") == 0

@@ -42,8 +42,13 @@ def _dask(*args: str, log: Path) -> subprocess.Popen[bytes]:
     """``dask SUBCOMMAND ...`` (the dask command-line tool of this interpreter) in a process group of its
     own, so that the whole of it (a worker's nanny and worker) can be killed at once."""
     with open(log, "wb") as out:
-        return subprocess.Popen([sys.executable, "-m", "dask", *args], stdout=out, stderr=subprocess.STDOUT,
-                                stdin=subprocess.DEVNULL, start_new_session=True)
+        return subprocess.Popen(
+            [sys.executable, "-m", "dask", *args],
+            stdout=out,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            start_new_session=True,
+        )
 
 
 def _tls(paths: dict[str, Path], who: str) -> list[str]:
@@ -105,9 +110,24 @@ def test_real_tls_cluster_survives_a_killed_worker_and_stores_every_cell_once(tm
     scheduler_file = tmp_path / "scheduler.json"
     procs: list[subprocess.Popen[bytes]] = []
     try:
-        procs.append(_dask("scheduler", "--host", "127.0.0.1", "--port", "0", "--protocol", "tls",
-                           *_tls(paths, "node"), "--no-dashboard", "--dashboard-address", "127.0.0.1:0",
-                           "--scheduler-file", str(scheduler_file), log=tmp_path / "scheduler.log"))
+        procs.append(
+            _dask(
+                "scheduler",
+                "--host",
+                "127.0.0.1",
+                "--port",
+                "0",
+                "--protocol",
+                "tls",
+                *_tls(paths, "node"),
+                "--no-dashboard",
+                "--dashboard-address",
+                "127.0.0.1:0",
+                "--scheduler-file",
+                str(scheduler_file),
+                log=tmp_path / "scheduler.log",
+            )
+        )
         while not scheduler_file.exists():
             assert procs[0].poll() is None, (tmp_path / "scheduler.log").read_text()
             assert time.monotonic() - started < 60, "the scheduler did not start"
@@ -115,12 +135,33 @@ def test_real_tls_cluster_survives_a_killed_worker_and_stores_every_cell_once(tm
         address = json.loads(scheduler_file.read_text())["address"]
         assert address.startswith("tls://127.0.0.1:")
         for name in ("w1", "w2"):
-            procs.append(_dask("worker", address, "--name", name, "--nthreads", "1", "--nworkers", "1",
-                               "--host", "127.0.0.1", *_tls(paths, "node"), "--no-dashboard",
-                               "--memory-limit", "0", "--local-directory", str(tmp_path / name),
-                               log=tmp_path / f"{name}.log"))
-        security = Security(require_encryption=True, tls_ca_file=str(paths["ca"]),
-                            tls_client_cert=str(paths["client"]), tls_client_key=str(paths["client-key"]))
+            procs.append(
+                _dask(
+                    "worker",
+                    address,
+                    "--name",
+                    name,
+                    "--nthreads",
+                    "1",
+                    "--nworkers",
+                    "1",
+                    "--host",
+                    "127.0.0.1",
+                    *_tls(paths, "node"),
+                    "--no-dashboard",
+                    "--memory-limit",
+                    "0",
+                    "--local-directory",
+                    str(tmp_path / name),
+                    log=tmp_path / f"{name}.log",
+                )
+            )
+        security = Security(
+            require_encryption=True,
+            tls_ca_file=str(paths["ca"]),
+            tls_client_cert=str(paths["client"]),
+            tls_client_key=str(paths["client-key"]),
+        )
         with Client(address, security=security, timeout=30) as client:
             client.wait_for_workers(2, timeout=90)
         victim = procs[1]
@@ -129,8 +170,23 @@ def test_real_tls_cluster_survives_a_killed_worker_and_stores_every_cell_once(tm
         db = tmp_path / "cluster.db"
         run_started = time.monotonic()
         runner = subprocess.Popen(
-            [sys.executable, "-m", "uavbench", "run", str(config), "--db", str(db), "--scheduler", address,
-             *_tls(paths, "client"), "-q"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            [
+                sys.executable,
+                "-m",
+                "uavbench",
+                "run",
+                str(config),
+                "--db",
+                str(db),
+                "--scheduler",
+                address,
+                *_tls(paths, "client"),
+                "-q",
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         try:
             # kill w1 (nanny and worker, SIGKILL) while it runs a cell, after a few cells are stored
             while not (_stored(db) >= 2 and _running_cell(victim.pid)):
@@ -163,8 +219,10 @@ def test_real_tls_cluster_survives_a_killed_worker_and_stores_every_cell_once(tm
         for problem, values in by_problem.items():  # two exact routes per problem, one optimum
             assert len(values) == 2 and max(values) - min(values) <= 1e-6 * max(1.0, abs(min(values))), problem
         assert procs[2].poll() is None  # the other worker carried on
-        print(f"\nreal cluster: {CELLS} cells, w1 SIGKILLed with {stored_at_kill} stored and a cell running; "
-              f"all {CELLS} stored once, optimal; run {elapsed:.1f} s, test {time.monotonic() - started:.1f} s")
+        print(
+            f"\nreal cluster: {CELLS} cells, w1 SIGKILLed with {stored_at_kill} stored and a cell running; "
+            f"all {CELLS} stored once, optimal; run {elapsed:.1f} s, test {time.monotonic() - started:.1f} s"
+        )
     finally:
         for proc in reversed(procs):
             _end(proc)

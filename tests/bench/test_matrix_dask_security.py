@@ -90,25 +90,37 @@ def test_dashboard_only_when_asked_and_on_loopback():
 
 def _run(tmp_path, *args: str) -> subprocess.CompletedProcess[str]:
     (tmp_path / "c.toml").write_text(CONFIG)
-    return subprocess.run([sys.executable, "-m", "uavbench", "run", "c.toml", "--db", "s.db", "-q", *args],
-                          capture_output=True, text=True, timeout=240, cwd=tmp_path)
+    return subprocess.run(
+        [sys.executable, "-m", "uavbench", "run", "c.toml", "--db", "s.db", "-q", *args],
+        capture_output=True,
+        text=True,
+        timeout=240,
+        cwd=tmp_path,
+    )
 
 
-@pytest.mark.parametrize("args, fragment", [
-    (["--scheduler", "foo://127.0.0.1:8786"], "'foo://'"),
-    (["--scheduler", "127.0.0.1:8786"], "no scheme"),
-    (["--scheduler", "tls://127.0.0.1:notaport"], "is not tls://HOST:PORT"),
-    (["--scheduler", "tcp://127.0.0.1:8786"], "--insecure"),
-    (["--scheduler", "tls://127.0.0.1:8786"], "needs --tls-ca-file"),
-    (["--scheduler", "tls://127.0.0.1:8786", "--tls-ca-file", "c.toml"], "needs --tls-cert"),
-    (["--scheduler", "tls://127.0.0.1:8786", "--tls-ca-file", "missing.pem", "--tls-cert", "c.toml"],
-     "no such file"),
-    (["--scheduler", "tls://127.0.0.1:8786", "--tls-ca-file", "c.toml", "--tls-cert", "c.toml"],
-     "cannot use the TLS files"),
-    (["--scheduler", "tls://127.0.0.1:8786", "--insecure"], "only for a tcp://"),
-    (["--dask", "--insecure"], "need --scheduler"),
-    (["--dask-dashboard"], "needs --dask"),
-])
+@pytest.mark.parametrize(
+    "args, fragment",
+    [
+        (["--scheduler", "foo://127.0.0.1:8786"], "'foo://'"),
+        (["--scheduler", "127.0.0.1:8786"], "no scheme"),
+        (["--scheduler", "tls://127.0.0.1:notaport"], "is not tls://HOST:PORT"),
+        (["--scheduler", "tcp://127.0.0.1:8786"], "--insecure"),
+        (["--scheduler", "tls://127.0.0.1:8786"], "needs --tls-ca-file"),
+        (["--scheduler", "tls://127.0.0.1:8786", "--tls-ca-file", "c.toml"], "needs --tls-cert"),
+        (
+            ["--scheduler", "tls://127.0.0.1:8786", "--tls-ca-file", "missing.pem", "--tls-cert", "c.toml"],
+            "no such file",
+        ),
+        (
+            ["--scheduler", "tls://127.0.0.1:8786", "--tls-ca-file", "c.toml", "--tls-cert", "c.toml"],
+            "cannot use the TLS files",
+        ),
+        (["--scheduler", "tls://127.0.0.1:8786", "--insecure"], "only for a tcp://"),
+        (["--dask", "--insecure"], "need --scheduler"),
+        (["--dask-dashboard"], "needs --dask"),
+    ],
+)
 def test_bad_scheduler_options_are_one_line_and_exit_2(tmp_path, args, fragment):
     proc = _run(tmp_path, *args)
     assert proc.returncode == 2, proc.stderr
@@ -119,8 +131,15 @@ def test_bad_scheduler_options_are_one_line_and_exit_2(tmp_path, args, fragment)
 def test_plain_tcp_scheduler_runs_only_with_insecure_and_a_warning(tmp_path):
     from distributed import LocalCluster
 
-    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1", protocol="tcp",
-                      dashboard_address=None, memory_limit=0) as cluster:
+    with LocalCluster(
+        n_workers=1,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        protocol="tcp",
+        dashboard_address=None,
+        memory_limit=0,
+    ) as cluster:
         address = cluster.scheduler_address
         assert address.startswith("tcp://")
         proc = _run(tmp_path, "--scheduler", address, "--insecure")
@@ -131,7 +150,11 @@ def test_plain_tcp_scheduler_runs_only_with_insecure_and_a_warning(tmp_path):
 def test_security_from_reads_dask_config_for_tls_files(tmp_path):
     import dask
 
-    with dask.config.set({"distributed.comm.tls.ca-file": str(tmp_path / "absent.pem"),
-                          "distributed.comm.tls.client.cert": str(tmp_path / "absent.pem")}):
+    with dask.config.set(
+        {
+            "distributed.comm.tls.ca-file": str(tmp_path / "absent.pem"),
+            "distributed.comm.tls.client.cert": str(tmp_path / "absent.pem"),
+        }
+    ):
         with pytest.raises(UserError, match="--tls-ca-file .*no such file"):
             security_from("tls://127.0.0.1:8786", None, None, None)

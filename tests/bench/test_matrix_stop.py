@@ -51,9 +51,26 @@ def _query(db: Path, sql: str) -> list[tuple]:
 def _start(config: Path, db: Path, mark: Path, *extra: str) -> subprocess.Popen[str]:
     env = dict(os.environ, UAVBENCH_TEST_SLOW_MARK=str(mark))
     return subprocess.Popen(
-        [sys.executable, "-m", "uavbench", "run", str(config), "--db", str(db), "--jobs", "2", "-q",
-         "--revision", "stop-test", *extra],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, start_new_session=True,
+        [
+            sys.executable,
+            "-m",
+            "uavbench",
+            "run",
+            str(config),
+            "--db",
+            str(db),
+            "--jobs",
+            "2",
+            "-q",
+            "--revision",
+            "stop-test",
+            *extra,
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        start_new_session=True,
     )
 
 
@@ -108,8 +125,11 @@ def test_a_stop_invents_no_failure_and_resume_stores_each_cell_once(tmp_path, ex
     assert "Traceback" not in err and "internal error" not in err, err
     first = dict(_query(db, "SELECT cell_key, status FROM cells"))
     invented = {k: s for k, s in first.items() if s not in HONEST}
-    assert not invented, _query(db, "SELECT formulation, solver, status, message FROM cells "
-                                    "WHERE status NOT IN ('optimal', 'feasible', 'not_applicable')")
+    assert not invented, _query(
+        db,
+        "SELECT formulation, solver, status, message FROM cells "
+        "WHERE status NOT IN ('optimal', 'feasible', 'not_applicable')",
+    )
     assert len(first) < CELLS
     if moment != "planning":
         assert _query(db, "SELECT state FROM runs") == [("interrupted",)]

@@ -40,14 +40,16 @@ def test_a_uavbench_folder_in_the_working_directory_does_not_reach_the_workers(t
         pytest.skip("the uavbench console script is not installed")
     (tmp_path / "uavbench").mkdir()  # an empty folder: a namespace package if cwd were on sys.path
     (tmp_path / "small.toml").write_text(CONFIG)
-    proc = subprocess.run([script, "run", "small.toml", "--db", "cwd.db", "-q"], cwd=tmp_path,
-                          capture_output=True, text=True, timeout=180)
+    proc = subprocess.run(
+        [script, "run", "small.toml", "--db", "cwd.db", "-q"], cwd=tmp_path, capture_output=True, text=True, timeout=180
+    )
     assert proc.returncode == 0, proc.stderr
     assert "differs" not in proc.stdout + proc.stderr and "warning" not in proc.stderr.lower()
     con = sqlite3.connect(tmp_path / "cwd.db")
     try:
-        got = con.execute("SELECT formulation, instance_name, status, objective, worker_code_revision "
-                          "FROM cells").fetchall()
+        got = con.execute(
+            "SELECT formulation, instance_name, status, objective, worker_code_revision FROM cells"
+        ).fetchall()
     finally:
         con.close()
     assert len(got) == 4

@@ -29,8 +29,9 @@ def _query(db: Path, sql: str) -> list[tuple]:
 
 
 def _uavbench(*args: str, env: dict[str, str] | None = None) -> subprocess.Popen[str]:
-    return subprocess.Popen([sys.executable, "-m", "uavbench", *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, env=env)
+    return subprocess.Popen(
+        [sys.executable, "-m", "uavbench", *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env
+    )
 
 
 #: twice the slow cells of the stop matrix, so that two runners started together overlap for long
@@ -73,7 +74,7 @@ def test_a_killed_run_is_marked_interrupted_and_a_complete_resume_reports_comple
     assert _query(db, "SELECT state FROM runs") == [("running",)]  # what the killed runner left
     export = _uavbench("run", "--db", str(db), "--export-only", "--export", str(tmp_path / "cells.csv"))
     assert export.wait(120) == 0, export.communicate()
-    (state, cells_run), = _query(db, "SELECT state, cells_run FROM runs")
+    ((state, cells_run),) = _query(db, "SELECT state, cells_run FROM runs")
     assert state == "interrupted" and cells_run == _query(db, "SELECT count(*) FROM cells")[0][0]
     resume = _run(config, db, env)
     out, err = resume.communicate(timeout=180)
@@ -97,15 +98,17 @@ def test_two_runners_on_one_store_share_the_matrix(tmp_path):
     assert len(list(marks.iterdir())) == 8  # each slow cell computed by one runner, once
     assert "stored meanwhile by another run" not in out_a + out_b  # no cell computed twice
     stored = [int(o.split(" cells stored this run")[0].rsplit(" ", 1)[-1]) for o in (out_a, out_b)]
-    others = [int(o.split(" cells were run by another runner")[0].rsplit("\n", 1)[-1]) if "another runner" in o
-              else 0 for o in (out_a, out_b)]
+    others = [
+        int(o.split(" cells were run by another runner")[0].rsplit("\n", 1)[-1]) if "another runner" in o else 0
+        for o in (out_a, out_b)
+    ]
     before = [int(o.split(" already stored, ")[0].rsplit(" ", 1)[-1]) for o in (out_a, out_b)]  # at its start
     total = SHARED_CELLS
     assert sum(stored) == total, (out_a, out_b)
     assert all(stored[i] + others[i] + before[i] == total for i in (0, 1)), (out_a, out_b)
     assert min(stored) >= 1, stored  # shared: neither runner leased the whole matrix at once
     assert _query(db, "SELECT count(*) FROM leases") == [(0,)]
-    assert {s for s, in _query(db, "SELECT state FROM runs")} == {"complete"}
+    assert {s for (s,) in _query(db, "SELECT state FROM runs")} == {"complete"}
 
 
 def test_a_silent_runner_loses_its_leases_when_they_expire(tmp_path):
@@ -124,9 +127,10 @@ def test_a_silent_runner_loses_its_leases_when_they_expire(tmp_path):
         states = dict(_query(db, "SELECT state, count(*) FROM runs GROUP BY state"))
         assert states == {"interrupted": 1, "complete": 1}  # no heartbeat for 3 s: the stuck run is dead
         _stored_once(db)
-        took = _query(db, "SELECT cell_key FROM cells WHERE run_id = (SELECT run_id FROM runs ORDER BY started_at "
-                          "DESC LIMIT 1)")
-        assert {k for k, in held} <= {k for k, in took}  # the stuck runner's cells were taken over
+        took = _query(
+            db, "SELECT cell_key FROM cells WHERE run_id = (SELECT run_id FROM runs ORDER BY started_at DESC LIMIT 1)"
+        )
+        assert {k for (k,) in held} <= {k for (k,) in took}  # the stuck runner's cells were taken over
     finally:
         stuck.send_signal(signal.SIGKILL)
         stuck.wait(10)

@@ -19,8 +19,12 @@ def test_paper_preset_is_the_corner_depot_generator(tmp_path):
     assert np.allclose(inst.layout.depot_xy, [0.0, 0.0])
     assert inst.content_hash() == generate(7, seed=4, depot="corner").content_hash()
     path = tmp_path / "p.json"
-    proc = subprocess.run([sys.executable, "-m", "uavbench", "generate", "-K", "7", "--seed", "4", "--preset", "paper",
-                           "-o", str(path)], capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-m", "uavbench", "generate", "-K", "7", "--seed", "4", "--preset", "paper", "-o", str(path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 0, proc.stderr
     assert load(path).content_hash() == inst.content_hash()
 
@@ -35,13 +39,39 @@ def test_serving_modes_are_ordered_as_the_paper_says():
 
 def test_script_writes_every_output(tmp_path):
     proc = subprocess.run(
-        [sys.executable, "-m", "uavbench.paper_figures", "--out", str(tmp_path), "--fig3-k", "6", "--fig4-k", "5:6",
-         "--fig4-seeds", "2", "--comparison-seeds", "2", "--closing-note", "--closing-k", "6", "--closing-seeds", "1"],
-        capture_output=True, text=True, timeout=300,
+        [
+            sys.executable,
+            "-m",
+            "uavbench.paper_figures",
+            "--out",
+            str(tmp_path),
+            "--fig3-k",
+            "6",
+            "--fig4-k",
+            "5:6",
+            "--fig4-seeds",
+            "2",
+            "--comparison-seeds",
+            "2",
+            "--closing-note",
+            "--closing-k",
+            "6",
+            "--closing-seeds",
+            "1",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     assert proc.returncode == 0, proc.stderr
-    for name in ("fig3_fronts.png", "fig4_modes.png", "fig4_modes.md", "comparison.md", "closing_note.md",
-                 "summary.md"):
+    for name in (
+        "fig3_fronts.png",
+        "fig4_modes.png",
+        "fig4_modes.md",
+        "comparison.md",
+        "closing_note.md",
+        "summary.md",
+    ):
         assert (tmp_path / name).stat().st_size > 100, name
     panels = json.loads((tmp_path / "fig3_fronts.json").read_text())
     assert [p["speed"] for p in panels] == ["ME", "MR", "MAX"]

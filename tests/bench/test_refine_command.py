@@ -22,8 +22,9 @@ needs_reference = pytest.mark.skipif(not REFERENCE.is_dir(), reason="the authors
 
 
 def cli(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "uavbench.cli", "refine", *args], capture_output=True, text=True,
-                          timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "uavbench.cli", "refine", *args], capture_output=True, text=True, timeout=300
+    )
 
 
 @needs_reference
@@ -32,8 +33,19 @@ def test_reference_case_json(tmp_path: Path) -> None:
     out = cli("--reference-case", str(REFERENCE), "--solver", "ecos", "--json", "--plot", str(figure))
     assert out.returncode == 0, out.stderr
     data = json.loads(out.stdout)
-    for key in ("waypoints", "durations_s", "objective", "energy_j", "time_s", "iterations", "wall_time_s",
-                "compile_time_s", "solve_time_s", "discretisation", "loose_stop"):
+    for key in (
+        "waypoints",
+        "durations_s",
+        "objective",
+        "energy_j",
+        "time_s",
+        "iterations",
+        "wall_time_s",
+        "compile_time_s",
+        "solve_time_s",
+        "discretisation",
+        "loose_stop",
+    ):
         assert key in data
     assert data["discretisation"]["segments"] == len(data["durations_s"]) == len(data["waypoints"]) - 1
     assert data["compile_time_s"] + data["solve_time_s"] <= data["wall_time_s"]
@@ -73,8 +85,18 @@ def test_route_json(tmp_path: Path) -> None:
     path = tmp_path / "k4.json"
     save(inst, path)
     figure = tmp_path / "route.png"
-    out = cli(str(path), "--formulation", "dp", "--lambda", "0.5", "--conic-solver", "clarabel", "--json",
-              "--plot", str(figure))
+    out = cli(
+        str(path),
+        "--formulation",
+        "dp",
+        "--lambda",
+        "0.5",
+        "--conic-solver",
+        "clarabel",
+        "--json",
+        "--plot",
+        str(figure),
+    )
     assert out.returncode == 0, out.stderr
     data = json.loads(out.stdout)
     assert {"energy_j", "avg_aoi_s"} <= set(data["before"]) and {"energy_j", "avg_aoi_s"} <= set(data["after"])
@@ -84,8 +106,13 @@ def test_route_json(tmp_path: Path) -> None:
     layout = inst.layout
     for p in data["passes"]:
         s = p["sensor"]
-        spec = PassSpec(tuple(layout.sensors_xy[s - 1]), tuple(p["waypoints"][0]), tuple(p["waypoints"][-1]),
-                        float(layout.data_bits[s - 1]), UAVParams.from_dict(layout.params.to_dict()))
+        spec = PassSpec(
+            tuple(layout.sensors_xy[s - 1]),
+            tuple(p["waypoints"][0]),
+            tuple(p["waypoints"][-1]),
+            float(layout.data_bits[s - 1]),
+            UAVParams.from_dict(layout.params.to_dict()),
+        )
         assert verify_pass(spec, p["waypoints"], p["durations_s"]).ok
     assert figure.stat().st_size > 10_000
 

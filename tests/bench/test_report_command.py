@@ -28,8 +28,12 @@ def small(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def test_report_of_a_small_store(small: Path, tmp_path: Path) -> None:
     out = tmp_path / "report"
-    proc = subprocess.run([sys.executable, "-m", "uavbench", "report", "--db", str(small), "-o", str(out)],
-                          capture_output=True, text=True, timeout=180)
+    proc = subprocess.run(
+        [sys.executable, "-m", "uavbench", "report", "--db", str(small), "-o", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
     assert proc.returncode == 0, proc.stderr
     assert one_line(proc.stdout).startswith(f"wrote {out / 'report.html'} (")
     assert "from 19 cells, store complete" in proc.stdout
@@ -38,8 +42,15 @@ def test_report_of_a_small_store(small: Path, tmp_path: Path) -> None:
     # the matrix stores no fronts and no waypoints: said plainly, with the option that computes them
     assert "The store holds no Pareto fronts" in page and "--fronts" in page
     assert "the store keeps no waypoints" in page and "--trajectories" in page
-    for path in ("tables/timing.csv", "tables/timing.md", "tables/benders.csv", "figures/profile-time.png",
-                 "figures/profile-time.svg", "figures/benders-convergence.svg", "report.md"):
+    for path in (
+        "tables/timing.csv",
+        "tables/timing.md",
+        "tables/benders.csv",
+        "figures/profile-time.png",
+        "figures/profile-time.svg",
+        "figures/benders-convergence.svg",
+        "report.md",
+    ):
         assert (out / path).is_file(), path
 
 
@@ -64,7 +75,8 @@ def test_output_is_a_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) ->
     (tmp_path / "taken").write_text("")
     assert main(["report", "--db", str(db), "-o", str(tmp_path / "taken")]) == 2
     assert one_line(capsys.readouterr().err) == (
-        f"uavbench: error: output '{tmp_path / 'taken'}' exists and is not a directory")
+        f"uavbench: error: output '{tmp_path / 'taken'}' exists and is not a directory"
+    )
 
 
 def test_sqlite_but_not_a_store(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -92,8 +104,10 @@ def test_partial_store(small: Path, tmp_path: Path, capsys: pytest.CaptureFixtur
     con = sqlite3.connect(db)
     con.execute("DELETE FROM cells WHERE formulation NOT IN ('dp', 'star')")
     # a run left 'running' by an older uavbench, which recorded no owner: it cannot be judged dead
-    con.execute("UPDATE runs SET state = 'running', finished_at = NULL, owner_node = NULL, owner_pid = NULL, "
-                "heartbeat_at = NULL")
+    con.execute(
+        "UPDATE runs SET state = 'running', finished_at = NULL, owner_node = NULL, owner_pid = NULL, "
+        "heartbeat_at = NULL"
+    )
     con.commit()
     con.close()
     assert main(["report", "--db", str(db), "-o", str(tmp_path / "out"), "-q", "--fronts", "--trajectories"]) == 0

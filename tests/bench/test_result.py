@@ -16,8 +16,14 @@ def _strict(token: str) -> float:
 
 
 def test_non_finite_values_become_null():
-    data = {"a": math.inf, "b": [1.0, -math.inf, math.nan], "c": (np.float64(np.inf), np.float32(2.5)),
-            "d": np.array([1.0, np.nan]), "e": np.int64(7), "f": "x"}
+    data = {
+        "a": math.inf,
+        "b": [1.0, -math.inf, math.nan],
+        "c": (np.float64(np.inf), np.float32(2.5)),
+        "d": np.array([1.0, np.nan]),
+        "e": np.int64(7),
+        "f": "x",
+    }
     text = json_text(data)
     back = json.loads(text, parse_constant=_strict)
     assert back == {"a": None, "b": [1.0, None, None], "c": [None, 2.5], "d": [1.0, None], "e": 7, "f": "x"}

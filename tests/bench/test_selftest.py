@@ -8,8 +8,10 @@ from uavbench.selftest import PARTS, ROOT, STATIC, main, run_parts
 
 def test_both_parts_run_and_any_nonzero_exit_fails(capsys, tmp_path):
     ran = tmp_path / "second-ran"
-    code = run_parts([("first", ("-c", "import sys; sys.exit(5)")),
-                      ("second", ("-c", f"open({str(ran)!r}, 'w').close()"))], cwd=tmp_path)
+    code = run_parts(
+        [("first", ("-c", "import sys; sys.exit(5)")), ("second", ("-c", f"open({str(ran)!r}, 'w').close()"))],
+        cwd=tmp_path,
+    )
     out = capsys.readouterr().out
     assert code == 1 and ran.exists()
     assert "first FAILED: no tests collected (exit 5)" in out and "second passed (exit 0)" in out

@@ -36,8 +36,9 @@ IS_ROOT = hasattr(os, "geteuid") and os.geteuid() == 0
 
 
 def uavbench(*args: str, env: dict[str, str] | None = None, timeout: float = 300) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "uavbench", *args], capture_output=True, text=True, timeout=timeout,
-                          env=env)
+    return subprocess.run(
+        [sys.executable, "-m", "uavbench", *args], capture_output=True, text=True, timeout=timeout, env=env
+    )
 
 
 def one_error_line(proc: subprocess.CompletedProcess[str], *words: str) -> str:
@@ -86,8 +87,9 @@ def config_of(tiny: Path) -> str:
 @contextlib.contextmanager
 def small_filesystem(folder: Path, size_kb: int) -> Iterator[Path]:
     folder.mkdir()
-    proc = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size_kb}k", "tmpfs", str(folder)],
-                          capture_output=True, text=True)
+    proc = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", f"size={size_kb}k", "tmpfs", str(folder)], capture_output=True, text=True
+    )
     if proc.returncode != 0:
         pytest.skip(f"cannot mount a small tmpfs here: {proc.stderr.strip()}")
     try:
@@ -115,7 +117,7 @@ def test_disk_full_is_one_line_and_loses_nothing(tmp_path):
         assert query(db, "PRAGMA integrity_check") == [("ok",)]
         before = dict(query(db, "SELECT cell_key, run_id FROM cells"))
         assert 0 < len(before) < CELLS
-        assert {s for s, in query(db, "SELECT status FROM cells")} <= HONEST
+        assert {s for (s,) in query(db, "SELECT status FROM cells")} <= HONEST
         exported = uavbench("run", "--db", str(db), "--export-only", "--export", str(tmp_path / "cells.csv"))
         assert exported.returncode == 0 and f"{len(before)} cells" in exported.stdout, exported.stderr
         filler.unlink()
@@ -124,7 +126,7 @@ def test_disk_full_is_one_line_and_loses_nothing(tmp_path):
         final = query(db, "SELECT cell_key, run_id, status FROM cells")
         assert len(final) == CELLS and len({k for k, _, _ in final}) == CELLS
         assert all(before[k] == run for k, run, _ in final if k in before)  # nothing lost, nothing redone
-        states = [s for s, in query(db, "SELECT state FROM runs ORDER BY started_at")]
+        states = [s for (s,) in query(db, "SELECT state FROM runs ORDER BY started_at")]
         # the full run recorded its failure, or (when even that could not be written) was found dead
         assert states[0] in ("failed", "interrupted") and states[1] == "complete", states
 
@@ -135,11 +137,18 @@ def test_disk_full_is_one_line_and_loses_nothing(tmp_path):
 def test_a_locked_store_is_one_line_and_readers_still_read(tiny, tmp_path):
     db = copy(tiny, tmp_path)
     holder = subprocess.Popen(
-        [sys.executable, "-c", "import sqlite3, sys, time\n"
-         "con = sqlite3.connect(sys.argv[1], isolation_level=None)\n"
-         "con.execute('BEGIN IMMEDIATE')\ncon.execute(\"UPDATE meta SET value = value WHERE key = 'x'\")\n"
-         "print('locked', flush=True)\ntime.sleep(100)\n", str(db)],
-        stdout=subprocess.PIPE, text=True)
+        [
+            sys.executable,
+            "-c",
+            "import sqlite3, sys, time\n"
+            "con = sqlite3.connect(sys.argv[1], isolation_level=None)\n"
+            "con.execute('BEGIN IMMEDIATE')\ncon.execute(\"UPDATE meta SET value = value WHERE key = 'x'\")\n"
+            "print('locked', flush=True)\ntime.sleep(100)\n",
+            str(db),
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
     try:
         assert holder.stdout is not None and holder.stdout.readline().strip() == "locked"
         env = dict(os.environ, UAVBENCH_LOCK_TIMEOUT_S="2")
@@ -208,10 +217,18 @@ def read_only_folder(folder: Path) -> Iterator[None]:
 
 def _left_in_wal(db: Path) -> None:
     """Commit a change and die without closing: the -wal and -shm files stay beside the store."""
-    subprocess.run([sys.executable, "-c", "import os, sqlite3, sys\n"
-                    "con = sqlite3.connect(sys.argv[1], isolation_level=None)\n"
-                    "con.execute(\"UPDATE cells SET message = 'in the wal' WHERE formulation = 'dp'\")\n"
-                    "os._exit(0)\n", str(db)], check=True)
+    subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "import os, sqlite3, sys\n"
+            "con = sqlite3.connect(sys.argv[1], isolation_level=None)\n"
+            "con.execute(\"UPDATE cells SET message = 'in the wal' WHERE formulation = 'dp'\")\n"
+            "os._exit(0)\n",
+            str(db),
+        ],
+        check=True,
+    )
 
 
 @pytest.mark.parametrize("with_wal", [False, True])
@@ -246,11 +263,13 @@ def test_another_programs_sqlite_file_is_refused_and_left_untouched(tiny, tmp_pa
     con.commit()
     con.close()
     before, listing = digest(other), sorted(os.listdir(tmp_path))
-    one_error_line(uavbench("run", config_of(tiny), "--db", str(other), "-q"), "not a uavbench results store",
-                   "left untouched")
+    one_error_line(
+        uavbench("run", config_of(tiny), "--db", str(other), "-q"), "not a uavbench results store", "left untouched"
+    )
     one_error_line(uavbench("report", "--db", str(other), "-o", str(tmp_path / "r"), "-q"), "not a uavbench")
-    one_error_line(uavbench("run", "--db", str(other), "--export-only", "--export", str(tmp_path / "c.csv")),
-                   "not a uavbench")
+    one_error_line(
+        uavbench("run", "--db", str(other), "--export-only", "--export", str(tmp_path / "c.csv")), "not a uavbench"
+    )
     assert digest(other) == before and sorted(os.listdir(tmp_path)) == listing
     text = tmp_path / "notes.txt"
     text.write_text("not a database\n")
@@ -260,8 +279,8 @@ def test_another_programs_sqlite_file_is_refused_and_left_untouched(tiny, tmp_pa
 
 def _overwrite_cells_page(db: Path) -> None:
     """Garbage over the middle of the file: the cells table's root page (not the header page)."""
-    (root,), = query(db, "SELECT rootpage FROM sqlite_master WHERE name = 'cells'")
-    (size,), = query(db, "PRAGMA page_size")
+    ((root,),) = query(db, "SELECT rootpage FROM sqlite_master WHERE name = 'cells'")
+    ((size,),) = query(db, "PRAGMA page_size")
     assert root > 1
     with db.open("r+b") as fh:
         fh.seek((root - 1) * size + 16)
@@ -270,12 +289,18 @@ def _overwrite_cells_page(db: Path) -> None:
 
 CORRUPTIONS = {
     "mid-file overwrite": (_overwrite_cells_page, "corrupt"),
-    "bad JSON": (lambda db: _sql(db, "UPDATE cells SET trips = '{\"a\": [1,' WHERE formulation = 'dp'"),
-                 "no valid JSON in column 'trips'"),
-    "text in a number": (lambda db: _sql(db, "UPDATE cells SET objective = 'twelve' WHERE formulation = 'dp'"),
-                         "'twelve' in the numeric column 'objective'"),
-    "foreign cells table": (lambda db: _sql(db, "DROP TABLE cells", "CREATE TABLE cells (id INTEGER, label TEXT)"),
-                            "'cells' table is not uavbench's"),
+    "bad JSON": (
+        lambda db: _sql(db, "UPDATE cells SET trips = '{\"a\": [1,' WHERE formulation = 'dp'"),
+        "no valid JSON in column 'trips'",
+    ),
+    "text in a number": (
+        lambda db: _sql(db, "UPDATE cells SET objective = 'twelve' WHERE formulation = 'dp'"),
+        "'twelve' in the numeric column 'objective'",
+    ),
+    "foreign cells table": (
+        lambda db: _sql(db, "DROP TABLE cells", "CREATE TABLE cells (id INTEGER, label TEXT)"),
+        "'cells' table is not uavbench's",
+    ),
 }
 
 

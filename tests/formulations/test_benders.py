@@ -365,9 +365,7 @@ LP_SUB_ROUTES = (
 @pytest.mark.parametrize("case, formulation, solver", LP_SUB_ROUTES)
 def test_lp_subproblem_solver_is_right_or_honest(case, formulation, solver, subproblem, record_property):
     instance, objective = CASES[case]
-    result = run_solve(
-        instance, formulation, solver, time_limit_s=LIMIT_S, subproblem_solver=subproblem, **objective
-    )
+    result = run_solve(instance, formulation, solver, time_limit_s=LIMIT_S, subproblem_solver=subproblem, **objective)
     extra = result.extra
     record_property("status", result.status)
     record_property("message", result.message)
@@ -424,8 +422,9 @@ class CannedMaster(SolverAdapter):
     chosen theta, with a chosen status and bound (what a real solver may hand back)."""
 
     name = "canned"
-    capabilities = frozenset({Capability.MIP, Capability.CONTINUOUS, Capability.FRACTIONAL_ROWS,
-                              Capability.LAZY_CONSTRAINTS})
+    capabilities = frozenset(
+        {Capability.MIP, Capability.CONTINUOUS, Capability.FRACTIONAL_ROWS, Capability.LAZY_CONSTRAINTS}
+    )
 
     def __init__(self, trips, theta: float, status: Status, bound_shift: float) -> None:
         self.trips, self.theta, self.status, self.bound_shift = trips, theta, status, bound_shift

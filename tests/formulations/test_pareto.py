@@ -26,8 +26,9 @@ def _random_matrices(seed: int, n: int = 6):
     rng = np.random.default_rng(seed)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return make_instance(rng.uniform(1, 10, (n, n)), rng.uniform(1, 10, (n, n)), name=f"rand{seed}",
-                             warn_triangle=False)
+        return make_instance(
+            rng.uniform(1, 10, (n, n)), rng.uniform(1, 10, (n, n)), name=f"rand{seed}", warn_triangle=False
+        )
 
 
 CASES = {
@@ -104,11 +105,14 @@ def test_epsilon_single_mode_over_dp():
     assert_same_front(build_front(CASES[name], "epsilon", "dp-hamiltonian"), ref)
 
 
-@pytest.mark.parametrize(("name", "formulation", "mode"), [
-    ("uniform-k6", "flow-strong", "multi"),
-    ("random-matrices-2", "flow", "multi"),
-    ("uniform-k6-max-corner", "hamiltonian", "single"),
-])
+@pytest.mark.parametrize(
+    ("name", "formulation", "mode"),
+    [
+        ("uniform-k6", "flow-strong", "multi"),
+        ("random-matrices-2", "flow", "multi"),
+        ("uniform-k6-max-corner", "hamiltonian", "single"),
+    ],
+)
 def test_epsilon_over_milp_equals_enumeration(name, formulation, mode):
     inst = CASES[name]
     front = build_front(inst, "epsilon", formulation, get_solver("highs"))
@@ -165,11 +169,14 @@ def test_exact_methods_agree_at_k9():
     np.testing.assert_allclose(a.objective_array(), b.objective_array(), rtol=RTOL)
 
 
-@pytest.mark.parametrize(("method", "formulation", "fragment"), [
-    ("epsilon", "tsp-mtz", "energy alone"),
-    ("pareto-dp", "flow", "dynamic program only"),
-    ("nosuch", "dp", "unknown front method"),
-])
+@pytest.mark.parametrize(
+    ("method", "formulation", "fragment"),
+    [
+        ("epsilon", "tsp-mtz", "energy alone"),
+        ("pareto-dp", "flow", "dynamic program only"),
+        ("nosuch", "dp", "unknown front method"),
+    ],
+)
 def test_bad_requests(method, formulation, fragment):
     adapter = get_solver("highs") if formulation != "dp" else None
     with pytest.raises(FormulationError, match=fragment):

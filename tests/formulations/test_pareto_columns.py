@@ -61,8 +61,11 @@ def test_enumeration_lists_every_trip_within_the_gap(w: Weights) -> None:
         ref: dict[frozenset, set] = {}
         for members, v in brute.items():
             inside = [(en, ao) for en, ao, rc in v if rc <= gap]
-            nd = {(round(en, 6), round(ao, 6)) for en, ao in inside
-                  if not any(e2 <= en and a2 <= ao and (e2, a2) != (en, ao) for e2, a2 in inside)}
+            nd = {
+                (round(en, 6), round(ao, 6))
+                for en, ao in inside
+                if not any(e2 <= en and a2 <= ao and (e2, a2) != (en, ao) for e2, a2 in inside)
+            }
             if nd:
                 ref[members] = nd
         assert got == ref

@@ -83,8 +83,10 @@ class _EnumeratedEnergyEnd:
         from tests.enumeration import all_multi_trip_solutions
 
         self.calls += 1
-        best = min(all_multi_trip_solutions(list(instance.sensors)),
-                   key=lambda t: (round(evaluate(instance, t).energy_j, 6), evaluate(instance, t).aoi_sum_s))
+        best = min(
+            all_multi_trip_solutions(list(instance.sensors)),
+            key=lambda t: (round(evaluate(instance, t).energy_j, 6), evaluate(instance, t).aoi_sum_s),
+        )
         return best, {"route": self.name}
 
 

@@ -105,8 +105,9 @@ def test_loose_rule_stops_earlier(results) -> None:
 
 
 def test_dpp_resolves_without_recompiling(case, results) -> None:
-    model = get_model(Discretisation.paper(), case.spec.params.rotor, case.spec.radius_m, case.spec.v_max_mps,
-                      "CLARABEL")
+    model = get_model(
+        Discretisation.paper(), case.spec.params.rotor, case.spec.radius_m, case.spec.v_max_mps, "CLARABEL"
+    )
     assert model.problem.is_dcp(dpp=True)
     history = results["clarabel"].history
     assert history[0].compile_s > 5 * max(h.compile_s for h in history[1:])

@@ -177,13 +177,14 @@ def test_refined_route_of_fly_hover_passes_reproduces_the_arc_model() -> None:
     assert refined.ok, refined.failures
     assert refined.energy_j == pytest.approx(base.energy_j, rel=1e-9)
     for s in range(1, 5):
-        assert refined.sensor_aoi_s[s - 1] == pytest.approx(base.sensor_aoi_s[s - 1] + d_in[s] / params.speed_mps,
-                                                            rel=1e-9)
+        assert refined.sensor_aoi_s[s - 1] == pytest.approx(
+            base.sensor_aoi_s[s - 1] + d_in[s] / params.speed_mps, rel=1e-9
+        )
 
 
 def test_refined_route_reports_missing_and_bad_passes() -> None:
     layout = PhysicalLayout(np.array([0.0, 0.0]), np.array([[300.0, 0.0]]), np.array([5e8]), PARAMS)
-    (entry, exit_), = pass_endpoints(layout.depot_xy, layout.sensors_xy, [1], R)
+    ((entry, exit_),) = pass_endpoints(layout.depot_xy, layout.sensors_xy, [1], R)
     short = _fly_hover_trajectory(entry, layout.sensors_xy[0], exit_, 1.0, PARAMS.speed_mps)
     refined = evaluate_refined_route(layout, [[1]], {1: short})
     assert not refined.ok and "collects" in refined.failures[0]

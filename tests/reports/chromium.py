@@ -92,9 +92,17 @@ def ensure_chromium() -> tuple[str | None, str]:
 
 def _flags(profile: str) -> list[str]:
     return [
-        "--headless", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--no-first-run",
-        "--disable-extensions", "--disable-background-networking", "--disable-sync", "--mute-audio",
-        f"--user-data-dir={profile}", "--hide-scrollbars",
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-dev-shm-usage",
+        "--no-first-run",
+        "--disable-extensions",
+        "--disable-background-networking",
+        "--disable-sync",
+        "--mute-audio",
+        f"--user-data-dir={profile}",
+        "--hide-scrollbars",
     ]
 
 
@@ -110,7 +118,9 @@ def probe_page(chromium: str, page: Path, timeout: float = 60.0) -> dict[str, ob
         try:
             proc = subprocess.run(
                 [chromium, *_flags(tmp), "--virtual-time-budget=10000", "--dump-dom", probed.resolve().as_uri()],
-                capture_output=True, text=True, timeout=timeout,
+                capture_output=True,
+                text=True,
+                timeout=timeout,
             )
         finally:
             probed.unlink(missing_ok=True)
@@ -121,14 +131,23 @@ def probe_page(chromium: str, page: Path, timeout: float = 60.0) -> dict[str, ob
     return data
 
 
-def screenshot(chromium: str, page: Path, out: Path, width: int = 1400, height: int = 2400,
-               timeout: float = 60.0) -> Path:
+def screenshot(
+    chromium: str, page: Path, out: Path, width: int = 1400, height: int = 2400, timeout: float = 60.0
+) -> Path:
     """A PNG of the page as headless Chromium renders it."""
     with tempfile.TemporaryDirectory(prefix="uavbench-chromium-") as tmp:
         proc = subprocess.run(
-            [chromium, *_flags(tmp), f"--window-size={width},{height}", "--virtual-time-budget=10000",
-             f"--screenshot={out}", page.resolve().as_uri()],
-            capture_output=True, text=True, timeout=timeout,
+            [
+                chromium,
+                *_flags(tmp),
+                f"--window-size={width},{height}",
+                "--virtual-time-budget=10000",
+                f"--screenshot={out}",
+                page.resolve().as_uri(),
+            ],
+            capture_output=True,
+            text=True,
+            timeout=timeout,
         )
     if not out.exists():
         raise AssertionError(f"no screenshot (exit {proc.returncode}): {proc.stderr[-2000:]}")

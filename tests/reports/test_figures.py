@@ -28,15 +28,24 @@ def test_profile_and_time_versus_k(tmp_path: Path) -> None:
 
 
 def test_benders_and_sca_figures(tmp_path: Path) -> None:
-    trace = [{"iteration": i, "lower_bound": 1.0 + i / 10, "upper_bound": 3.0 - i / 10,
-              "best_upper_bound": 3.0 - i / 10} for i in range(1, 6)]
+    trace = [
+        {"iteration": i, "lower_bound": 1.0 + i / 10, "upper_bound": 3.0 - i / 10, "best_upper_bound": 3.0 - i / 10}
+        for i in range(1, 6)
+    ]
     sc = T.solve_cells(frame([cell("a", "benders", "highs", "P1", "optimal", 1.0, trace=trace)]))
     check(F.save(F.benders_figure(T.benders_iterations(sc)), tmp_path, "benders", "Benders", ""))
-    history = pd.DataFrame({
-        "cell_key": ["k"] * 3, "problem": ["P1"] * 3, "conic_solver": ["clarabel"] * 3, "sensor": [1, 1, 1],
-        "iteration": [1, 2, 3], "stage": ["fine"] * 3, "true_objective": [1.0, 0.9, 0.89],
-        "relative_change": [None, 0.1, 0.011],
-    })
+    history = pd.DataFrame(
+        {
+            "cell_key": ["k"] * 3,
+            "problem": ["P1"] * 3,
+            "conic_solver": ["clarabel"] * 3,
+            "sensor": [1, 1, 1],
+            "iteration": [1, 2, 3],
+            "stage": ["fine"] * 3,
+            "true_objective": [1.0, 0.9, 0.89],
+            "relative_change": [None, 0.1, 0.011],
+        }
+    )
     check(F.save(F.sca_convergence_figure(history), tmp_path, "sca", "SCA", ""))
 
 

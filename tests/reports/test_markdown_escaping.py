@@ -45,7 +45,7 @@ def test_markup_in_messages_and_names_is_escaped_in_every_markdown_file(tmp_path
         outside_fences = re.sub(r"(`{3,})toml\n.*?\n\1\n", "", text, flags=re.S)  # the config, verbatim
         assert not RAW_TAG.search(outside_fences), (name, RAW_TAG.search(outside_fences))
     md = pages["report.md"]
-    assert "&lt;script&gt;alert(\"uavbench\")&lt;/script&gt;" in md  # shown, as text
+    assert '&lt;script&gt;alert("uavbench")&lt;/script&gt;' in md  # shown, as text
     assert "markup &lt;b&gt;matrix&lt;/b&gt;" in md  # the config name in the runs table
     assert "a\\|b &amp; c" in pages["failures.md"]  # a table cell stays one cell
     assert HtmlMessageAdapter.MESSAGE not in "".join(pages.values())

@@ -13,8 +13,15 @@ from tests.reports.small_store import small_store
 from uavbench.matrix.store import Store
 from uavbench.reports.report import ReportResult, build_report
 
-SECTIONS = ["The store", "Correctness", "Timing", "Gaps and bounds", "Pareto quality", "SCA refinement",
-            "Runs and system"]
+SECTIONS = [
+    "The store",
+    "Correctness",
+    "Timing",
+    "Gaps and bounds",
+    "Pareto quality",
+    "SCA refinement",
+    "Runs and system",
+]
 
 
 @pytest.fixture(scope="module")
@@ -27,13 +34,33 @@ def test_files(report: ReportResult) -> None:
     assert report.state == "complete" and report.cells == 19
     out = report.html.parent
     names = {t.name for t in report.tables}
-    for name in ("timing", "mismatches", "disagreements", "failures", "gap-summary", "best-bound", "benders",
-                 "benders-iterations", "pareto-quality", "refinement", "runs", "packages", "machines"):
+    for name in (
+        "timing",
+        "mismatches",
+        "disagreements",
+        "failures",
+        "gap-summary",
+        "best-bound",
+        "benders",
+        "benders-iterations",
+        "pareto-quality",
+        "refinement",
+        "runs",
+        "packages",
+        "machines",
+    ):
         assert name in names, name
         assert (out / "tables" / f"{name}.csv").is_file() and (out / "tables" / f"{name}.md").is_file()
     figures = {f.name for f in report.figures}
-    assert {"profile-time", "time-vs-k-multi-return", "benders-convergence", "fronts-multi", "fronts-single",
-            "sca-convergence", "trajectory-1"} <= figures
+    assert {
+        "profile-time",
+        "time-vs-k-multi-return",
+        "benders-convergence",
+        "fronts-multi",
+        "fronts-single",
+        "sca-convergence",
+        "trajectory-1",
+    } <= figures
     for f in report.figures:
         assert f.png.stat().st_size > 0 and f.svg.stat().st_size > 0
     page = report.html.read_text()
@@ -55,9 +82,14 @@ def test_page_in_headless_chromium(report: ReportResult, chromium: str) -> None:
         assert img["complete"] and img["width"] > 0 and img["height"] > 0, img
     headings = seen["headings"]
     assert isinstance(headings, list)
-    for title in ["uavbench comparison report", *SECTIONS, "Solve time per route (shifted geometric mean, shift 10 s)",
-                  "Performance profiles of solve time (Dolan-Moré)", "Benders convergence",
-                  "Pareto quality per instance and method"]:
+    for title in [
+        "uavbench comparison report",
+        *SECTIONS,
+        "Solve time per route (shifted geometric mean, shift 10 s)",
+        "Performance profiles of solve time (Dolan-Moré)",
+        "Benders convergence",
+        "Pareto quality per instance and method",
+    ]:
         assert title in headings, (title, headings)
 
 

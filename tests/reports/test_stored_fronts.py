@@ -15,10 +15,22 @@ from uavbench.reports.report import build_report
 
 
 def _store_front(store: Store, front, key: str) -> None:
-    row = {"front_key": key, "instance_name": front.instance, "instance_hash": "h6", "num_sensors": 6,
-           "method": front.method, "route": front.formulation, "solver": front.solver, "status": front.status,
-           "complete": front.complete, "time_s": front.time_s, "points": len(front.points),
-           "hv_gap": front.hv_gap, "lower_bound_set": front.lower_bound_set, "extra": {}}
+    row = {
+        "front_key": key,
+        "instance_name": front.instance,
+        "instance_hash": "h6",
+        "num_sensors": 6,
+        "method": front.method,
+        "route": front.formulation,
+        "solver": front.solver,
+        "status": front.status,
+        "complete": front.complete,
+        "time_s": front.time_s,
+        "points": len(front.points),
+        "hv_gap": front.hv_gap,
+        "lower_bound_set": front.lower_bound_set,
+        "extra": {},
+    }
     put_front(store, row, [p.to_dict() for p in front.points])
 
 

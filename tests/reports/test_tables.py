@@ -12,13 +12,38 @@ from uavbench.reports import tables as T
 
 def cell(key: str, formulation: str, solver: str, problem: str, status: str, solve_s: float, **kw: object) -> dict:
     row = {
-        "cell_key": key, "kind": "solve", "formulation": formulation, "solver": solver, "mode": "multi",
-        "energy_only": False, "formulation_kind": "milp", "status": status, "run_status": status,
-        "solve_time_s": solve_s, "build_time_s": 0.5, "time_limit_s": 100.0, "group_key": problem,
-        "instance_name": problem, "instance_hash": problem, "num_sensors": 5, "lam": 0.5, "weight_a": None,
-        "weight_b": None, "nodes": 10, "optimised_cost": None, "optimised_bound": None, "objective": None,
-        "bound": None, "gap": None, "message": "", "checker": {}, "cross_check": {}, "extra": {}, "trace": None,
-        "wall_time_s": solve_s + 1.0, "code_revision": "r1",
+        "cell_key": key,
+        "kind": "solve",
+        "formulation": formulation,
+        "solver": solver,
+        "mode": "multi",
+        "energy_only": False,
+        "formulation_kind": "milp",
+        "status": status,
+        "run_status": status,
+        "solve_time_s": solve_s,
+        "build_time_s": 0.5,
+        "time_limit_s": 100.0,
+        "group_key": problem,
+        "instance_name": problem,
+        "instance_hash": problem,
+        "num_sensors": 5,
+        "lam": 0.5,
+        "weight_a": None,
+        "weight_b": None,
+        "nodes": 10,
+        "optimised_cost": None,
+        "optimised_bound": None,
+        "objective": None,
+        "bound": None,
+        "gap": None,
+        "message": "",
+        "checker": {},
+        "cross_check": {},
+        "extra": {},
+        "trace": None,
+        "wall_time_s": solve_s + 1.0,
+        "code_revision": "r1",
     }
     row.update(kw)
     return row
@@ -44,14 +69,16 @@ def test_shifted_geometric_mean_by_hand() -> None:
 def timing_cells() -> pd.DataFrame:
     # two problems, time limit 100 s; route A solves both (10 s, 40 s); route B solves P1 in 5 s and
     # reaches the time limit on P2; route C cannot take either problem
-    return frame([
-        cell("a1", "flow", "highs", "P1", "optimal", 10.0),
-        cell("a2", "flow", "highs", "P2", "optimal", 40.0),
-        cell("b1", "flow", "cbc", "P1", "optimal", 5.0, build_time_s=2.0),
-        cell("b2", "flow", "cbc", "P2", "time_limit", 100.02, build_time_s=2.0),
-        cell("c1", "flow", "osqp", "P1", "not_applicable", 0.0),
-        cell("c2", "flow", "osqp", "P2", "not_applicable", 0.0),
-    ])
+    return frame(
+        [
+            cell("a1", "flow", "highs", "P1", "optimal", 10.0),
+            cell("a2", "flow", "highs", "P2", "optimal", 40.0),
+            cell("b1", "flow", "cbc", "P1", "optimal", 5.0, build_time_s=2.0),
+            cell("b2", "flow", "cbc", "P2", "time_limit", 100.02, build_time_s=2.0),
+            cell("c1", "flow", "osqp", "P1", "not_applicable", 0.0),
+            cell("c2", "flow", "osqp", "P2", "not_applicable", 0.0),
+        ]
+    )
 
 
 def test_timing_table_by_hand() -> None:
@@ -97,10 +124,12 @@ def test_a_route_missing_a_problem_counts_it_at_the_time_limit() -> None:
 
 
 def test_repeats_of_one_problem_pool_into_one() -> None:
-    cells = frame([
-        cell("a", "dp", "none", "P1", "optimal", 1.0, repeat=0),
-        cell("b", "dp", "none", "P1", "optimal", 3.0, repeat=1),
-    ])
+    cells = frame(
+        [
+            cell("a", "dp", "none", "P1", "optimal", 1.0, repeat=0),
+            cell("b", "dp", "none", "P1", "optimal", 3.0, repeat=1),
+        ]
+    )
     rp = T.route_problem(T.solve_cells(cells))
     assert len(rp) == 1 and rp["counted_s"].iloc[0] == pytest.approx(2.0) and bool(rp["solved"].iloc[0])
     table = T.timing_table(rp).set_index("route")
@@ -108,23 +137,27 @@ def test_repeats_of_one_problem_pool_into_one() -> None:
 
 
 def test_classes_are_kept_apart() -> None:
-    cells = frame([
-        cell("a", "dp", "none", "P1", "optimal", 1.0),
-        cell("b", "dp-tsp", "none", "Q1", "optimal", 2.0, mode="single", energy_only=True),
-        cell("c", "dp-hamiltonian", "none", "R1", "optimal", 3.0, mode="single"),
-    ])
+    cells = frame(
+        [
+            cell("a", "dp", "none", "P1", "optimal", 1.0),
+            cell("b", "dp-tsp", "none", "Q1", "optimal", 2.0, mode="single", energy_only=True),
+            cell("c", "dp-hamiltonian", "none", "R1", "optimal", 3.0, mode="single"),
+        ]
+    )
     table = T.timing_table(T.route_problem(T.solve_cells(cells)))
     assert sorted(table["class"].unique()) == ["energy only (single)", "multi-return", "single tour"]
     assert (table.loc[table["route"] != T.VIRTUAL_BEST, "scaled"] == 1.0).all()
 
 
 def test_best_bound_against_best_known() -> None:
-    cells = frame([
-        cell("a", "flow", "highs", "P1", "optimal", 1.0, optimised_cost=10.0, optimised_bound=10.0),
-        cell("b", "flow", "cbc", "P1", "time_limit", 100.0, optimised_cost=12.0, optimised_bound=8.0),
-        cell("c", "star", "none", "P1", "feasible", 0.1, optimised_cost=11.0, optimised_bound=None),
-        cell("d", "flow", "cpsat", "P2", "time_limit", 100.0, optimised_cost=20.0, optimised_bound=15.0),
-    ])
+    cells = frame(
+        [
+            cell("a", "flow", "highs", "P1", "optimal", 1.0, optimised_cost=10.0, optimised_bound=10.0),
+            cell("b", "flow", "cbc", "P1", "time_limit", 100.0, optimised_cost=12.0, optimised_bound=8.0),
+            cell("c", "star", "none", "P1", "feasible", 0.1, optimised_cost=11.0, optimised_bound=None),
+            cell("d", "flow", "cpsat", "P2", "time_limit", 100.0, optimised_cost=20.0, optimised_bound=15.0),
+        ]
+    )
     table = T.best_bound_table(T.solve_cells(cells)).set_index("problem")
     p1 = table.loc["P1 λ=0.5"]
     assert p1["best_known"] == 10.0 and p1["best_bound"] == 10.0 and p1["closed"]
@@ -135,12 +168,14 @@ def test_best_bound_against_best_known() -> None:
 
 
 def test_gap_summary_counts_open_gaps() -> None:
-    cells = frame([
-        cell("a", "flow", "highs", "P1", "optimal", 1.0, gap=0.0),
-        cell("b", "flow", "highs", "P2", "time_limit", 100.0, gap=0.25),
-        cell("c", "flow", "highs", "P3", "time_limit", 100.0, gap=None),
-        cell("d", "flow", "highs", "P4", "optimal", 1.0, gap=1e-9, extra={"root_gap": 0.5}),
-    ])
+    cells = frame(
+        [
+            cell("a", "flow", "highs", "P1", "optimal", 1.0, gap=0.0),
+            cell("b", "flow", "highs", "P2", "time_limit", 100.0, gap=0.25),
+            cell("c", "flow", "highs", "P3", "time_limit", 100.0, gap=None),
+            cell("d", "flow", "highs", "P4", "optimal", 1.0, gap=1e-9, extra={"root_gap": 0.5}),
+        ]
+    )
     summary = T.gap_summary(T.solve_cells(cells)).iloc[0]
     assert summary["cells"] == 4 and summary["with_gap"] == 3 and summary["open"] == 1
     assert summary["max_gap"] == 0.25
@@ -153,10 +188,12 @@ def test_benders_iterations_from_the_trace() -> None:
         {"iteration": 2, "lower_bound": 1.5, "upper_bound": 3.0, "best_upper_bound": 3.0},
         {"iteration": 3, "lower_bound": 2.0, "upper_bound": 2.5, "best_upper_bound": 2.5},
     ]
-    cells = frame([
-        cell("a", "benders", "highs", "P1", "optimal", 1.0, trace=trace),
-        cell("b", "flow", "highs", "P1", "optimal", 1.0, trace=246),  # a MILP's iteration count, not bounds
-    ])
+    cells = frame(
+        [
+            cell("a", "benders", "highs", "P1", "optimal", 1.0, trace=trace),
+            cell("b", "flow", "highs", "P1", "optimal", 1.0, trace=246),  # a MILP's iteration count, not bounds
+        ]
+    )
     sc = T.solve_cells(cells)
     iters = T.benders_iterations(sc)
     assert iters["iteration"].tolist() == [1, 2, 3] and set(iters["route"]) == {"benders/highs"}
@@ -166,17 +203,40 @@ def test_benders_iterations_from_the_trace() -> None:
 
 
 def test_correctness_lists_every_mismatch_and_disagreement() -> None:
-    cells = frame([
-        cell("a", "flow", "highs", "P1", "mismatch", 1.0, run_status="optimal", message="claims optimal 12",
-             cross_check={"disagreements": ["flow/highs claims optimal 12, but dp found 10"]},
-             checker={"agrees": True}),
-        cell("b", "dp", "none", "P1", "optimal", 1.0),
-        cell("c", "flow", "cbc", "P1", "crashed", 1.0, message="the worker died (SIGSEGV)\nmore"),
-    ])
+    cells = frame(
+        [
+            cell(
+                "a",
+                "flow",
+                "highs",
+                "P1",
+                "mismatch",
+                1.0,
+                run_status="optimal",
+                message="claims optimal 12",
+                cross_check={"disagreements": ["flow/highs claims optimal 12, but dp found 10"]},
+                checker={"agrees": True},
+            ),
+            cell("b", "dp", "none", "P1", "optimal", 1.0),
+            cell("c", "flow", "cbc", "P1", "crashed", 1.0, message="the worker died (SIGSEGV)\nmore"),
+        ]
+    )
     mism = T.mismatch_table(cells)
     assert len(mism) == 1 and mism["route"].iloc[0] == "flow/highs" and "dp found 10" in mism["cross_check"].iloc[0]
-    dis = pd.DataFrame([{"group_key": "P1", "code_revision": "r1", "cell_key": "a", "other_cell_key": "b",
-                         "kind": "worse_than_other", "value": 12.0, "other_value": 10.0, "detail": "..."}])
+    dis = pd.DataFrame(
+        [
+            {
+                "group_key": "P1",
+                "code_revision": "r1",
+                "cell_key": "a",
+                "other_cell_key": "b",
+                "kind": "worse_than_other",
+                "value": 12.0,
+                "other_value": 10.0,
+                "detail": "...",
+            }
+        ]
+    )
     table = T.disagreement_table(dis, cells)
     assert table[["at_fault", "contradicted_by", "kind"]].values.tolist() == [["flow/highs", "dp", "worse_than_other"]]
     fail = T.failure_table(cells, ["crashed"])
@@ -192,14 +252,16 @@ def test_status_table_counts_per_class() -> None:
 def test_routes_that_answer_without_proof_are_their_own_class() -> None:
     # flow/highs proves both problems; the star answers both in microseconds, the heuristic answers
     # P1 and proves it (its bound closed) and answers P2 without proof
-    cells = frame([
-        cell("a1", "flow", "highs", "P1", "optimal", 10.0),
-        cell("a2", "flow", "highs", "P2", "optimal", 40.0),
-        cell("s1", "star", "none", "P1", "feasible", 2e-5, formulation_kind="direct"),
-        cell("s2", "star", "none", "P2", "feasible", 2e-5, formulation_kind="direct"),
-        cell("h1", "heuristic", "none", "P1", "optimal", 6.0, formulation_kind="direct"),
-        cell("h2", "heuristic", "none", "P2", "feasible", 15.0, formulation_kind="direct"),
-    ])
+    cells = frame(
+        [
+            cell("a1", "flow", "highs", "P1", "optimal", 10.0),
+            cell("a2", "flow", "highs", "P2", "optimal", 40.0),
+            cell("s1", "star", "none", "P1", "feasible", 2e-5, formulation_kind="direct"),
+            cell("s2", "star", "none", "P2", "feasible", 2e-5, formulation_kind="direct"),
+            cell("h1", "heuristic", "none", "P1", "optimal", 6.0, formulation_kind="direct"),
+            cell("h2", "heuristic", "none", "P2", "feasible", 15.0, formulation_kind="direct"),
+        ]
+    )
     table = T.timing_table(T.route_problem(T.solve_cells(cells)))
     exact = table[table["class"] == "multi-return"].set_index("route")
     answers = table[table["class"] == T.answer_class("multi-return")].set_index("route")

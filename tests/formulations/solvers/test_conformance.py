@@ -275,4 +275,3 @@ def test_lp_refuses_integer_models(name):
     adapter = available(name)
     res = adapter.solve_lp(knapsack(), OPTS)
     assert res.status == Status.NOT_APPLICABLE
-

@@ -97,9 +97,7 @@ def subtour_separator(edge: dict[int, tuple[int, int]], n: int, seen: list[np.nd
         cuts = []
         for members in comps.values():
             inside = [v for v, (i, j) in edge.items() if i in members and j in members]
-            cuts.append(
-                Cut(tuple(inside), (1.0,) * len(inside), upper=len(members) - 1, kind="subtour")
-            )
+            cuts.append(Cut(tuple(inside), (1.0,) * len(inside), upper=len(members) - 1, kind="subtour"))
         return cuts
 
     return separate
@@ -308,9 +306,7 @@ def test_pyomo_translation_keeps_the_direct_lp():
     assert (lp.num_col_, lp.num_row_) == (model.num_vars, model.num_rows)
     assert np.allclose(lp.col_cost_, model.objective)
     assert np.array_equal(lp.col_lower_, model.lb) and np.array_equal(lp.col_upper_, model.ub)
-    assert np.array_equal(lp.row_lower_, model.row_lower) and np.array_equal(
-        lp.row_upper_, model.row_upper
-    )
+    assert np.array_equal(lp.row_lower_, model.row_lower) and np.array_equal(lp.row_upper_, model.row_upper)
     a = lp.a_matrix_
     cls = sp.csr_matrix if a.format_ == highspy.MatrixFormat.kRowwise else sp.csc_matrix
     mat = cls((a.value_, a.index_, a.start_), shape=(lp.num_row_, lp.num_col_))
@@ -360,10 +356,7 @@ def test_pyomo_exception_becomes_one_line_error(monkeypatch):
 
     monkeypatch.setattr(mod, "_pyomo_model", boom)
     res = pyomo_highs().solve(knapsack(), OPTS)
-    assert (
-        res.status == Status.ERROR
-        and res.message == "pyomo-highs: RuntimeError: translation failed"
-    )
+    assert res.status == Status.ERROR and res.message == "pyomo-highs: RuntimeError: translation failed"
 
 
 @pytest.mark.parametrize("name", ["gurobi", "pyomo-highs"])
