@@ -287,7 +287,7 @@ class ColumnRegion:
 
     def minimise(self, objective: str, caps: dict[str, float], starts: Sequence[Trips] = ()) -> Trips | None:
         """Exact minimum of 'energy', 'aoi' or 'weighted' under caps {kind: upper}; None if infeasible."""
-        from uavbench.formulations.pareto_exact import ExactSolveError, ExactTimeLimit
+        from uavbench.formulations.pareto_errors import ExactSolveError, ExactTimeLimit
         from uavbench.formulations.solvers import Capability
         from uavbench.formulations.solvers.base import SolveOptions, Status
 

@@ -50,6 +50,7 @@ import numpy as np
 from uavbench.formulations.base import FormulationError
 from uavbench.formulations.model import Cut, LinearModel
 from uavbench.formulations.pareto_columns import ColumnRegion, EnumerationStopped
+from uavbench.formulations.pareto_errors import ExactSolveError, ExactTimeLimit
 from uavbench.formulations.solvers.base import SolveOptions, SolverAdapter, Status
 from uavbench.instances.evaluation import SolutionError, Trips, Weights, evaluate
 from uavbench.instances.instance import Instance
@@ -71,14 +72,6 @@ DP_TRIPS_MAX = 25_000
 SPLIT_OVER_TRIPS_MAX = 20_000
 #: heuristic iterations for an extreme's incumbent
 EXTREME_HEURISTIC_ITERATIONS = 300
-
-
-class ExactTimeLimit(Exception):
-    """The time given ran out."""
-
-
-class ExactSolveError(RuntimeError):
-    """A MILP inside the method ended in error, or a point failed the checker."""
 
 
 @dataclass
