@@ -200,6 +200,12 @@ def partition_model(columns: TripColumns, k: int) -> LinearModel:
     )
 
 
+def objective_cap(coefs: np.ndarray, which: str, upper: float) -> Cut:
+    """The row ``coefs @ x <= upper`` that caps one objective (``which``: energy or aoi) of a region."""
+    nz = np.nonzero(coefs)[0]
+    return Cut(tuple(int(i) for i in nz), tuple(float(v) for v in coefs[nz]), upper=upper, kind=f"{which}_cap")
+
+
 class ColumnRegion:
     """Every solution with w.z <= upper, as a set partition over the enumerated trips.
 
@@ -281,9 +287,7 @@ class ColumnRegion:
         return x
 
     def _cap(self, which: str, upper: float) -> Cut:
-        c = self.coefs[which]
-        nz = np.nonzero(c)[0]
-        return Cut(tuple(int(i) for i in nz), tuple(float(v) for v in c[nz]), upper=upper, kind=f"{which}_cap")
+        return objective_cap(self.coefs[which], which, upper)
 
     def minimise(self, objective: str, caps: dict[str, float], starts: Sequence[Trips] = ()) -> Trips | None:
         """Exact minimum of 'energy', 'aoi' or 'weighted' under caps {kind: upper}; None if infeasible."""

@@ -49,7 +49,7 @@ import numpy as np
 
 from uavbench.formulations.base import FormulationError
 from uavbench.formulations.model import Cut, LinearModel
-from uavbench.formulations.pareto_columns import ColumnRegion, EnumerationStopped
+from uavbench.formulations.pareto_columns import ColumnRegion, EnumerationStopped, objective_cap
 from uavbench.formulations.pareto_errors import ExactSolveError, ExactTimeLimit
 from uavbench.formulations.solvers.base import SolveOptions, SolverAdapter, Status
 from uavbench.instances.evaluation import SolutionError, Trips, Weights, evaluate
@@ -174,9 +174,7 @@ class Region:
         return x
 
     def _cap(self, which: str, upper: float) -> Cut:
-        c = self.coefs[which]
-        nz = np.nonzero(c)[0]
-        return Cut(tuple(int(i) for i in nz), tuple(float(v) for v in c[nz]), upper=upper, kind=f"{which}_cap")
+        return objective_cap(self.coefs[which], which, upper)
 
     def _decode(self, x: np.ndarray) -> Trips:
         from uavbench.formulations.position_rcf import decode
