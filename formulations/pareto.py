@@ -53,6 +53,7 @@ from uavbench.formulations.base import BuiltModel
 from uavbench.formulations.dp import MAX_SENSORS, DPTimeLimit, solve_dp
 from uavbench.formulations.model import Cut
 from uavbench.formulations.pareto_dp import TOL, BiobjectiveDP, nondominated_indices
+from uavbench.formulations.pareto_front import Front, FrontPoint
 from uavbench.formulations.solvers.base import SolveOptions, SolverAdapter, Status
 from uavbench.instances.evaluation import SolutionError, Trips, Weights, evaluate, relative_difference
 from uavbench.instances.instance import Instance
@@ -77,56 +78,6 @@ class FrontTimeLimit(Exception):
 
 class FrontSolveError(RuntimeError):
     """A solve inside a front method failed (error status, checker mismatch, no progress)."""
-
-
-@dataclass
-class FrontPoint:
-    energy_j: float
-    avg_aoi_s: float
-    aoi_sum_s: float
-    trips: Trips
-    #: for weighted-sum points: the grid lambdas whose solve returned this point
-    lambdas: list[float] = field(default_factory=list)
-    #: seconds from the method's start to this point (anytime curves); None where not tracked
-    found_s: float | None = None
-
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
-
-
-@dataclass
-class Front:
-    method: str
-    formulation: str
-    solver: str
-    instance: str
-    num_sensors: int
-    mode: str
-    #: true only when the method proved that the points are the whole front
-    complete: bool
-    #: "exact" (complete), "finished" (weighted sum: every lambda solved), "time_limit", "error"
-    status: str
-    time_s: float
-    points: list[FrontPoint]
-    solves: int = 0
-    message: str = ""
-    extra: dict[str, Any] = field(default_factory=dict)
-    #: certified fronts: vertices [energy J, average AoI s] of the lower bound set, and the
-    #: relative hypervolume gap between it and the points (None where a method has none)
-    lower_bound_set: list[list[float]] | None = None
-    hv_gap: float | None = None
-
-    def objective_array(self) -> np.ndarray:
-        """(n, 2) array of (energy J, average AoI s), sorted by energy."""
-        return np.array([(p.energy_j, p.avg_aoi_s) for p in self.points], dtype=float).reshape(-1, 2)
-
-    def to_dict(self) -> dict[str, Any]:
-        out = asdict(self)
-        out["points"] = [p.to_dict() for p in self.points]
-        for key in ("lower_bound_set", "hv_gap"):
-            if out[key] is None:
-                del out[key]
-        return out
 
 
 # --------------------------------------------------------------------------------------------
@@ -578,11 +529,9 @@ def build_front(
     if time_limit_s is not None and not time_limit_s > 0:
         raise FormulationError(f"the time limit must be positive, got {time_limit_s}")
     if method in ("exact", "certified"):
-        from uavbench.formulations import pareto_methods
-
         if method == "certified":
-            return pareto_methods.certified(instance, time_limit_s)
-        return pareto_methods.exact_front(instance, adapter, time_limit_s=time_limit_s, threads=threads)
+            return certified(instance, time_limit_s)
+        return exact_front(instance, adapter, time_limit_s=time_limit_s, threads=threads)
     form = get_formulation(formulation) if isinstance(formulation, str) else formulation
     start = time.perf_counter()
     deadline = None if time_limit_s is None else start + time_limit_s
@@ -627,3 +576,102 @@ def build_front(
         message="" if finished else "time limit reached: the points found so far",
         extra=log,
     )
+
+
+# --------------------------------------------------------------------------------------------
+# the methods past the dynamic program (``exact``, ``certified``; re-exported by pareto_methods)
+
+#: the dynamic program answers ``exact`` up to this K (measured: K = 15 in about 16-110 s, the
+#: two-phase MILP method is slower there); above, the two-phase method
+EXACT_DP_MAX_K = 15
+LARGE_METHODS = ("exact", "certified")
+
+
+def exact_route(num_sensors: int) -> str:
+    return "pareto-dp" if num_sensors <= EXACT_DP_MAX_K else "two-phase"
+
+
+def exact_front(
+    instance: Instance,
+    adapter: SolverAdapter | None,
+    *,
+    time_limit_s: float | None = None,
+    threads: int = 1,
+    energy_extreme: Any = None,
+    force_route: str | None = None,
+) -> Front:
+    """The exact front by the fastest exact route for K (module docstring)."""
+    k = instance.num_sensors
+    route = force_route or exact_route(k)
+    if route == "pareto-dp":
+        front = build_front(instance, "pareto-dp", "dp", None, time_limit_s=time_limit_s)
+        front.method = "exact"
+        front.extra["exact_route"] = "pareto-dp"
+        for p in front.points:
+            p.found_s = front.time_s
+        return front
+    if adapter is None:
+        raise FormulationError(f"method 'exact' at K = {k} solves MILPs: it needs a --solver")
+    from uavbench.formulations.pareto_exact import BranchAndCutEnergyExtreme, two_phase_front
+
+    start = time.perf_counter()
+    result = two_phase_front(
+        instance,
+        adapter,
+        time_limit_s=time_limit_s,
+        threads=threads,
+        energy_extreme=energy_extreme or BranchAndCutEnergyExtreme(adapter, threads),
+    )
+    pts = sorted(result.points, key=lambda p: (p.energy, p.aoi_sum))
+    points = [FrontPoint(p.energy, p.aoi_sum / k, p.aoi_sum, p.trips, found_s=p.found_s) for p in pts]
+    return Front(
+        method="exact",
+        formulation="position-rcf",
+        solver=adapter.name,
+        instance=instance.name,
+        num_sensors=k,
+        mode="multi",
+        complete=result.complete,
+        status="exact" if result.complete else "time_limit",
+        time_s=time.perf_counter() - start,
+        points=points,
+        solves=result.solves,
+        message="" if result.complete else "time limit reached: the points found so far (each non-dominated)",
+        extra={"exact_route": "two-phase", "proof": result.proof},
+    )
+
+
+def certified(
+    instance: Instance,
+    time_limit_s: float | None,
+    *,
+    seed: int = 0,
+    extremes: dict[str, float] | None = None,
+) -> Front:
+    """Upper set, lower bound set and hypervolume gap within the time given."""
+    from uavbench.formulations.pareto_certified import certified_front, to_dict
+
+    if time_limit_s is None:
+        raise FormulationError("method 'certified' needs --time-limit SEC (its budget)")
+    k = instance.num_sensors
+    cf = certified_front(instance, time_limit_s, seed=seed, extremes=extremes)
+    points = [FrontPoint(p.energy, p.aoi_sum / k, p.aoi_sum, p.trips, found_s=p.found_s) for p in cf.points]
+    details = to_dict(cf)
+    front = Front(
+        method="certified",
+        formulation="heuristic",
+        solver="none",
+        instance=instance.name,
+        num_sensors=k,
+        mode="multi",
+        complete=False,
+        status="certified",
+        time_s=cf.time_s,
+        points=points,
+        solves=cf.weights_tried,
+        message="" if cf.hv_gap is not None else "no lower bound set in the time given",
+        extra={k_: v for k_, v in details.items() if k_ not in ("lower_bound_set", "hv_gap")},
+    )
+    front.lower_bound_set = details["lower_bound_set"]
+    front.hv_gap = cf.hv_gap
+    return front

@@ -17,8 +17,8 @@ ROOMS = {
     "uavbench.formulations": "formulations",
     "uavbench.reports": "reports",
 }
-#: circles owned by another change of the same refactor (issue 17); remove an entry once it is gone
-KNOWN_CYCLES = {frozenset({"uavbench.formulations.pareto", "uavbench.formulations.pareto_methods"})}
+#: circles tolerated by name (none: the last one, pareto <-> pareto_methods, is gone); a new circle fails
+KNOWN_CYCLES: set[frozenset[str]] = set()
 
 
 def _modules() -> dict[str, Path]:
