@@ -83,7 +83,9 @@ def source_hash() -> str:
             if real in seen:
                 continue
             seen.add(real)
-            digest.update(f"{directory.name}/{path.name}\0".encode())
+            # named by the real file: the same hash through the uavbench/ symlink tree (a checkout's
+            # root on sys.path) and through the installed mapping of the top-level folders
+            digest.update(f"{real.parent.name}/{real.name}\0".encode())
             digest.update(path.read_bytes())
             digest.update(b"\0")
     return digest.hexdigest()
