@@ -34,6 +34,8 @@ import scipy.sparse as sp
 
 from uavbench.formulations.model import Cut, LinearModel
 from uavbench.formulations.pareto_dp import nondominated_indices
+from uavbench.formulations.pareto_errors import ExactSolveError, ExactTimeLimit
+from uavbench.formulations.solvers.base import SolverResult, Status
 from uavbench.instances.evaluation import Trips, Weights
 from uavbench.instances.instance import Instance
 
@@ -206,6 +208,18 @@ def objective_cap(coefs: np.ndarray, which: str, upper: float) -> Cut:
     return Cut(tuple(int(i) for i in nz), tuple(float(v) for v in coefs[nz]), upper=upper, kind=f"{which}_cap")
 
 
+def region_answer(res: SolverResult, solver: str, what: str) -> np.ndarray | None:
+    """A region MILP's point, None if it is infeasible (the box is empty); a time limit or any other
+    ending stops the front method (:class:`ExactTimeLimit`, :class:`ExactSolveError`)."""
+    if res.status == Status.TIME_LIMIT:
+        raise ExactTimeLimit
+    if res.status == Status.INFEASIBLE:
+        return None
+    if res.status != Status.OPTIMAL or res.x is None:
+        raise ExactSolveError(f"{solver} ended '{res.status.value}' on {what}: {res.message}")
+    return np.asarray(res.x)
+
+
 class ColumnRegion:
     """Every solution with w.z <= upper, as a set partition over the enumerated trips.
 
@@ -291,9 +305,8 @@ class ColumnRegion:
 
     def minimise(self, objective: str, caps: dict[str, float], starts: Sequence[Trips] = ()) -> Trips | None:
         """Exact minimum of 'energy', 'aoi' or 'weighted' under caps {kind: upper}; None if infeasible."""
-        from uavbench.formulations.pareto_errors import ExactSolveError, ExactTimeLimit
         from uavbench.formulations.solvers import Capability
-        from uavbench.formulations.solvers.base import SolveOptions, Status
+        from uavbench.formulations.solvers.base import SolveOptions
 
         if self.arcs == 0:
             return None
@@ -319,15 +332,10 @@ class ColumnRegion:
         )
         self.solves += 1
         self.milp_s += res.solve_time_s
-        if res.status == Status.TIME_LIMIT:
-            raise ExactTimeLimit
-        if res.status == Status.INFEASIBLE:
+        x = region_answer(res, self.adapter.name, "a box partition MILP")
+        if x is None:
             return None
-        if res.status != Status.OPTIMAL or res.x is None:
-            raise ExactSolveError(
-                f"{self.adapter.name} ended '{res.status.value}' on a box partition MILP: {res.message}"
-            )
-        return [list(self.columns.trips[c]) for c in np.nonzero(np.asarray(res.x) > 0.5)[0]]
+        return [list(self.columns.trips[c]) for c in np.nonzero(x > 0.5)[0]]
 
     def record(self) -> dict[str, Any]:
         return {

@@ -49,9 +49,9 @@ import numpy as np
 
 from uavbench.formulations.base import FormulationError
 from uavbench.formulations.model import Cut, LinearModel
-from uavbench.formulations.pareto_columns import ColumnRegion, EnumerationStopped, objective_cap
+from uavbench.formulations.pareto_columns import ColumnRegion, EnumerationStopped, objective_cap, region_answer
 from uavbench.formulations.pareto_errors import ExactSolveError, ExactTimeLimit
-from uavbench.formulations.solvers.base import SolveOptions, SolverAdapter, Status
+from uavbench.formulations.solvers.base import SolveOptions, SolverAdapter
 from uavbench.instances.evaluation import SolutionError, Trips, Weights, evaluate
 from uavbench.instances.instance import Instance
 
@@ -206,15 +206,8 @@ class Region:
         res = self.adapter.solve(model, opts)
         self.solves += 1
         self.milp_s += res.solve_time_s
-        if res.status == Status.TIME_LIMIT:
-            raise ExactTimeLimit
-        if res.status == Status.INFEASIBLE:
-            return None
-        if res.status != Status.OPTIMAL or res.x is None:
-            raise ExactSolveError(
-                f"{self.adapter.name} ended '{res.status.value}' on a reduced front MILP: {res.message}"
-            )
-        return self._decode(np.asarray(res.x))
+        x = region_answer(res, self.adapter.name, "a reduced front MILP")
+        return None if x is None else self._decode(x)
 
     def lexicographic(self, first: str, caps: dict[str, float], starts: Sequence[Trips] = ()) -> Point | None:
         """min first, then min the other objective at that value, under caps; checked."""

@@ -75,8 +75,8 @@ def test_non_metric_multi_route_really_passes_through_the_depot():
 @pytest.mark.parametrize("solver", ["cbc", "scip"])
 def test_other_adapters_loop_or_take_lazy_rows(solver):
     adapter = get_solver(solver)
-    if not adapter.probe().available:
-        pytest.skip(f"{solver} not installed")
+    probe = adapter.probe()
+    assert probe.available, f"{solver} is a dependency of the project and must be installed: {probe.reason}"
     inst = generate(10, seed=5)
     problem = tour_problem(inst, "single")
     res = solve_tour(problem, adapter, SolveOptions(time_limit_s=60), incumbent=nearest_neighbour(problem.cost))
