@@ -62,11 +62,13 @@ def test_command_prints_only_uavbench_output(case: str, workdir: Path) -> None:
 
 
 def test_verbose_shows_the_solver_output_on_stderr(workdir: Path) -> None:
+    # a solve logs in every highspy version (the banner on Highs() alone went away in 1.16.1)
     proc = uavbench(
-        "--verbose", "export-mps", "k5.json", "-f", "flow-strong", "--weights", "1,30", "-o", "v.mps", cwd=workdir
+        "--verbose", "solve", "k5.json", "-f", "flow-strong", "-s", "highs", "--weights", "1,30", "--json", cwd=workdir
     )
     assert proc.returncode == 0
     assert "Running HiGHS" in proc.stderr and "Running HiGHS" not in proc.stdout
+    assert json.loads(proc.stdout)["status"] == "optimal"
     proc = uavbench(
         "solve",
         "k5.json",

@@ -94,7 +94,12 @@ def test_highs_banner_is_captured_by_the_adapter_in_a_fresh_process():
     env = {k: v for k, v in os.environ.items() if k != native_output.ENV_VAR}
     quiet = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env)
     assert quiet.returncode == 0, quiet.stderr
-    assert quiet.stdout == "status optimal\nkept banner True\n" and quiet.stderr == ""
+    # highspy <= 1.16.0 prints its banner on the first Highs(); 1.16.1 only when a run logs: either way,
+    # whatever native code printed stays in the capture and off both streams
+    assert quiet.stdout in ("status optimal\nkept banner True\n", "status optimal\nkept banner False\n")
+    assert quiet.stderr == ""
+    banner_printed = quiet.stdout.endswith("True\n")
     env[native_output.ENV_VAR] = "stderr"
     loud = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env)
-    assert loud.returncode == 0 and "Running HiGHS" in loud.stderr and "Running HiGHS" not in loud.stdout
+    assert loud.returncode == 0 and "Running HiGHS" not in loud.stdout
+    assert ("Running HiGHS" in loud.stderr) == banner_printed
