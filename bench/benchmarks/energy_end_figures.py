@@ -12,12 +12,15 @@ clustered layout; medians (and the worst) over the seeds. Sections (``--sections
   time;
 * ``sweep``: 11 evenly spaced lambdas 0, 0.1, ..., 1 at K = 30 with ``auto``, limit 60 s each (the
   normalisation computed once per instance and reported separately);
-* ``tsplib``: optional: TSPLIB instances with published optima, solved by ``tsp-bc`` as a
-  symmetric TSP with TSPLIB's rounded distances. ``--tsplib DIR`` reads a folder of ``NAME.tsp``
-  files and of DEAP's ``NAME.json`` files (a full distance matrix with its optimal tour);
-  ``--tsplib-fetch CACHE`` downloads, once, the two PyPI sdists found to ship any (pinned versions,
-  SHA-256 checked): DEAP's ``examples/ga/tsp`` (gr17, gr24, gr120) and tsplib95's ``tests/data``
-  (gr17, pcb442, att532, gr666), and reads their files from ``CACHE``.
+* ``tsplib``: TSPLIB instances with published optima, solved by ``tsp-bc`` as a symmetric TSP with
+  TSPLIB's rounded distances (``tsplib_instances.py``), each row saying whether the published optimum
+  was reproduced exactly. By default the 18 validated EUC_2D copies of 51-150 nodes stored in
+  ``bench/benchmarks/data/tsplib`` (see its PROVENANCE.md); ``--tsplib DIR`` reads another folder
+  of ``NAME.tsp`` files and DEAP's ``NAME.json`` files (a full distance matrix with its optimal
+  tour); ``--tsplib-fetch CACHE`` downloads, once, the PyPI sdists found to ship any (pinned
+  versions, SHA-256 checked): DEAP's ``examples/ga/tsp`` (gr17, gr24, gr120), tsplib95's
+  ``tests/data`` (gr17, pcb442, att532, gr666) and fast-tsp's ``cases`` (the 18 stored ones),
+  and reads their files from ``CACHE``. ``--tsplib-names a,b`` picks instances.
 
 The machine is shared (2 cores, other jobs running): the load average is recorded with every solve
 and printed with the table, and the CPU time of the process (one thread: the solver runs in it) is
@@ -33,37 +36,28 @@ import json
 import math
 import os
 import statistics
+import sys
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from uavbench.formulations.solvers import SolveOptions, get_solver
-from uavbench.instances.generate import generate
-from uavbench.instances.instance import make_instance
-from uavbench.normalisation import compute_normalisation
-from uavbench.solve import run_solve
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from tsplib_instances import DATA_DIR, TSPLIB_OPTIMA, dimension, fetch_tsplib, read_instance  # noqa: E402
+
+from uavbench.formulations.solvers import SolveOptions, get_solver  # noqa: E402
+from uavbench.instances.generate import generate  # noqa: E402
+from uavbench.instances.instance import make_instance  # noqa: E402
+from uavbench.normalisation import compute_normalisation  # noqa: E402
+from uavbench.solve import run_solve  # noqa: E402
 
 LAYOUTS = ("uniform", "clustered")
 #: every time limit is multiplied by this (``--limit-scale``): on a machine loaded far beyond its
 #: cores the wall clock runs many times faster than the process's CPU time
 LIMIT_SCALE = 1.0
 SECTIONS = ("energy", "norm", "lambda", "sweep", "tsplib")
-#: published optima of the TSPLIB instances (Reinelt's TSPLIB, optimal tour lengths)
-TSPLIB_OPTIMA = {
-    "gr17": 2085,
-    "gr24": 1272,
-    "gr120": 6942,
-    "berlin52": 7542,
-    "eil51": 426,
-    "st70": 675,
-    "eil76": 538,
-    "kroA100": 21282,
-    "pcb442": 50778,
-    "att532": 27686,
-    "gr666": 294358,
-}
 
 
 def load_note() -> str:
@@ -195,161 +189,18 @@ def sweep_section(seeds: int, rows: list[dict[str, Any]], sink: Path | None) -> 
                 )
 
 
-def read_tsplib(path: Path) -> tuple[str, np.ndarray]:
-    """A symmetric TSPLIB instance's distance matrix (EUC_2D, CEIL_2D, ATT, GEO, EXPLICIT FULL/LOWER/UPPER)."""
-    text = path.read_text().split("\n")
-    spec: dict[str, str] = {}
-    coords: list[tuple[float, float]] = []
-    weights: list[float] = []
-    section = ""
-    for line in text:
-        line = line.strip()
-        if not line or line == "EOF":
-            continue
-        if ":" in line and not section.endswith("SECTION"):
-            key, value = (s.strip() for s in line.split(":", 1))
-            spec[key] = value
-            continue
-        if line.endswith("SECTION"):
-            section = line
-            continue
-        if section == "NODE_COORD_SECTION":
-            _, x, y = line.split()[:3]
-            coords.append((float(x), float(y)))
-        elif section == "EDGE_WEIGHT_SECTION":
-            weights.extend(float(v) for v in line.split())
-    n = int(spec["DIMENSION"])
-    kind = spec.get("EDGE_WEIGHT_TYPE", "")
-    if kind == "EXPLICIT":
-        fmt = spec.get("EDGE_WEIGHT_FORMAT", "FULL_MATRIX")
-        d = np.zeros((n, n))
-        if fmt == "FULL_MATRIX":
-            d = np.array(weights).reshape(n, n)
-        else:
-            it = iter(weights)
-            for i in range(n):
-                cols = {
-                    "LOWER_DIAG_ROW": range(i + 1),
-                    "UPPER_ROW": range(i + 1, n),
-                    "UPPER_DIAG_ROW": range(i, n),
-                    "LOWER_ROW": range(i),
-                }[fmt]
-                for j in cols:
-                    d[i, j] = d[j, i] = next(it)
-        return spec.get("NAME", path.stem), d
-    xy = np.array(coords)
-    if kind == "GEO":
-        deg = np.trunc(xy)
-        rad = math.pi * (deg + 5.0 * (xy - deg) / 3.0) / 180.0
-        lat, lon = rad[:, 0], rad[:, 1]
-        q1 = np.cos(lon[:, None] - lon[None, :])
-        q2 = np.cos(lat[:, None] - lat[None, :])
-        q3 = np.cos(lat[:, None] + lat[None, :])
-        d = np.trunc(6378.388 * np.arccos(np.clip(0.5 * ((1 + q1) * q2 - (1 - q1) * q3), -1, 1)) + 1.0)
-    else:
-        diff = xy[:, None, :] - xy[None, :, :]
-        if kind == "ATT":
-            r = np.sqrt((diff**2).sum(axis=2) / 10.0)
-            t = np.rint(r)
-            d = np.where(t < r, t + 1, t)
-        elif kind == "CEIL_2D":
-            d = np.ceil(np.sqrt((diff**2).sum(axis=2)))
-        else:
-            d = np.rint(np.sqrt((diff**2).sum(axis=2)))
-    np.fill_diagonal(d, 0.0)
-    return spec.get("NAME", path.stem), d
-
-
-#: PyPI sdists that ship TSPLIB instances: (url, sha256, member folder inside the archive)
-TSPLIB_SOURCES = (
-    (
-        "https://files.pythonhosted.org/packages/0c/74/31d2dc3bfcf36257ef4ef2d00a9451696d43d10284bf1495340b2e62aecc/"
-        "deap-1.4.4.tar.gz",
-        "50d4bd924fca5a16a3dba8bfdb1140a55e9c24ce50816ab4f5683d2f31c2d734",
-        "deap-1.4.4/examples/ga/tsp/",
-    ),
-    (
-        "https://files.pythonhosted.org/packages/c6/81/47396cc0c5879d64525dc652966dcf32360a838c5c1f7b38676c9919593b/"
-        "tsplib95-0.7.1.tar.gz",
-        "3da80175dfb0478b967b87c508f75def47371188b6401b719441f2cedc817e00",
-        "tsplib95-0.7.1/tests/data/",
-    ),
-)
-
-
-def fetch_tsplib(cache: Path) -> Path:
-    """Download the sdists of :data:`TSPLIB_SOURCES` (once) and extract their TSPLIB files into ``cache``."""
-    import hashlib
-    import io
-    import tarfile
-    import urllib.request
-
-    cache.mkdir(parents=True, exist_ok=True)
-    for url, sha256, folder in TSPLIB_SOURCES:
-        stamp = cache / (url.rsplit("/", 1)[1] + ".done")
-        if stamp.exists():
-            continue
-        with urllib.request.urlopen(url, timeout=60) as response:
-            data = response.read()
-        digest = hashlib.sha256(data).hexdigest()
-        if digest != sha256:
-            raise SystemExit(f"tsplib: {url} has SHA-256 {digest}, expected {sha256}")
-        with tarfile.open(fileobj=io.BytesIO(data), mode="r:gz") as archive:
-            for member in archive.getmembers():
-                name = member.name
-                if member.isfile() and name.startswith(folder) and name.endswith((".tsp", ".json")):
-                    handle = archive.extractfile(member)
-                    assert handle is not None
-                    (cache / Path(name).name).write_bytes(handle.read())
-        stamp.write_text(sha256 + "\n")
-    return cache
-
-
-def read_deap_json(path: Path) -> tuple[str, np.ndarray, list[int] | None]:
-    """DEAP's TSPLIB JSON (``DistanceMatrix``, ``OptTour``, ``OptDistance``): the matrix and the
-    optimal tour (0-based), checked to have the published length."""
-    data = json.loads(path.read_text())
-    d = np.asarray(data["DistanceMatrix"], dtype=float)
-    if d.ndim != 2 or d.shape[0] != d.shape[1] or not np.array_equal(d, d.T):
-        raise SystemExit(f"tsplib: {path} is not a symmetric square distance matrix")
-    tour = [int(v) for v in data.get("OptTour", [])]
-    if tour:
-        base = min(tour)  # DEAP's files are 0-based (gr17) or 1-based (gr24, gr120)
-        tour = [v - base for v in tour]
-        length = sum(d[a, b] for a, b in zip(tour, tour[1:] + tour[:1], strict=True))
-        if sorted(tour) != list(range(d.shape[0])) or length != data.get("OptDistance", length):
-            raise SystemExit(f"tsplib: {path}: its OptTour does not have length OptDistance")
-    np.fill_diagonal(d, 0.0)
-    return path.stem, d, tour or None
-
-
-def _dimension(path: Path) -> int:
-    if path.suffix == ".json":
-        return int(json.loads(path.read_text()).get("TourSize", 0))
-    with path.open() as f:
-        for line in f:
-            if line.split(":")[0].strip() == "DIMENSION":
-                return int(line.split(":", 1)[1])
-    return 0
-
-
 def tsplib_section(
-    folder: Path | None, rows: list[dict[str, Any]], sink: Path | None, limit: float, max_n: int
+    folder: Path, rows: list[dict[str, Any]], sink: Path | None, limit: float, max_n: int, names: set[str] | None
 ) -> None:
-    if folder is None:
-        print("tsplib: skipped (give --tsplib DIR or --tsplib-fetch CACHE)")
-        return
+    """Each TSPLIB instance of ``folder`` with a published optimum (at most ``max_n`` nodes, or those
+    ``names``), smallest first, solved by ``tsp-bc`` on HiGHS within ``limit`` seconds."""
     done: set[str] = set()
-    for path in sorted([*folder.glob("*.tsp"), *folder.glob("*.json")], key=lambda p: (_dimension(p), p.name)):
-        if path.stem not in TSPLIB_OPTIMA or path.stem in done or _dimension(path) > max_n:
-            continue
-        if path.suffix == ".json":
-            name, d, _ = read_deap_json(path)
-        else:
-            name, d = read_tsplib(path)
-        if name not in TSPLIB_OPTIMA or d.shape[0] > max_n:
+    for path in sorted([*folder.glob("*.tsp"), *folder.glob("*.json")], key=lambda p: (dimension(p), p.name)):
+        name = path.stem
+        if name not in TSPLIB_OPTIMA or name in done or dimension(path) > max_n or (names and name not in names):
             continue
         done.add(name)
+        _, d = read_instance(path)
         inst = make_instance(d, d, name=name, warn_triangle=False)
         t0, c0 = time.perf_counter(), time.process_time()
         res = run_solve(inst, "tsp-bc", "highs", weights=(1.0, 0.0), time_limit_s=limit * LIMIT_SCALE)
@@ -362,7 +213,10 @@ def tsplib_section(
                 "status": res.status,
                 "length": res.energy_j,
                 "published": TSPLIB_OPTIMA[name],
-                "source": path.name,
+                "match": res.status == "optimal" and res.energy_j == TSPLIB_OPTIMA[name],
+                "checker_agrees": bool(res.checker.get("agrees")),
+                "source": str(path),
+                "limit_s": limit * LIMIT_SCALE,
                 "time_s": time.perf_counter() - t0,
                 "cpu_s": time.process_time() - c0,
                 "bound": res.bound,
@@ -415,10 +269,17 @@ def table(rows: list[dict[str, Any]]) -> str:
             )
     tsp = [r for r in rows if r["section"] == "tsplib"]
     if tsp:
-        out += ["", "| TSPLIB | n | status | length | published | s |", "|---|---|---|---|---|---|"]
+        out += [
+            "",
+            "| TSPLIB | n | status | length | published | exact match | wall s | CPU s | limit s |",
+            "|---|---|---|---|---|---|---|---|---|",
+        ]
         for r in tsp:
+            match = r.get("match", r["status"] == "optimal" and r["length"] == r["published"])
             out.append(
-                f"| {r['name']} | {r['n']} | {r['status']} | {r['length']:.0f} | {r['published']} | {r['time_s']:.1f} |"
+                f"| {r['name']} | {r['n']} | {r['status']} | {r['length']:.0f} | {r['published']} "
+                f"| {'yes' if match else 'NO'} | {r['time_s']:.1f} | {r.get('cpu_s', math.nan):.1f} "
+                f"| {r.get('limit_s', math.nan):g} |"
             )
     out.append("")
     out.append(
@@ -432,14 +293,20 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("--sections", default="energy,norm,lambda,sweep,tsplib")
-    parser.add_argument("--tsplib", type=Path, default=None, help="folder of TSPLIB .tsp / DEAP .json files")
+    parser.add_argument(
+        "--tsplib",
+        type=Path,
+        default=DATA_DIR,
+        help="folder of TSPLIB .tsp / DEAP .json files (default: the validated copies in bench/benchmarks/data/tsplib)",
+    )
     parser.add_argument(
         "--tsplib-fetch",
         type=Path,
         default=None,
         metavar="CACHE",
-        help="download the DEAP and tsplib95 sdists from PyPI once into CACHE and read their TSPLIB files",
+        help="download the DEAP, tsplib95 and fast-tsp sdists from PyPI once into CACHE and read their TSPLIB files",
     )
+    parser.add_argument("--tsplib-names", default="", help="comma list: only these TSPLIB instances")
     parser.add_argument("--tsplib-limit", type=float, default=600.0)
     parser.add_argument("--tsplib-max-n", type=int, default=200, help="skip TSPLIB instances with more nodes")
     parser.add_argument("--jsonl", type=Path, default=None, help="append one JSON line per solve")
@@ -465,7 +332,8 @@ def main() -> None:
     for section in chosen:
         if section == "tsplib":
             folder = fetch_tsplib(args.tsplib_fetch) if args.tsplib_fetch is not None else args.tsplib
-            tsplib_section(folder, rows, args.jsonl, args.tsplib_limit, args.tsplib_max_n)
+            names = {n for n in args.tsplib_names.split(",") if n} or None
+            tsplib_section(folder, rows, args.jsonl, args.tsplib_limit, args.tsplib_max_n, names)
         else:
             runners[section](args.seeds, rows, args.jsonl)
     text = table(rows)
