@@ -6,7 +6,6 @@ from __future__ import annotations
 import hashlib
 import importlib.util
 import re
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +20,6 @@ _spec = importlib.util.spec_from_file_location(
 )
 assert _spec is not None and _spec.loader is not None
 tsplib = importlib.util.module_from_spec(_spec)
-sys.modules.setdefault("tsplib_instances", tsplib)
 _spec.loader.exec_module(tsplib)
 
 DATA = tsplib.DATA_DIR
