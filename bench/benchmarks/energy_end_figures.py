@@ -194,6 +194,11 @@ def tsplib_section(
 ) -> None:
     """Each TSPLIB instance of ``folder`` with a published optimum (at most ``max_n`` nodes, or those
     ``names``), smallest first, solved by ``tsp-bc`` on HiGHS within ``limit`` seconds."""
+    unknown = sorted((names or set()) - set(TSPLIB_OPTIMA))
+    if not folder.is_dir() or unknown:
+        problem = f"no published optimum for {', '.join(unknown)}" if unknown else f"{folder} is not a folder"
+        print(f"tsplib: {problem}", file=sys.stderr)
+        raise SystemExit(2)
     done: set[str] = set()
     for path in sorted([*folder.glob("*.tsp"), *folder.glob("*.json")], key=lambda p: (dimension(p), p.name)):
         name = path.stem
