@@ -22,7 +22,7 @@ import pandas as pd  # noqa: E402
 
 from uavbench.reports.pareto_plots import draw_fronts  # noqa: E402
 from uavbench.reports.profiles import Profile  # noqa: E402
-from uavbench.reports.tables import is_answer_class  # noqa: E402
+from uavbench.reports.route_problems import is_answer_class  # noqa: E402
 
 #: at most this many routes are drawn in one performance-profile panel (the fastest ones)
 MAX_PROFILE_CURVES = 12

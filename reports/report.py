@@ -19,7 +19,6 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from uavbench.errors import UserError
@@ -264,12 +263,9 @@ def _node_profiles(rp: pd.DataFrame) -> list[tuple[str, Profile, list[str]]]:
         with_nodes = g[g["solved"] & g["nodes"].notna()]
         if with_nodes["formulation"].nunique() < 2:
             continue
-        costs = g[g["solved"]].pivot_table(index="problem", columns="route", values="nodes", aggfunc="first")
-        problems = sorted(g["problem"].unique())
-        costs = costs.reindex(index=problems, columns=sorted(g["route"].unique())).astype(float)
-        costs = costs.fillna(np.inf).clip(lower=1.0)
+        costs = T.solved_matrix(g, "nodes").clip(lower=1.0)
         prof = performance_profile(costs)
-        panels.append((f"{cls}, {solver}: {len(problems)} problems", prof, list(costs.columns)))
+        panels.append((f"{cls}, {solver}: {len(costs)} problems", prof, list(costs.columns)))
     return panels
 
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from tests.reports.test_tables import cell, frame, timing_cells
+from tests.reports.hand_cells import cell, frame, timing_cells
 from uavbench.reports import figures as F
 from uavbench.reports import tables as T
 from uavbench.reports.profiles import performance_profile
