@@ -123,5 +123,9 @@ def test_star_is_timed_as_an_answer_not_as_unsolved(report: ReportResult) -> Non
     assert row["solved"] == row["problems"] == 2 and row["proven"] == 0
     assert row["sgm_solve_s"] < 0.5 and pd.isna(row["scaled"])
     exact = timing[timing["class"] == "multi-return"]
-    assert "star" not in set(exact["route"]) and exact["scaled"].max() < 100
+    assert "star" not in set(exact["route"])
+    # scaled to the fastest exact route, not to the star; the ratios themselves are measured times and
+    # depend on the machine's load, so they are not bounded here
+    best = exact.loc[exact["route"] != "virtual best", "sgm_solve_s"].min()
+    assert (exact["scaled"] - exact["sgm_solve_s"] / best).abs().max() < 1e-9
     assert "virtual best" not in set(timing.loc[timing["class"] == row["class"], "route"])
