@@ -4,16 +4,13 @@ from __future__ import annotations
 
 import pandas as pd
 
-from uavbench.reports.route_problems import annotate, first_line, route_label
+from uavbench.reports.route_problems import cells_of_kind, first_line, route_label
 from uavbench.status import Status
 
 
 def refinement_cells(cells: pd.DataFrame) -> pd.DataFrame:
     """The annotated SCA refinement cells (not the routing ones)."""
-    a = annotate(cells)
-    if a.empty:
-        return a
-    return a[a["kind"] == "refine"].reset_index(drop=True)
+    return cells_of_kind(cells, "refine")
 
 
 def refinement_table(rc: pd.DataFrame) -> pd.DataFrame:

@@ -170,12 +170,18 @@ def annotate(cells: pd.DataFrame) -> pd.DataFrame:
     return out
 
 
-def solve_cells(cells: pd.DataFrame) -> pd.DataFrame:
-    """The annotated routing cells (not the SCA refinements)."""
+def cells_of_kind(cells: pd.DataFrame, kind: str) -> pd.DataFrame:
+    """The annotated cells of one kind: ``solve`` (routing; cells of older stores have no kind) or
+    ``refine`` (SCA refinement)."""
     a = annotate(cells)
     if a.empty:
         return a
-    return a[a["kind"].fillna("solve") == "solve"].reset_index(drop=True)
+    return a[a["kind"].fillna("solve") == kind].reset_index(drop=True)
+
+
+def solve_cells(cells: pd.DataFrame) -> pd.DataFrame:
+    """The annotated routing cells (not the SCA refinements)."""
+    return cells_of_kind(cells, "solve")
 
 
 def route_problem(sc: pd.DataFrame) -> pd.DataFrame:

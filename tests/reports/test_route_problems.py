@@ -9,6 +9,7 @@ import pytest
 
 from tests.reports.hand_cells import cell, frame, timing_cells
 from uavbench.reports.route_problems import (
+    cells_of_kind,
     route_problem,
     shifted_geometric_mean,
     solve_cells,
@@ -53,3 +54,17 @@ def test_solved_matrix_holds_the_solved_times_and_inf_elsewhere() -> None:
     assert table.values.tolist() == [[5.0, 10.0, np.inf], [np.inf, 40.0, np.inf]]
     assert time_matrix(rp, "multi-return").equals(table)
     assert time_matrix(rp, "single tour").empty
+
+
+def test_cells_of_kind_split_routing_from_refinement_cells() -> None:
+    cells = frame(
+        [
+            cell("s", "dp", "none", "P1", "optimal", 1.0),
+            cell("old", "dp", "none", "P2", "optimal", 1.0, kind=None),  # a store from before kinds
+            cell("r", "dp", "clarabel", "P1", "feasible", 2.0, kind="refine"),
+        ]
+    )
+    assert cells_of_kind(cells, "solve")["cell_key"].tolist() == ["s", "old"]
+    assert cells_of_kind(cells, "refine")["cell_key"].tolist() == ["r"]
+    assert solve_cells(cells).equals(cells_of_kind(cells, "solve"))
+    assert cells_of_kind(frame([]), "refine").empty
