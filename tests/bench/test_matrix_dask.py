@@ -4,15 +4,13 @@ settings."""
 
 from __future__ import annotations
 
-import shutil
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
+from tests.bench.tls_certificates import make_certificates
 from uavbench.matrix.config import parse_config
-from uavbench.matrix.executors import DaskExecutor
 from uavbench.matrix.runner import RunOptions, run_matrix
 
 pytest.importorskip("distributed")
@@ -31,19 +29,17 @@ seeds = [1, 2]
 """
 
 
-def test_local_cluster_on_loopback_runs_the_matrix_like_the_local_pool(tmp_path):
+def test_local_cluster_on_loopback_runs_the_matrix_like_the_local_pool(tmp_path, dask_executor):
     cfg = parse_config(SMALL, "small.toml", tmp_path)
-    executor = DaskExecutor(jobs=2)
-    try:
-        assert executor.cluster is not None
-        assert executor.cluster.scheduler_address.startswith("tls://127.0.0.1:")
-        workers = executor.client.scheduler_info()["workers"]
-        assert len(workers) == 2 and all(addr.startswith("tls://127.0.0.1:") for addr in workers)
-        on_dask = run_matrix(
-            cfg, tmp_path / "dask.sqlite", RunOptions(progress=False, revision="dask-test", executor=executor)
-        )
-    finally:
-        executor.close()
+    executor = dask_executor(jobs=2)
+    assert executor.cluster is not None
+    assert executor.cluster.scheduler_address.startswith("tls://127.0.0.1:")
+    workers = executor.client.scheduler_info()["workers"]
+    assert len(workers) == 2 and all(addr.startswith("tls://127.0.0.1:") for addr in workers)
+    on_dask = run_matrix(
+        cfg, tmp_path / "dask.sqlite", RunOptions(progress=False, revision="dask-test", executor=executor)
+    )
+    executor.close()  # its workers leave the cores to the local pool (closed again at teardown: a no-op)
     local = run_matrix(cfg, tmp_path / "local.sqlite", RunOptions(jobs=2, progress=False, revision="dask-test"))
     assert on_dask.stored == local.stored == 10 and not on_dask.interrupted
     theirs = {r["cell_key"]: r for r in local.rows}
@@ -56,69 +52,12 @@ def test_local_cluster_on_loopback_runs_the_matrix_like_the_local_pool(tmp_path)
     assert {r["status"] for r in on_dask.rows} <= {"optimal", "feasible"}
 
 
-def _openssl(*args: str, cwd: Path) -> None:
-    subprocess.run(["openssl", *args], cwd=cwd, check=True, capture_output=True, timeout=60)
-
-
-def _certificates(folder: Path) -> tuple[Path, Path, Path]:
-    """A throw-away CA and one certificate for 127.0.0.1 signed by it."""
-    _openssl(
-        "req",
-        "-x509",
-        "-newkey",
-        "rsa:2048",
-        "-nodes",
-        "-keyout",
-        "ca.key",
-        "-out",
-        "ca.pem",
-        "-days",
-        "1",
-        "-subj",
-        "/CN=uavbench test CA",
-        cwd=folder,
-    )
-    _openssl(
-        "req",
-        "-newkey",
-        "rsa:2048",
-        "-nodes",
-        "-keyout",
-        "node.key",
-        "-out",
-        "node.csr",
-        "-subj",
-        "/CN=127.0.0.1",
-        cwd=folder,
-    )
-    (folder / "ext.cnf").write_text("subjectAltName = IP:127.0.0.1, DNS:localhost\n")
-    _openssl(
-        "x509",
-        "-req",
-        "-in",
-        "node.csr",
-        "-CA",
-        "ca.pem",
-        "-CAkey",
-        "ca.key",
-        "-CAcreateserial",
-        "-out",
-        "node.pem",
-        "-days",
-        "1",
-        "-extfile",
-        "ext.cnf",
-        cwd=folder,
-    )
-    return folder / "ca.pem", folder / "node.pem", folder / "node.key"
-
-
-@pytest.mark.skipif(shutil.which("openssl") is None, reason="needs the openssl command to make certificates")
-def test_tls_scheduler_with_dask_security_settings(tmp_path):
-    from distributed import LocalCluster
+def test_tls_scheduler_with_dask_security_settings(tmp_path, loopback_cluster):
+    pytest.importorskip("cryptography")
     from distributed.security import Security
 
-    ca, cert, key = _certificates(tmp_path)
+    paths = make_certificates(tmp_path, ("node",))
+    ca, cert, key = paths["ca"], paths["node"], paths["node-key"]
     security = Security(
         require_encryption=True,
         tls_ca_file=str(ca),
@@ -131,42 +70,33 @@ def test_tls_scheduler_with_dask_security_settings(tmp_path):
     )
     config = tmp_path / "small.toml"
     config.write_text(SMALL.replace("seeds = [1, 2]", "seeds = [3]"))
-    with LocalCluster(
-        n_workers=1,
-        threads_per_worker=1,
-        processes=True,
-        protocol="tls",
-        host="127.0.0.1",
-        security=security,
-        dashboard_address=None,
-        memory_limit=0,
-    ) as cluster:
-        address = cluster.scheduler_address
-        assert address.startswith("tls://127.0.0.1:")
-        db = tmp_path / "tls.sqlite"
-        proc = subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "uavbench",
-                "run",
-                str(config),
-                "--db",
-                str(db),
-                "--scheduler",
-                address,
-                "--tls-ca-file",
-                str(ca),
-                "--tls-cert",
-                str(cert),
-                "--tls-key",
-                str(key),
-                "-q",
-            ],
-            capture_output=True,
-            text=True,
-            timeout=180,
-        )
+    cluster = loopback_cluster("tls", security)
+    address = cluster.scheduler_address
+    assert address.startswith("tls://127.0.0.1:")
+    db = tmp_path / "tls.sqlite"
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "uavbench",
+            "run",
+            str(config),
+            "--db",
+            str(db),
+            "--scheduler",
+            address,
+            "--tls-ca-file",
+            str(ca),
+            "--tls-cert",
+            str(cert),
+            "--tls-key",
+            str(key),
+            "-q",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
     assert proc.returncode == 0, proc.stderr
     assert "5 cells stored this run" in proc.stdout and f"dask scheduler {address}" in proc.stdout
     # TLS files with a plain tcp:// address are refused in one line

@@ -13,7 +13,7 @@ import urllib.request
 import pytest
 
 from uavbench.errors import UserError
-from uavbench.matrix.executors import DaskExecutor, security_from
+from uavbench.matrix.executors import security_from
 
 pytest.importorskip("distributed")
 
@@ -54,38 +54,32 @@ def _stranger_can_connect(address: str, **kwargs: object) -> bool:
     return True
 
 
-def test_local_cluster_refuses_clients_without_its_credentials_and_serves_no_pages():
+def test_local_cluster_refuses_clients_without_its_credentials_and_serves_no_pages(dask_executor):
     from distributed.security import Security
 
-    executor = DaskExecutor(jobs=1)
-    try:
-        address = executor.cluster.scheduler_address
-        assert address.startswith("tls://127.0.0.1:") and "TLS" in executor.description
-        assert executor.client.submit(sum, [1, 2]).result(timeout=30) == 3  # the runner's own client works
-        plain = "tcp://" + address.split("://", 1)[1]
-        assert not _stranger_can_connect(address)  # no credentials at all
-        assert not _stranger_can_connect(plain)
-        assert not _stranger_can_connect(address, security=Security.temporary())  # credentials of its own
-        assert not _stranger_can_connect(plain, security=Security.temporary())
-        # the scheduler's and the worker's HTTP servers (Dask always binds one) answer nothing
-        ports = [executor.cluster.scheduler.http_server.port]
-        ports += list(executor.client.run(lambda dask_worker: dask_worker.http_server.port).values())
-        assert 8787 not in ports
-        for port in ports:
-            for path in PAGES:
-                assert _http_status(port, path) in (None, 404), (port, path)
-    finally:
-        executor.close()
+    executor = dask_executor(jobs=1)
+    address = executor.cluster.scheduler_address
+    assert address.startswith("tls://127.0.0.1:") and "TLS" in executor.description
+    assert executor.client.submit(sum, [1, 2]).result(timeout=30) == 3  # the runner's own client works
+    plain = "tcp://" + address.split("://", 1)[1]
+    assert not _stranger_can_connect(address)  # no credentials at all
+    assert not _stranger_can_connect(plain)
+    assert not _stranger_can_connect(address, security=Security.temporary())  # credentials of its own
+    assert not _stranger_can_connect(plain, security=Security.temporary())
+    # the scheduler's and the worker's HTTP servers (Dask always binds one) answer nothing
+    ports = [executor.cluster.scheduler.http_server.port]
+    ports += list(executor.client.run(lambda dask_worker: dask_worker.http_server.port).values())
+    assert 8787 not in ports
+    for port in ports:
+        for path in PAGES:
+            assert _http_status(port, path) in (None, 404), (port, path)
 
 
-def test_dashboard_only_when_asked_and_on_loopback():
-    executor = DaskExecutor(jobs=1, dashboard=True)
-    try:
-        port = executor.cluster.scheduler.http_server.port
-        assert executor.dashboard_link and "127.0.0.1" in executor.dashboard_link
-        assert _http_status(port, "/health") == 200
-    finally:
-        executor.close()
+def test_dashboard_only_when_asked_and_on_loopback(dask_executor):
+    executor = dask_executor(jobs=1, dashboard=True)
+    port = executor.cluster.scheduler.http_server.port
+    assert executor.dashboard_link and "127.0.0.1" in executor.dashboard_link
+    assert _http_status(port, "/health") == 200
 
 
 def _run(tmp_path, *args: str) -> subprocess.CompletedProcess[str]:
@@ -128,21 +122,10 @@ def test_bad_scheduler_options_are_one_line_and_exit_2(tmp_path, args, fragment)
     assert "Traceback" not in proc.stderr and not (tmp_path / "s.db").exists()
 
 
-def test_plain_tcp_scheduler_runs_only_with_insecure_and_a_warning(tmp_path):
-    from distributed import LocalCluster
-
-    with LocalCluster(
-        n_workers=1,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        protocol="tcp",
-        dashboard_address=None,
-        memory_limit=0,
-    ) as cluster:
-        address = cluster.scheduler_address
-        assert address.startswith("tcp://")
-        proc = _run(tmp_path, "--scheduler", address, "--insecure")
+def test_plain_tcp_scheduler_runs_only_with_insecure_and_a_warning(tmp_path, loopback_cluster):
+    address = loopback_cluster("tcp").scheduler_address
+    assert address.startswith("tcp://")
+    proc = _run(tmp_path, "--scheduler", address, "--insecure")
     assert proc.returncode == 0, proc.stderr
     assert "warning: --insecure" in proc.stderr and "1 cells stored this run" in proc.stdout
 
