@@ -9,7 +9,7 @@ the best solution any route found for the instance.
 
 Normalisation: exact lexicographic extremes are out of reach at these K (they need MILPs that take
 minutes each), so the weights come from the approximate normalisation of
-``scale_figures.py`` (the star and a heuristic minimum-energy tour); every route solves the same
+``large_k_runs.py`` (the star and a heuristic minimum-energy tour); every route solves the same
 weighted problem (the equivalent of ``--weights``), and the file says so per row.
 
 Not a test: ``nice python bench/benchmarks/bpc_figures.py --sizes 25,50 --jsonl bpc.jsonl``.
@@ -20,7 +20,6 @@ Rows go to ``--jsonl`` as each run ends (a killed run keeps what finished; ``--r
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import statistics
 import sys
@@ -30,7 +29,7 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from scale_figures import LAMBDA, normalisation  # noqa: E402
+from large_k_runs import LAMBDA, append_row, best_cost, load_rows, med, normalisation, publish, result_row  # noqa: E402
 
 from uavbench.instances.generate import generate  # noqa: E402
 from uavbench.solve import run_solve  # noqa: E402
@@ -49,26 +48,8 @@ def run_route(instance: Any, route: str, norm: Any, limit: float) -> dict[str, A
     r = run_solve(instance, route, "highs", lam=LAMBDA, normalisation=norm, time_limit_s=limit, threads=1)
     wall = time.perf_counter() - t0
     cpu = time.process_time() - c0
-    cost = r.optimised["cost"] if r.optimised else None
-    bound = r.optimised.get("bound") if r.optimised else None
     root = r.extra.get("root_bound") if route == "bpc" else r.extra.get("qroute_bound")
-    return {
-        "route": route,
-        "status": r.status,
-        "cost": cost,
-        "bound": bound,
-        "gap": r.gap,
-        "time_s": r.solve_time_s + r.build_time_s,
-        "wall_s": wall,
-        "cpu_s": cpu,
-        "nodes": r.nodes,
-        "root_bound": root,
-        "extra": {k: v for k, v in r.extra.items() if isinstance(v, (int, float, str, bool)) or v is None},
-    }
-
-
-def med(values: list[float]) -> str:
-    return f"{statistics.median(values):.3g}" if values else "-"
+    return result_row(route, r, wall, cpu_s=cpu, nodes=r.nodes, root_bound=root)
 
 
 def table(rows: list[dict[str, Any]]) -> str:
@@ -83,10 +64,7 @@ def table(rows: list[dict[str, Any]]) -> str:
     groups = sorted({(k, lay) for k, lay, _s in by})
     for k, lay in groups:
         cells = [c for (kk, ll, _s), c in sorted(by.items()) if kk == k and ll == lay]
-        best = []
-        for c in cells:
-            costs = [r["cost"] for r in c.values() if r.get("cost") is not None]
-            best.append(min(costs) if costs else float("nan"))
+        best = [best_cost(c.values()) for c in cells]
         for route in ROUTES:
             runs = [(c[route], b) for c, b in zip(cells, best, strict=True) if route in c]
             if not runs:
@@ -124,15 +102,8 @@ def main() -> None:
     args = ap.parse_args()
     limits = {int(a): float(b) for a, b in (p.split(":") for p in args.limits.split(",") if p)}
     store = Path(args.jsonl)
-    rows: list[dict[str, Any]] = []
-    done: set[tuple[int, str, int, str]] = set()
-    if (args.resume or args.table_only) and store.exists():
-        for line in store.read_text().splitlines():
-            row = json.loads(line)
-            rows.append(row)
-            done.add((row["k"], row["layout"], row["seed"], row["route"]))
-    elif store.exists() and not args.table_only:
-        store.unlink()
+    rows = load_rows(store, args.resume or args.table_only)
+    done = {(row["k"], row["layout"], row["seed"], row["route"]) for row in rows}
     sizes = [] if args.table_only else [int(s) for s in args.sizes.split(",")]
     for k in sizes:
         for layout in args.layouts.split(","):
@@ -147,8 +118,7 @@ def main() -> None:
                     row = run_route(instance, route, norm, limits.get(k, default_limit(k)))
                     row.update({"k": k, "layout": layout, "seed": seed, "normalisation": norm.method})
                     rows.append(row)
-                    with store.open("a") as fh:
-                        fh.write(json.dumps(row) + "\n")
+                    append_row(store, row)
                     print(
                         f"K={k} {layout} seed={seed} {route}: {row['status']} cost {row['cost']} bound "
                         f"{row['bound']} root {row['root_bound']} nodes {row['nodes']} time {row['time_s']:.1f}",
@@ -159,9 +129,7 @@ def main() -> None:
         "times are wall-clock (the time limits count them) and this process's CPU; "
         "root gap = (best - root bound) / best, best = the best solution any route found.\n\n" + table(rows)
     )
-    print(text)
-    if args.out:
-        Path(args.out).write_text(text + "\n")
+    publish(text, args.out)
 
 
 if __name__ == "__main__":

@@ -17,13 +17,9 @@ seed=s)``), lambda = 0.5, one thread, HiGHS:
 * root bounds: the q-route bound and, up to ``--position-max-k``, the position LP, each as a gap to
   the best solution found.
 
-Normalisation: exact (``compute_normalisation``, by dynamic programming) for K <= 14. Above, the
-exact lexicographic extremes need MILPs that do not finish in minutes, so the script fixes the
-weights from an approximate normalisation: the star for the AoI end (exact under the triangle
-inequality, which these instances satisfy) and a heuristic minimum-energy tour (the heuristic on
-energy alone, trips chained into one tour, the better direction) for the energy end. Every route
-solves the same weighted problem; only the scale of the reported objective differs from the exact
-normalisation.
+Normalisation: ``large_k_runs.normalisation`` (exact up to K = 14, approximate above: see there).
+Every route solves the same weighted problem; only the scale of the reported objective differs from
+the exact normalisation.
 
 Not a test: ``nice python bench/benchmarks/scale_figures.py [--sizes 10,15] [--out table.md]``.
 Results per run go to ``--jsonl`` (one line per route and instance) so that an interrupted run can
@@ -33,7 +29,6 @@ be resumed (``--resume``); ``--table-only`` prints the table of a finished file.
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import statistics
 import time
@@ -41,45 +36,18 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from large_k_runs import LAMBDA, append_row, best_cost, load_rows, med, normalisation, publish, result_row
 
-from uavbench.formulations.heuristic import Arcs, HeuristicFormulation, chain_trips, default_iterations, solve_heuristic
+from uavbench.formulations.heuristic import HeuristicFormulation, default_iterations
 from uavbench.formulations.solvers import SolveOptions, get_solver
-from uavbench.instances.evaluation import Weights, evaluate
+from uavbench.instances.evaluation import Weights
 from uavbench.instances.generate import generate
 from uavbench.instances.instance import Instance
-from uavbench.normalisation import DP_NORMALISATION_MAX_K, Normalisation, compute_normalisation
+from uavbench.normalisation import Normalisation
 from uavbench.solve import run_solve, solve_with_weights
 
 SIZES = (10, 15, 20, 25, 30, 40, 50, 100, 200)
-LAMBDA = 0.5
 WITHIN = 0.005
-
-
-def approximate_normalisation(instance: Instance) -> Normalisation:
-    """Star (AoI end) and a heuristic minimum-energy single tour (energy end)."""
-    start = time.perf_counter()
-    star = evaluate(instance, [[s] for s in instance.sensors])
-    energy_only = Weights(1.0, 0.0)
-    trips, _, _ = solve_heuristic(instance, energy_only, seed=0, iterations=200)
-    tour = chain_trips(Arcs(instance, energy_only), trips)
-    ends = [evaluate(instance, [tour]), evaluate(instance, [tour[::-1]])]
-    ends.append(evaluate(instance, trips))
-    e_min = min(ev.energy_j for ev in ends)
-    a_max = min(ev.avg_aoi_s for ev in ends if ev.energy_j <= e_min * (1 + 1e-9))
-    return Normalisation(
-        e_min=e_min,
-        e_max=star.energy_j,
-        a_min=star.avg_aoi_s,
-        a_max=a_max,
-        method="approximate: star + heuristic minimum-energy tour",
-        time_s=time.perf_counter() - start,
-    )
-
-
-def normalisation(instance: Instance) -> Normalisation:
-    if instance.num_sensors <= DP_NORMALISATION_MAX_K:
-        return compute_normalisation(instance, None, None, SolveOptions())
-    return approximate_normalisation(instance)
 
 
 def position_lp_gap_base(instance: Instance, weights: Weights) -> float | None:
@@ -105,25 +73,10 @@ def run_route(instance: Instance, route: str, norm: Normalisation, limit: float)
         )
     else:
         r = run_solve(instance, route, solver, lam=LAMBDA, normalisation=norm, time_limit_s=limit, threads=1)
-    wall = time.perf_counter() - t0
-    cost = r.optimised["cost"] if r.optimised else None
-    bound = r.optimised.get("bound") if r.optimised else None
-    if bound is None and r.bound is not None and r.weights:
-        bound = r.bound - r.weights["constant"]
-    return {
-        "route": route,
-        "status": r.status,
-        "cost": cost,
-        "bound": bound,
-        "gap": r.gap,
-        "time_s": r.solve_time_s + r.build_time_s,
-        "wall_s": wall,
-        "extra": {k: v for k, v in r.extra.items() if isinstance(v, (int, float, str, bool)) or v is None},
-    }
-
-
-def med(values: list[float]) -> str:
-    return f"{statistics.median(values):.3g}" if values else "-"
+    row = result_row(route, r, time.perf_counter() - t0)
+    if row["bound"] is None and r.bound is not None and r.weights:
+        row["bound"] = r.bound - r.weights["constant"]
+    return row
 
 
 def pct(values: list[float]) -> str:
@@ -150,9 +103,8 @@ def table(rows: list[dict[str, Any]], sizes: list[int], seeds: int) -> str:
         best: list[float] = []
         best_bound: list[float] = []
         for c in cells:
-            costs = [r["cost"] for r in c.values() if r.get("cost") is not None and r["route"] != "lp"]
             bounds = [r["bound"] for r in c.values() if r.get("bound") is not None]
-            best.append(min(costs) if costs else float("nan"))
+            best.append(best_cost(r for r in c.values() if r["route"] != "lp"))
             best_bound.append(max(bounds) if bounds else float("nan"))
         heur = [c.get("heuristic") for c in cells]
         h_time = [h["time_s"] for h in heur if h]
@@ -220,15 +172,8 @@ def main() -> None:
     sizes = [int(s) for s in args.sizes.split(",")]
     routes = args.routes.split(",")
     store = Path(args.jsonl)
-    rows: list[dict[str, Any]] = []
-    done: set[tuple[int, int, str]] = set()
-    if (args.resume or args.table_only) and store.exists():
-        for line in store.read_text().splitlines():
-            row = json.loads(line)
-            rows.append(row)
-            done.add((row["k"], row["seed"], row["route"]))
-    elif store.exists():
-        store.unlink()
+    rows = load_rows(store, args.resume or args.table_only)
+    done = {(row["k"], row["seed"], row["route"]) for row in rows}
     for k in [] if args.table_only else sizes:
         for seed in range(args.seeds):
             instance = generate(k, seed=seed)
@@ -271,8 +216,7 @@ def main() -> None:
                     row = run_route(instance, route, norm, limit)
                 row.update({"k": k, "seed": seed, "normalisation": norm.method})
                 rows.append(row)
-                with store.open("a") as fh:
-                    fh.write(json.dumps(row) + "\n")
+                append_row(store, row)
                 print(
                     f"K={k} seed={seed} {route}: {row['status']} cost {row['cost']} bound {row['bound']} "
                     f"gap {row['gap']} time {row['time_s']:.2f}",
@@ -285,9 +229,7 @@ def main() -> None:
         "Gaps are (value - bound) / value; 'best' is the best solution any route found for the instance; "
         "root gaps are to that best.\n\n" + table(rows, sizes, args.seeds)
     )
-    print(text)
-    if args.out:
-        Path(args.out).write_text(text + "\n")
+    publish(text, args.out)
 
 
 if __name__ == "__main__":
