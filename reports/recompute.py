@@ -71,7 +71,7 @@ def rebuild_instance(spec: Any, expected_hash: str, name: str) -> tuple[Any | No
     """The instance a cell ran on, from its stored spec; (None, why) when it cannot be rebuilt."""
     from uavbench.instances.fileformat import load
     from uavbench.instances.instance import InstanceError
-    from uavbench.matrix.config import GeneratorSpec
+    from uavbench.matrix.config_model import GeneratorSpec
 
     if not isinstance(spec, dict):
         return None, f"instance {name}: the store keeps no description of how it was made"

@@ -17,7 +17,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from uavbench.errors import UserError
-from uavbench.matrix.config import GeneratorGrid, InstanceSet, LambdaRange, MatrixConfig, SkipRule, sequence_size
+from uavbench.matrix.config_model import GeneratorGrid, InstanceSet, LambdaRange, MatrixConfig, SkipRule, sequence_size
 
 #: cells one run may plan unless ``--max-cells`` says otherwise
 DEFAULT_MAX_CELLS = 100_000

@@ -10,7 +10,7 @@ from collections import defaultdict, deque
 from typing import Any, TextIO
 
 from uavbench.matrix import ownership
-from uavbench.matrix.config import MatrixConfig
+from uavbench.matrix.config_model import MatrixConfig
 from uavbench.matrix.executors import Executor
 from uavbench.matrix.planning import Cell
 from uavbench.matrix.progress import Progress

@@ -17,7 +17,7 @@ from typing import Any, TextIO
 
 from uavbench.errors import UserError
 from uavbench.matrix import front_store
-from uavbench.matrix.config import FrontSpec, MatrixConfig
+from uavbench.matrix.config_model import FrontSpec, MatrixConfig
 from uavbench.matrix.tasks import FrontTask, Limits, TaskOutcome
 from uavbench.status import BROKEN, in_order
 

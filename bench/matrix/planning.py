@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from uavbench.errors import UserError
-from uavbench.matrix.config import InstanceSet, MatrixConfig, Routes
+from uavbench.matrix.config_model import InstanceSet, MatrixConfig, Routes
 from uavbench.matrix.store import FAILED_STATUSES
 from uavbench.matrix.tasks import RefineRoute
 

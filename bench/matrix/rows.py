@@ -10,7 +10,7 @@ import time
 from typing import Any
 
 from uavbench.matrix import sysinfo
-from uavbench.matrix.config import MatrixConfig
+from uavbench.matrix.config_model import MatrixConfig
 from uavbench.matrix.crosscheck import group_key
 from uavbench.matrix.planning import Cell
 from uavbench.matrix.store import now_iso

@@ -28,7 +28,7 @@ from typing import Any, TextIO
 from uavbench.errors import UserError
 from uavbench.matrix import ownership, sysinfo
 from uavbench.matrix.cellcount import check_cap, count_cells
-from uavbench.matrix.config import MatrixConfig
+from uavbench.matrix.config_model import MatrixConfig
 from uavbench.matrix.execution import CellRun
 from uavbench.matrix.executors import DaskExecutor, Executor, LocalExecutor
 from uavbench.matrix.ownership import Heartbeat
