@@ -11,7 +11,8 @@ clustered layout; medians (and the worst) over the seeds. Sections (``--sections
 * ``lambda``: ``solve -f auto --lambda 0.5`` at K = 25, limit 60 s, normalisation included in the
   time;
 * ``sweep``: 11 evenly spaced lambdas 0, 0.1, ..., 1 at K = 30 with ``auto``, limit 60 s each (the
-  normalisation computed once per instance and reported separately);
+  normalisation computed once per instance and reported separately); ``--sweep-layouts``,
+  ``--sweep-seeds`` and ``--sweep-lambdas`` pick a part of it (to measure it in chunks);
 * ``tsplib``: optional: TSPLIB instances with published optima, solved by ``tsp-bc`` as a
   symmetric TSP with TSPLIB's rounded distances. ``--tsplib DIR`` reads a folder of ``NAME.tsp``
   files and of DEAP's ``NAME.json`` files (a full distance matrix with its optimal tour);
@@ -164,18 +165,31 @@ def lambda_section(seeds: int, rows: list[dict[str, Any]], sink: Path | None) ->
             )
 
 
+#: the sweep's pick (``--sweep-layouts``, ``--sweep-seeds``, ``--sweep-lambdas``; None: all), so
+#: that it can be measured in chunks that each fit one measurement slot
+SWEEP_PICK: dict[str, list[Any] | None] = {"layouts": None, "seeds": None, "lambdas": None, "cases": None}
+#: the route the sweep measures (``--sweep-formulation``; the figure is ``auto``'s)
+SWEEP_ROUTE = "auto"
+
+
 def sweep_section(seeds: int, rows: list[dict[str, Any]], sink: Path | None) -> None:
     adapter = get_solver("highs")
-    for layout in LAYOUTS:
-        for seed in range(seeds):
+    lambdas = [round(float(v), 2) for v in np.linspace(0.0, 1.0, 11)]
+    cases = {(c[0], c[1], c[2]) for c in SWEEP_PICK["cases"] or []}
+    for layout in SWEEP_PICK["layouts"] or LAYOUTS:
+        for seed in SWEEP_PICK["seeds"] or range(seeds):
+            if cases and not any(c[:2] == (layout, seed) for c in cases):
+                continue
             inst = generate(30, seed=seed, layout=layout)
             t0, c0 = time.perf_counter(), time.process_time()
             norm = compute_normalisation(inst, None, adapter, SolveOptions(time_limit_s=120.0 * LIMIT_SCALE))
             norm_s = time.perf_counter() - t0
-            for lam in np.linspace(0.0, 1.0, 11):
+            for lam in SWEEP_PICK["lambdas"] or lambdas:
+                if cases and (layout, seed, lam) not in cases:
+                    continue
                 t0, c0 = time.perf_counter(), time.process_time()
                 limit = 60.0 * LIMIT_SCALE
-                res = run_solve(inst, "auto", "highs", lam=float(lam), normalisation=norm, time_limit_s=limit)
+                res = run_solve(inst, SWEEP_ROUTE, "highs", lam=float(lam), normalisation=norm, time_limit_s=limit)
                 emit(
                     rows,
                     {
@@ -183,12 +197,12 @@ def sweep_section(seeds: int, rows: list[dict[str, Any]], sink: Path | None) -> 
                         "K": 30,
                         "layout": layout,
                         "seed": seed,
-                        "lam": round(float(lam), 2),
+                        "lam": lam,
                         "status": res.status,
                         "time_s": time.perf_counter() - t0,
                         "cpu_s": time.process_time() - c0,
                         "gap": res.gap,
-                        "route": res.extra.get("auto_route"),
+                        "route": res.extra.get("auto_route", SWEEP_ROUTE),
                         "normalisation_s": norm_s,
                     },
                     sink,
@@ -448,9 +462,34 @@ def main() -> None:
     parser.add_argument(
         "--limit-scale", type=float, default=1.0, help="multiply every time limit (a loaded machine; judge by CPU s)"
     )
+    parser.add_argument("--sweep-layouts", default=None, help="sweep only these layouts (comma-separated)")
+    parser.add_argument("--sweep-seeds", default=None, help="sweep only these seeds (comma-separated)")
+    parser.add_argument("--sweep-lambdas", default=None, help="sweep only these lambdas (comma-separated)")
+    parser.add_argument(
+        "--sweep-cases", default=None, help="sweep only these cases, LAYOUT:SEED:LAMBDA comma-separated"
+    )
+    parser.add_argument("--sweep-formulation", default="auto", help="the route the sweep measures")
     args = parser.parse_args()
-    global LIMIT_SCALE
+    global LIMIT_SCALE, SWEEP_ROUTE
     LIMIT_SCALE = args.limit_scale
+    SWEEP_ROUTE = args.sweep_formulation
+    try:
+        if args.sweep_layouts:
+            SWEEP_PICK["layouts"] = [v for v in args.sweep_layouts.split(",") if v]
+            bad = [v for v in SWEEP_PICK["layouts"] or [] if v not in LAYOUTS]
+            if bad:
+                raise ValueError(f"unknown layout {bad[0]!r}")
+        if args.sweep_seeds:
+            SWEEP_PICK["seeds"] = [int(v) for v in args.sweep_seeds.split(",") if v]
+        if args.sweep_lambdas:
+            SWEEP_PICK["lambdas"] = [round(float(v), 2) for v in args.sweep_lambdas.split(",") if v]
+        if args.sweep_cases:
+            picked = [c.split(":") for c in args.sweep_cases.split(",") if c]
+            if any(len(c) != 3 or c[0] not in LAYOUTS for c in picked):
+                raise ValueError(f"cases are LAYOUT:SEED:LAMBDA with LAYOUT in {', '.join(LAYOUTS)}")
+            SWEEP_PICK["cases"] = [(c[0], int(c[1]), round(float(c[2]), 2)) for c in picked]
+    except ValueError as exc:
+        parser.exit(2, f"energy_end_figures: bad sweep pick: {exc}\n")
     if args.table_only is not None:
         rows = [json.loads(line) for line in args.table_only.read_text().splitlines() if line.strip()]
         print(table(rows))
