@@ -56,6 +56,8 @@ BOUND_SHARE = 0.2
 TWO_CYCLE_ROWS = False
 #: split by the number of trips when the root LP's trip count is fractional (step 5)
 SPLIT_BY_TRIPS = True
+#: give the MILP integer columns for the aggregated arcs and the trip sizes (branching candidates)
+AGGREGATE_COLUMNS = True
 
 
 def _columns(model: LinearModel, keep: np.ndarray) -> LinearModel:
@@ -108,6 +110,46 @@ def _with_row(model: LinearModel, coefs: np.ndarray, lower: float, upper: float,
         row_upper=np.append(model.row_upper, upper),
         row_names=[*model.row_names, name],
     )
+
+
+def _with_aggregates(model: LinearModel, tails: np.ndarray, heads: np.ndarray, pos: np.ndarray) -> LinearModel:
+    """The model with integer columns for the aggregated arcs ``x_ij = sum_p z_ijp`` and the trip
+    sizes ``n_p = sum_i z_i0p`` (trips of p sensors), each tied to its z by an equality row, so that
+    the MILP can branch on them (the z columns keep their indices: the new ones come after)."""
+    n = model.num_vars
+    arc_key = tails * (int(heads.max()) + 1) + heads
+    arcs, arc_of = np.unique(arc_key, return_inverse=True)
+    ret = heads == 0
+    sizes, size_of = np.unique(pos[ret], return_inverse=True)
+    na, ns = len(arcs), len(sizes)
+    # rows: sum_p z_ijp - x_ij = 0 (one per arc), sum_i z_i0p - n_p = 0 (one per size)
+    rows = np.concatenate([arc_of, na + size_of, np.arange(na), na + np.arange(ns)])
+    cols = np.concatenate([np.arange(n), np.nonzero(ret)[0], n + np.arange(na), n + na + np.arange(ns)])
+    vals = np.concatenate([np.ones(n), np.ones(int(ret.sum())), -np.ones(na + ns)])
+    link = sp.csr_matrix((vals, (rows, cols)), shape=(na + ns, n + na + ns))
+    wide = sp.hstack([model.matrix, sp.csr_matrix((model.num_rows, na + ns))], format="csr")
+    width = int(heads.max()) + 1
+    return LinearModel(
+        name=model.name,
+        var_names=[*model.var_names, *(f"x_{a // width}_{a % width}" for a in arcs), *(f"n_{q}" for q in sizes)],
+        lb=np.concatenate([model.lb, np.zeros(na + ns)]),
+        ub=np.concatenate([model.ub, np.ones(na), np.full(ns, float(len(np.unique(heads[heads > 0]))))]),
+        is_integer=np.concatenate([model.is_integer, np.ones(na + ns, dtype=bool)]),
+        implied_integer=np.concatenate([model.implied_integer, np.zeros(na + ns, dtype=bool)]),
+        objective=np.concatenate([model.objective, np.zeros(na + ns)]),
+        objective_constant=model.objective_constant,
+        matrix=sp.vstack([wide, link], format="csr"),
+        row_lower=np.concatenate([model.row_lower, np.zeros(na + ns)]),
+        row_upper=np.concatenate([model.row_upper, np.zeros(na + ns)]),
+        row_names=[*model.row_names, *(f"agg_{a}" for a in range(na)), *(f"size_{q}" for q in sizes)],
+        metadata=dict(model.metadata),
+    )
+
+
+def _aggregated_values(model: LinearModel, z_cols: int, z: np.ndarray) -> np.ndarray:
+    """Values of the aggregated columns of :func:`_with_aggregates` at the point ``z``."""
+    link = model.matrix[model.num_rows - (model.num_vars - z_cols) :]
+    return np.asarray(link[:, :z_cols] @ z).ravel()
 
 
 def _aggregate(
@@ -292,6 +334,11 @@ def solve_position_bc(
         start_x = x0[cols] if (mine and Capability.MIP_START in caps) else None  # type: ignore[index]
         if start_x is None:
             model = _with_row(model, model.objective, -np.inf, ub + tol, "cutoff")
+        if AGGREGATE_COLUMNS:
+            z_cols = model.num_vars
+            model = _with_aggregates(model, tails[cols], heads[cols], pos[cols])
+            if start_x is not None:
+                start_x = np.concatenate([start_x, _aggregated_values(model, z_cols, start_x)])
         log["columns"] = int(cols.sum())
         reason = adapter.can_solve(model)
         if reason is not None:
