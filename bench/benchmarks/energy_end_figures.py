@@ -168,6 +168,25 @@ def lambda_section(seeds: int, rows: list[dict[str, Any]], sink: Path | None) ->
 #: the sweep's pick (``--sweep-layouts``, ``--sweep-seeds``, ``--sweep-lambdas``; None: all), so
 #: that it can be measured in chunks that each fit one measurement slot
 SWEEP_PICK: dict[str, list[Any] | None] = {"layouts": None, "seeds": None, "lambdas": None, "cases": None}
+#: what a sweep row records of the route's own report: where the time went (root vs tree)
+STAGE_KEYS = (
+    "heuristic_cost",
+    "heuristic_time_s",
+    "qroute_bound",
+    "qroute_time_s",
+    "root_lp_bound",
+    "root_time_s",
+    "root_bound",
+    "trip_scan",
+    "pieces",
+    "milp_time_s",
+    "nodes",
+    "bc_objective",
+    "bc_bound",
+    "enumeration",
+    "enumerated_routes",
+    "pricing_time_s",
+)
 #: the route the sweep measures (``--sweep-formulation``; the figure is ``auto``'s)
 SWEEP_ROUTE = "auto"
 
@@ -204,6 +223,7 @@ def sweep_section(seeds: int, rows: list[dict[str, Any]], sink: Path | None) -> 
                         "gap": res.gap,
                         "route": res.extra.get("auto_route", SWEEP_ROUTE),
                         "normalisation_s": norm_s,
+                        "stages": {key: res.extra[key] for key in STAGE_KEYS if key in res.extra},
                     },
                     sink,
                 )
