@@ -23,6 +23,10 @@ arc can be fixed. This route adds the machinery of the travelling-salesman branc
    incumbent proves every other t out. Each remaining t is a piece of its own: cut rounds under
    its row, reduced-cost fixing by its own (much higher) LP bound, and its MILP, cheapest bound
    first; the problem's bound is the least of the pieces' bounds.
+5b. **Hand-over to branch-price-and-cut.** If the gap after the scan is still above
+   ``HANDOVER_GAP``, the position model's LP is too weak for its tree (clustered K = 30 at
+   lambda 0.3-0.5, 4-6 trips: 0.5-1 % at the root); ``bpc``, whose set-partitioning bound over
+   elementary trips is much stronger there, gets the rest of the time, from this incumbent and pool.
 6. **MIP.** The rest, with the cut rows, from the incumbent on the chosen adapter. An integral point
    of the position model has no subtour (positions grow along every path), so one solve per piece
    suffices.
@@ -31,6 +35,7 @@ arc can be fixed. This route adds the machinery of the travelling-salesman branc
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import replace
 from typing import TYPE_CHECKING
 
@@ -56,6 +61,11 @@ BOUND_SHARE = 0.2
 TWO_CYCLE_ROWS = False
 #: split by the number of trips when the root LP's trip count is fractional (step 5)
 SPLIT_BY_TRIPS = True
+#: after the trip-count scan, a relative gap above this hands the rest of the time to ``bpc``
+#: (step 5b): the position model's LP is then too weak for its tree
+HANDOVER_GAP = 0.004
+#: what the answer reports of the ``bpc`` run it handed over to
+BPC_KEYS = ("root_bound", "root_time_s", "nodes", "cuts", "enumeration", "enumerated_routes", "pricing_time_s")
 #: give the MILP integer columns for the aggregated arcs and the trip sizes (branching candidates)
 AGGREGATE_COLUMNS = True
 
@@ -159,6 +169,40 @@ def _aggregate(
     total = np.bincount(key, weights=x, minlength=n * n)
     nz = np.nonzero(total > CUT_TOL)[0]
     return nz // n, nz % n, total[nz]
+
+
+def _hand_over(
+    instance: Instance,
+    weights: Weights,
+    adapter: SolverAdapter,
+    options: SolveOptions,
+    trips: Trips,
+    pool: list[tuple[int, ...]],
+    start: float,
+    bound: float,
+    finish: Callable[[str, Trips | None, float | None, float | None, str], DirectResult],
+) -> DirectResult:
+    """Step 5b: the rest of the time to branch-price-and-cut over trips (``bpc``), from this
+    route's incumbent and pool; the answer's bound is the better of the two routes' bounds."""
+    from uavbench.formulations.bpc import BranchPriceCut
+
+    limit = options.time_limit_s
+    bpc = BranchPriceCut(instance, weights, adapter, options)
+    bpc.start = start
+    bpc.deadline = None if limit is None else start + float(limit)
+    bpc.offer(trips)
+    res = bpc.run([list(t) for t in pool] + [list(t) for t in trips])
+    extra_bpc = {key: v for key, v in res.extra.items() if key in BPC_KEYS}
+    extra_bpc["status"] = res.status
+    cost = bpc.ub
+    best = bound if res.bound is None else max(bound, float(res.bound))
+    if res.status == "optimal":
+        best = cost
+    tol = max(options.mip_abs_gap, options.mip_rel_gap * abs(cost))
+    proven = cost - min(best, cost) <= tol
+    result = finish("optimal" if proven else "time_limit", bpc.best, cost, min(best, cost), res.message)
+    result.extra["handed_over"] = extra_bpc
+    return result
 
 
 def solve_position_bc(
@@ -295,6 +339,11 @@ def solve_position_bc(
         pieces = sorted((v, t) for t, v in scanned.items() if v < ub - tol)
         extra["trip_scan"] = {str(t): v for t, v in sorted(scanned.items())}
         best_bound = max(best_bound, min([ub, *(v for v, _ in pieces)]))
+
+    scan_gap = (ub - best_bound) / max(abs(ub), 1e-12)
+    extra["scan_gap"] = scan_gap
+    if scan_gap > HANDOVER_GAP and (limit is None or time.perf_counter() - start < limit):
+        return _hand_over(instance, weights, adapter, options, trips, pool, start, best_bound, finish)
 
     piece_log: list[dict[str, object]] = []
     piece_bounds: list[float] = []

@@ -186,6 +186,8 @@ STAGE_KEYS = (
     "enumeration",
     "enumerated_routes",
     "pricing_time_s",
+    "scan_gap",
+    "handed_over",
 )
 #: the route the sweep measures (``--sweep-formulation``; the figure is ``auto``'s)
 SWEEP_ROUTE = "auto"

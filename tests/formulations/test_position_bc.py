@@ -63,3 +63,38 @@ def test_split_by_the_number_of_trips_agrees_with_dp():
     assert "trip_scan" in res.extra and min(res.extra["trip_scan"].values()) >= res.objective - 1e-9
     assert res.objective == pytest.approx(dp.objective, rel=1e-7, abs=1e-9)
     assert res.bound <= dp.objective + 1e-7 * abs(dp.objective)
+
+
+@pytest.mark.parametrize("weights", [(1.0, 0.01), (1.0, 0.3), (1.0, 3.0)])
+def test_hand_over_to_bpc_agrees_with_dp(monkeypatch, weights):
+    # every root gap hands over (threshold below 0): bpc then answers from this route's incumbent
+    import uavbench.formulations.position_bc as position_bc
+
+    monkeypatch.setattr(position_bc, "HANDOVER_GAP", -1.0)
+    inst = generate(10, seed=3, layout="clustered")
+    res = run_solve(inst, "position-bc", "highs", weights=weights, time_limit_s=120)
+    dp = run_solve(inst, "dp", None, weights=weights)
+    assert res.status == "optimal" and res.checker["agrees"]
+    assert res.objective == pytest.approx(dp.objective, rel=1e-7, abs=1e-9)
+    assert res.bound <= dp.objective + 1e-7 * abs(dp.objective)
+    if "scan_gap" in res.extra:  # the root did not close it: bpc answered
+        assert res.extra["handed_over"]["status"] == "optimal"
+
+
+def test_aggregated_columns_carry_the_point():
+    # the aggregated columns (x_ij, n_p) of a point are its arc and trip-size counts
+    from uavbench.formulations.position_bc import _aggregated_values, _with_aggregates
+    from uavbench.formulations.position_rcf import reduced_position_model, start_vector
+
+    inst = generate(4, seed=0)
+    arcs = [(0, j, 0) for j in range(1, 5)]
+    arcs += [(i, j, p) for i in range(1, 5) for j in range(5) if j != i for p in range(1, 5 if j == 0 else 4)]
+    tails, heads, pos = (np.array(v) for v in zip(*arcs, strict=True))
+    model = reduced_position_model(inst, Weights(1.0, 1.0), tails, heads, pos, two_cycle_rows=False)
+    z = start_vector(tails, heads, pos, [[1, 2], [3], [4]])
+    wide = _with_aggregates(model, tails, heads, pos)
+    full = np.concatenate([z, _aggregated_values(wide, model.num_vars, z)])
+    assert wide.max_violation(full) <= 1e-12
+    names = dict(zip(wide.var_names[model.num_vars :], full[model.num_vars :].tolist(), strict=True))
+    assert names["x_1_2"] == 1.0 and names["x_2_1"] == 0.0 and names["x_0_3"] == 1.0
+    assert names["n_1"] == 2.0 and names["n_2"] == 1.0 and names["n_3"] == 0.0
