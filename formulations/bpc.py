@@ -475,7 +475,9 @@ class BranchPriceCut:
             return None
         return trips
 
-    def run(self, incumbent_pool: list[list[int]]) -> DirectResult:
+    def run(self, incumbent_pool: list[list[int]], trips: tuple[int, int] = (0, 10**9)) -> DirectResult:
+        """The whole tree; ``trips`` bounds the number of trips at the root (a range another route
+        proved every better solution to lie in)."""
         master = Master(self.k, 10 * max(abs(self.ub), 1.0))
         master.h.setOptionValue("threads", int(getattr(self.options, "threads", 1) or 1))
         self.master = master
@@ -483,7 +485,7 @@ class BranchPriceCut:
             master.add(self.costs.cost([j]), [j])
         for route in incumbent_pool:
             master.add(self.costs.cost(route), route)
-        root = Node(-np.inf, 0)
+        root = Node(-np.inf, 0, trips=trips)
         heap: list[Node] = []
         bound = -np.inf
         root_done = False

@@ -178,12 +178,15 @@ def _hand_over(
     options: SolveOptions,
     trips: Trips,
     pool: list[tuple[int, ...]],
+    span: tuple[int, int],
     start: float,
     bound: float,
     finish: Callable[[str, Trips | None, float | None, float | None, str], DirectResult],
 ) -> DirectResult:
     """Step 5b: the rest of the time to branch-price-and-cut over trips (``bpc``), from this
-    route's incumbent and pool; the answer's bound is the better of the two routes' bounds."""
+    route's incumbent and pool, its root restricted to the trip counts ``span`` that the scan left
+    (every other count was proved no better than the incumbent); the answer's bound is the better
+    of the two routes' bounds."""
     from uavbench.formulations.bpc import BranchPriceCut
 
     limit = options.time_limit_s
@@ -191,7 +194,7 @@ def _hand_over(
     bpc.start = start
     bpc.deadline = None if limit is None else start + float(limit)
     bpc.offer(trips)
-    res = bpc.run([list(t) for t in pool] + [list(t) for t in trips])
+    res = bpc.run([list(t) for t in pool] + [list(t) for t in trips], trips=span)
     extra_bpc = {key: v for key, v in res.extra.items() if key in BPC_KEYS}
     extra_bpc["status"] = res.status
     cost = bpc.ub
@@ -343,7 +346,10 @@ def solve_position_bc(
     scan_gap = (ub - best_bound) / max(abs(ub), 1e-12)
     extra["scan_gap"] = scan_gap
     if scan_gap > HANDOVER_GAP and (limit is None or time.perf_counter() - start < limit):
-        return _hand_over(instance, weights, adapter, options, trips, pool, start, best_bound, finish)
+        counts_left = [t for _, t in pieces if t is not None]
+        span = (min(counts_left), max(counts_left)) if counts_left else (0, 10**9)
+        extra["handover_trips"] = list(span) if counts_left else None
+        return _hand_over(instance, weights, adapter, options, trips, pool, span, start, best_bound, finish)
 
     piece_log: list[dict[str, object]] = []
     piece_bounds: list[float] = []
