@@ -14,7 +14,9 @@ Above the dp range the weights decide too (issue 14; uniform K = 25, 1 thread, u
 weights with no AoI part are the minimum-energy route (``energy-bc``, DFJ branch-and-cut); where
 the *equivalent lambda* (:func:`equivalent_lambda`) is at most ``BC_MAX_LAMBDA``, ``position-bc``
 (position-rcf plus root subtour cuts and LP fixing) proves lambda = 0.1 and 0.2 in about 20 s where
-``position-rcf`` hits 60 s; above it ``position-rcf`` is used.
+``position-rcf`` hits 60 s; above it ``position-rcf`` is used. ``position-bc`` itself hands a case
+over to ``bpc`` when its gap after the trip-count scan stays large (clustered layouts at lambda
+0.2-0.5: see its step 5b).
 
 The result says which route answered (``extra['auto_route']``). The adapter must solve MILPs even
 when ``dp`` ends up answering, so that one (auto, solver) cell means the same thing at every K.

@@ -25,11 +25,14 @@ arc can be fixed. This route adds the machinery of the travelling-salesman branc
    first; the problem's bound is the least of the pieces' bounds.
 5b. **Hand-over to branch-price-and-cut.** If the gap after the scan is still above
    ``HANDOVER_GAP``, the position model's LP is too weak for its tree (clustered K = 30 at
-   lambda 0.3-0.5, 4-6 trips: 0.5-1 % at the root); ``bpc``, whose set-partitioning bound over
-   elementary trips is much stronger there, gets the rest of the time, from this incumbent and pool.
+   lambda 0.2-0.5, 3-7 trips: 0.5-1 % after the scan); ``bpc``, whose set-partitioning bound over
+   elementary trips is much stronger there, gets the rest of the time, from this incumbent and pool,
+   its root kept to the trip counts the scan left.
 6. **MIP.** The rest, with the cut rows, from the incumbent on the chosen adapter. An integral point
    of the position model has no subtour (positions grow along every path), so one solve per piece
-   suffices.
+   suffices. The MILP also gets integer columns for the aggregated arcs x_ij and the trip sizes
+   n_p (tied to z by equalities), which it can branch on: uniform K = 30 at lambda 0.1, 60 s, went
+   from 3 unproven (gap 0.15-0.22 %) to 3 proven in 51-58 s.
 """
 
 from __future__ import annotations
@@ -62,8 +65,10 @@ TWO_CYCLE_ROWS = False
 #: split by the number of trips when the root LP's trip count is fractional (step 5)
 SPLIT_BY_TRIPS = True
 #: after the trip-count scan, a relative gap above this hands the rest of the time to ``bpc``
-#: (step 5b): the position model's LP is then too weak for its tree
-HANDOVER_GAP = 0.004
+#: (step 5b): the position model's LP is then too weak for its tree. Measured (K = 30, quiet core,
+#: 60 s): the sweep cases position-bc proves or nearly proves had 0.30-0.48 % (uniform, lambda 0.1;
+#: bpc failed one of them), those bpc proves and it did not 0.53-0.67 % (clustered, lambda 0.2-0.3)
+HANDOVER_GAP = 0.005
 #: what the answer reports of the ``bpc`` run it handed over to
 BPC_KEYS = ("root_bound", "root_time_s", "nodes", "cuts", "enumeration", "enumerated_routes", "pricing_time_s")
 #: give the MILP integer columns for the aggregated arcs and the trip sizes (branching candidates)
