@@ -199,3 +199,22 @@ def test_time_limit_is_honoured_with_a_checked_answer():
     assert r.status == "time_limit"  # the checker agreed with the incumbent (else "mismatch")
     assert r.solve_time_s < 5.0  # the heuristic's first descent does not look at the clock
     assert r.trips and sorted(s for t in r.trips for s in t) == list(inst.sensors)
+
+
+def test_root_trip_range_keeps_the_optimum():
+    """A root restricted to a range of trip counts that holds the optimum's (as position-bc's
+    hand-over passes it) still reaches dp's optimum, from the star."""
+    from uavbench.formulations.dp import solve_dp
+    from uavbench.instances.evaluation import evaluate
+
+    for weights in (Weights(1.0, 0.3), Weights(1.0, 30.0)):
+        inst = generate(9, seed=2, layout="clustered")
+        best = solve_dp(inst, weights)
+        opt = evaluate(inst, best)
+        t = len(best)
+        solver = BranchPriceCut(inst, weights, get_solver("highs"), SolveOptions(time_limit_s=120))
+        solver.offer([[s] for s in inst.sensors])
+        res = solver.run([], trips=(t, t + 1))
+        assert res.status == "optimal"
+        assert res.objective == pytest.approx(weights.cost(opt.energy_j, opt.aoi_sum_s), rel=1e-7)
+        assert t <= len(res.trips) <= t + 1
