@@ -69,6 +69,10 @@ SPLIT_BY_TRIPS = True
 #: 60 s): the sweep cases position-bc proves or nearly proves had 0.30-0.48 % (uniform, lambda 0.1;
 #: bpc failed one of them), those bpc proves and it did not 0.53-0.67 % (clustered, lambda 0.2-0.3)
 HANDOVER_GAP = 0.005
+#: the same threshold where the scan left only counts of at least HANDOVER_MIN_TRIPS trips (shorter
+#: trips: bpc's labelling stays small there)
+HANDOVER_GAP_SHORT = 0.003
+HANDOVER_MIN_TRIPS = 3
 #: what the answer reports of the ``bpc`` run it handed over to
 BPC_KEYS = ("root_bound", "root_time_s", "nodes", "cuts", "enumeration", "enumerated_routes", "pricing_time_s")
 #: give the MILP integer columns for the aggregated arcs and the trip sizes (branching candidates)
@@ -350,9 +354,13 @@ def solve_position_bc(
 
     scan_gap = (ub - best_bound) / max(abs(ub), 1e-12)
     extra["scan_gap"] = scan_gap
-    if scan_gap > HANDOVER_GAP and (limit is None or time.perf_counter() - start < limit):
-        counts_left = [t for _, t in pieces if t is not None]
-        span = (min(counts_left), max(counts_left)) if counts_left else (0, 10**9)
+    counts_left = [t for _, t in pieces if t is not None]
+    span = (min(counts_left), max(counts_left)) if counts_left else (0, 10**9)
+    if counts_left and span[0] >= HANDOVER_MIN_TRIPS:
+        wide = scan_gap > HANDOVER_GAP_SHORT
+    else:
+        wide = scan_gap > HANDOVER_GAP
+    if wide and (limit is None or time.perf_counter() - start < limit):
         extra["handover_trips"] = list(span) if counts_left else None
         return _hand_over(instance, weights, adapter, options, trips, pool, span, start, best_bound, finish)
 
