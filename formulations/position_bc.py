@@ -70,7 +70,8 @@ SPLIT_BY_TRIPS = True
 #: bpc failed one of them), those bpc proves and it did not 0.53-0.67 % (clustered, lambda 0.2-0.3)
 HANDOVER_GAP = 0.005
 #: the same threshold where the scan left only counts of at least HANDOVER_MIN_TRIPS trips (shorter
-#: trips: bpc's labelling stays small there)
+#: trips: bpc's labelling stays small there). Measured: the 12 sweep cases this rule adds (gap
+#: 0.3-0.5 %, >= 3 trips) went from 2-32 s (one open) to 1.4-17.6 s, all proven
 HANDOVER_GAP_SHORT = 0.003
 HANDOVER_MIN_TRIPS = 3
 #: what the answer reports of the ``bpc`` run it handed over to
