@@ -24,7 +24,8 @@ arc can be fixed. This route adds the machinery of the travelling-salesman branc
    its row, reduced-cost fixing by its own (much higher) LP bound, and its MILP, cheapest bound
    first; the problem's bound is the least of the pieces' bounds.
 5b. **Hand-over to branch-price-and-cut.** If the gap after the scan is still above
-   ``HANDOVER_GAP``, the position model's LP is too weak for its tree (clustered K = 30 at
+   ``HANDOVER_GAP`` (``HANDOVER_GAP_SHORT`` when every count left has >= ``HANDOVER_MIN_TRIPS``
+   trips), the position model's LP is too weak for its tree (clustered K = 30 at
    lambda 0.2-0.5, 3-7 trips: 0.5-1 % after the scan); ``bpc``, whose set-partitioning bound over
    elementary trips is much stronger there, gets the rest of the time, from this incumbent and pool,
    its root kept to the trip counts the scan left.
