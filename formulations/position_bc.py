@@ -23,14 +23,23 @@ arc can be fixed. This route adds the machinery of the travelling-salesman branc
    incumbent proves every other t out. Each remaining t is a piece of its own: cut rounds under
    its row, reduced-cost fixing by its own (much higher) LP bound, and its MILP, cheapest bound
    first; the problem's bound is the least of the pieces' bounds.
+5b. **Hand-over to branch-price-and-cut.** If the gap after the scan is still above
+   ``HANDOVER_GAP`` (``HANDOVER_GAP_SHORT`` when every count left has >= ``HANDOVER_MIN_TRIPS``
+   trips), the position model's LP is too weak for its tree (clustered K = 30 at
+   lambda 0.2-0.5, 3-7 trips: 0.5-1 % after the scan); ``bpc``, whose set-partitioning bound over
+   elementary trips is much stronger there, gets the rest of the time, from this incumbent and pool,
+   its root kept to the trip counts the scan left.
 6. **MIP.** The rest, with the cut rows, from the incumbent on the chosen adapter. An integral point
    of the position model has no subtour (positions grow along every path), so one solve per piece
-   suffices.
+   suffices. The MILP also gets integer columns for the aggregated arcs x_ij and the trip sizes
+   n_p (tied to z by equalities), which it can branch on: uniform K = 30 at lambda 0.1, 60 s, went
+   from 3 unproven (gap 0.15-0.22 %) to 3 proven in 51-58 s.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import replace
 from typing import TYPE_CHECKING
 
@@ -56,6 +65,20 @@ BOUND_SHARE = 0.2
 TWO_CYCLE_ROWS = False
 #: split by the number of trips when the root LP's trip count is fractional (step 5)
 SPLIT_BY_TRIPS = True
+#: after the trip-count scan, a relative gap above this hands the rest of the time to ``bpc``
+#: (step 5b): the position model's LP is then too weak for its tree. Measured (K = 30, quiet core,
+#: 60 s): the sweep cases position-bc proves or nearly proves had 0.30-0.48 % (uniform, lambda 0.1;
+#: bpc failed one of them), those bpc proves and it did not 0.53-0.67 % (clustered, lambda 0.2-0.3)
+HANDOVER_GAP = 0.005
+#: the same threshold where the scan left only counts of at least HANDOVER_MIN_TRIPS trips (shorter
+#: trips: bpc's labelling stays small there). Measured: the 12 sweep cases this rule adds (gap
+#: 0.3-0.5 %, >= 3 trips) went from 2-32 s (one open) to 1.4-17.6 s, all proven
+HANDOVER_GAP_SHORT = 0.003
+HANDOVER_MIN_TRIPS = 3
+#: what the answer reports of the ``bpc`` run it handed over to
+BPC_KEYS = ("root_bound", "root_time_s", "nodes", "cuts", "enumeration", "enumerated_routes", "pricing_time_s")
+#: give the MILP integer columns for the aggregated arcs and the trip sizes (branching candidates)
+AGGREGATE_COLUMNS = True
 
 
 def _columns(model: LinearModel, keep: np.ndarray) -> LinearModel:
@@ -110,6 +133,46 @@ def _with_row(model: LinearModel, coefs: np.ndarray, lower: float, upper: float,
     )
 
 
+def _with_aggregates(model: LinearModel, tails: np.ndarray, heads: np.ndarray, pos: np.ndarray) -> LinearModel:
+    """The model with integer columns for the aggregated arcs ``x_ij = sum_p z_ijp`` and the trip
+    sizes ``n_p = sum_i z_i0p`` (trips of p sensors), each tied to its z by an equality row, so that
+    the MILP can branch on them (the z columns keep their indices: the new ones come after)."""
+    n = model.num_vars
+    arc_key = tails * (int(heads.max()) + 1) + heads
+    arcs, arc_of = np.unique(arc_key, return_inverse=True)
+    ret = heads == 0
+    sizes, size_of = np.unique(pos[ret], return_inverse=True)
+    na, ns = len(arcs), len(sizes)
+    # rows: sum_p z_ijp - x_ij = 0 (one per arc), sum_i z_i0p - n_p = 0 (one per size)
+    rows = np.concatenate([arc_of, na + size_of, np.arange(na), na + np.arange(ns)])
+    cols = np.concatenate([np.arange(n), np.nonzero(ret)[0], n + np.arange(na), n + na + np.arange(ns)])
+    vals = np.concatenate([np.ones(n), np.ones(int(ret.sum())), -np.ones(na + ns)])
+    link = sp.csr_matrix((vals, (rows, cols)), shape=(na + ns, n + na + ns))
+    wide = sp.hstack([model.matrix, sp.csr_matrix((model.num_rows, na + ns))], format="csr")
+    width = int(heads.max()) + 1
+    return LinearModel(
+        name=model.name,
+        var_names=[*model.var_names, *(f"x_{a // width}_{a % width}" for a in arcs), *(f"n_{q}" for q in sizes)],
+        lb=np.concatenate([model.lb, np.zeros(na + ns)]),
+        ub=np.concatenate([model.ub, np.ones(na), np.full(ns, float(len(np.unique(heads[heads > 0]))))]),
+        is_integer=np.concatenate([model.is_integer, np.ones(na + ns, dtype=bool)]),
+        implied_integer=np.concatenate([model.implied_integer, np.zeros(na + ns, dtype=bool)]),
+        objective=np.concatenate([model.objective, np.zeros(na + ns)]),
+        objective_constant=model.objective_constant,
+        matrix=sp.vstack([wide, link], format="csr"),
+        row_lower=np.concatenate([model.row_lower, np.zeros(na + ns)]),
+        row_upper=np.concatenate([model.row_upper, np.zeros(na + ns)]),
+        row_names=[*model.row_names, *(f"agg_{a}" for a in range(na)), *(f"size_{q}" for q in sizes)],
+        metadata=dict(model.metadata),
+    )
+
+
+def _aggregated_values(model: LinearModel, z_cols: int, z: np.ndarray) -> np.ndarray:
+    """Values of the aggregated columns of :func:`_with_aggregates` at the point ``z``."""
+    link = model.matrix[model.num_rows - (model.num_vars - z_cols) :]
+    return np.asarray(link[:, :z_cols] @ z).ravel()
+
+
 def _aggregate(
     n: int, tails: np.ndarray, heads: np.ndarray, x: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -117,6 +180,43 @@ def _aggregate(
     total = np.bincount(key, weights=x, minlength=n * n)
     nz = np.nonzero(total > CUT_TOL)[0]
     return nz // n, nz % n, total[nz]
+
+
+def _hand_over(
+    instance: Instance,
+    weights: Weights,
+    adapter: SolverAdapter,
+    options: SolveOptions,
+    trips: Trips,
+    pool: list[tuple[int, ...]],
+    span: tuple[int, int],
+    start: float,
+    bound: float,
+    finish: Callable[[str, Trips | None, float | None, float | None, str], DirectResult],
+) -> DirectResult:
+    """Step 5b: the rest of the time to branch-price-and-cut over trips (``bpc``), from this
+    route's incumbent and pool, its root restricted to the trip counts ``span`` that the scan left
+    (every other count was proved no better than the incumbent); the answer's bound is the better
+    of the two routes' bounds."""
+    from uavbench.formulations.bpc import BranchPriceCut
+
+    limit = options.time_limit_s
+    bpc = BranchPriceCut(instance, weights, adapter, options)
+    bpc.start = start
+    bpc.deadline = None if limit is None else start + float(limit)
+    bpc.offer(trips)
+    res = bpc.run([list(t) for t in pool] + [list(t) for t in trips], trips=span)
+    extra_bpc = {key: v for key, v in res.extra.items() if key in BPC_KEYS}
+    extra_bpc["status"] = res.status
+    cost = bpc.ub
+    best = bound if res.bound is None else max(bound, float(res.bound))
+    if res.status == "optimal":
+        best = cost
+    tol = max(options.mip_abs_gap, options.mip_rel_gap * abs(cost))
+    proven = cost - min(best, cost) <= tol
+    result = finish("optimal" if proven else "time_limit", bpc.best, cost, min(best, cost), res.message)
+    result.extra["handed_over"] = extra_bpc
+    return result
 
 
 def solve_position_bc(
@@ -254,6 +354,18 @@ def solve_position_bc(
         extra["trip_scan"] = {str(t): v for t, v in sorted(scanned.items())}
         best_bound = max(best_bound, min([ub, *(v for v, _ in pieces)]))
 
+    scan_gap = (ub - best_bound) / max(abs(ub), 1e-12)
+    extra["scan_gap"] = scan_gap
+    counts_left = [t for _, t in pieces if t is not None]
+    span = (min(counts_left), max(counts_left)) if counts_left else (0, 10**9)
+    if counts_left and span[0] >= HANDOVER_MIN_TRIPS:
+        wide = scan_gap > HANDOVER_GAP_SHORT
+    else:
+        wide = scan_gap > HANDOVER_GAP
+    if wide and (limit is None or time.perf_counter() - start < limit):
+        extra["handover_trips"] = list(span) if counts_left else None
+        return _hand_over(instance, weights, adapter, options, trips, pool, span, start, best_bound, finish)
+
     piece_log: list[dict[str, object]] = []
     piece_bounds: list[float] = []
     nodes = 0
@@ -292,6 +404,11 @@ def solve_position_bc(
         start_x = x0[cols] if (mine and Capability.MIP_START in caps) else None  # type: ignore[index]
         if start_x is None:
             model = _with_row(model, model.objective, -np.inf, ub + tol, "cutoff")
+        if AGGREGATE_COLUMNS:
+            z_cols = model.num_vars
+            model = _with_aggregates(model, tails[cols], heads[cols], pos[cols])
+            if start_x is not None:
+                start_x = np.concatenate([start_x, _aggregated_values(model, z_cols, start_x)])
         log["columns"] = int(cols.sum())
         reason = adapter.can_solve(model)
         if reason is not None:
