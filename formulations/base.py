@@ -236,6 +236,24 @@ class DecompositionFormulation(ABC):
         return self.solve(instance, weights, adapter, options)
 
 
+class MipDecomposition(DecompositionFormulation):
+    """A decomposition route that solves integer programs on the user's adapter and is one function
+    (``run``): ``can_use`` asks for the MIP capability, ``solve`` calls ``run``."""
+
+    @staticmethod
+    @abstractmethod
+    def run(instance: Instance, weights: Weights, adapter: SolverAdapter, options: SolveOptions) -> DirectResult:
+        """The route itself (a module-level function, assigned as ``run = staticmethod(f)``)."""
+
+    def can_use(self, adapter: object) -> str | None:
+        return needs_mip(adapter)
+
+    def solve(
+        self, instance: Instance, weights: Weights, adapter: SolverAdapter, options: SolveOptions
+    ) -> DirectResult:
+        return self.run(instance, weights, adapter, options)
+
+
 def needs_mip(adapter: object) -> str | None:
     """``can_use`` of a method that solves integer programs on the user's adapter: None if the
     adapter states the MIP capability, else the one-line reason."""

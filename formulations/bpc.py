@@ -46,7 +46,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from uavbench.formulations.base import DecompositionFormulation, DirectResult, FormulationInfo, needs_mip
+from uavbench.formulations.base import DirectResult, FormulationInfo, MipDecomposition
 from uavbench.formulations.bpc_master import Master, restricted_mip, separate_subset_rows
 from uavbench.formulations.bpc_pricing import Duals, Pricer, TripCosts, grow, ng_neighbourhoods, open_arcs
 from uavbench.instances.evaluation import Trips, Weights, evaluate
@@ -587,7 +587,7 @@ def solve_bpc(
     return result
 
 
-class BpcFormulation(DecompositionFormulation):
+class BpcFormulation(MipDecomposition):
     """Exact: branch-price-and-cut over trips (module docstring)."""
 
     info = FormulationInfo(
@@ -598,10 +598,4 @@ class BpcFormulation(DecompositionFormulation):
         "branch-price-and-cut over trips: ng-route pricing, subset-row cuts, arc branching",
     )
 
-    def can_use(self, adapter: object) -> str | None:
-        return needs_mip(adapter)
-
-    def solve(
-        self, instance: Instance, weights: Weights, adapter: SolverAdapter, options: SolveOptions
-    ) -> DirectResult:
-        return solve_bpc(instance, weights, adapter, options)
+    run = staticmethod(solve_bpc)

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from uavbench.formulations.base import DecompositionFormulation, DirectResult, FormulationInfo, needs_mip
+from uavbench.formulations.base import DirectResult, FormulationInfo, MipDecomposition
 from uavbench.formulations.tour_cuts import TourProblem, tour_problem
 from uavbench.formulations.tsp_bc import nearest_neighbour, solve_tour, two_opt
 from uavbench.instances.evaluation import Trips, Weights, evaluate
@@ -131,22 +131,22 @@ def _direct(instance: Instance, mode: str, adapter: SolverAdapter, options: Solv
     return DirectResult(status, trips, energy, bound, time.perf_counter() - start, message, extra)
 
 
-class _BranchAndCutRoute(DecompositionFormulation):
-    mode = "single"
-
-    def can_use(self, adapter: object) -> str | None:
-        return needs_mip(adapter)
-
-    def solve(
-        self, instance: Instance, weights: Weights, adapter: SolverAdapter, options: SolveOptions
-    ) -> DirectResult:
-        return _direct(instance, self.mode, adapter, options)
+def solve_tsp_bc(instance: Instance, weights: Weights, adapter: SolverAdapter, options: SolveOptions) -> DirectResult:
+    """The minimum-energy single tour (the weights do not enter: this route is the energy end)."""
+    return _direct(instance, "single", adapter, options)
 
 
-class TspBcFormulation(_BranchAndCutRoute):
+def solve_energy_bc(
+    instance: Instance, weights: Weights, adapter: SolverAdapter, options: SolveOptions
+) -> DirectResult:
+    """The minimum-energy multi-return route (the weights do not enter: this route is the energy end)."""
+    return _direct(instance, "multi", adapter, options)
+
+
+class TspBcFormulation(MipDecomposition):
     """Minimum-energy single tour by DFJ branch-and-cut (the TSP baseline, like tsp-mtz and dp-tsp)."""
 
-    mode = "single"
+    run = staticmethod(solve_tsp_bc)
     info = FormulationInfo(
         "tsp-bc",
         "decomposition",
@@ -156,10 +156,10 @@ class TspBcFormulation(_BranchAndCutRoute):
     )
 
 
-class EnergyBcFormulation(_BranchAndCutRoute):
+class EnergyBcFormulation(MipDecomposition):
     """Minimum-energy multi-return route (the E_min end): DFJ branch-and-cut over min(E_ij, E_i0 + E_0j)."""
 
-    mode = "multi"
+    run = staticmethod(solve_energy_bc)
     info = FormulationInfo(
         "energy-bc",
         "decomposition",

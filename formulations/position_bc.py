@@ -46,7 +46,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import scipy.sparse as sp
 
-from uavbench.formulations.base import DecompositionFormulation, DirectResult, FormulationInfo, needs_mip
+from uavbench.formulations.base import DirectResult, FormulationInfo, MipDecomposition
 from uavbench.formulations.model import LinearModel
 from uavbench.formulations.tour_cuts import CUT_TOL, violated_subtours
 from uavbench.instances.evaluation import Trips, Weights, evaluate
@@ -447,7 +447,7 @@ def solve_position_bc(
     return finish("optimal" if proven else "time_limit", trips, ub, ub if proven else best_bound, "")
 
 
-class PositionBcFormulation(DecompositionFormulation):
+class PositionBcFormulation(MipDecomposition):
     """Exact at every weight: energy-end branch-and-cut, else position-rcf plus root subtour cuts and
     LP reduced-cost fixing (module docstring)."""
 
@@ -459,10 +459,4 @@ class PositionBcFormulation(DecompositionFormulation):
         "exact at every weight: DFJ branch-and-cut at b = 0, else position-rcf + root min-cut rows + LP fixing",
     )
 
-    def can_use(self, adapter: object) -> str | None:
-        return needs_mip(adapter)
-
-    def solve(
-        self, instance: Instance, weights: Weights, adapter: SolverAdapter, options: SolveOptions
-    ) -> DirectResult:
-        return solve_position_bc(instance, weights, adapter, options)
+    run = staticmethod(solve_position_bc)

@@ -34,10 +34,9 @@ import numpy as np
 import scipy.sparse as sp
 
 from uavbench.formulations.base import (
-    DecompositionFormulation,
     DirectResult,
     FormulationInfo,
-    needs_mip,
+    MipDecomposition,
     trips_from_successors,
 )
 from uavbench.formulations.model import LinearModel
@@ -301,7 +300,7 @@ def solve_exact(
     return DirectResult(status, trips, ub, best_bound, time.perf_counter() - start, res.message, extra)
 
 
-class PositionRcfFormulation(DecompositionFormulation):
+class PositionRcfFormulation(MipDecomposition):
     """Exact: heuristic incumbent, q-route column-generation bound, reduced-cost fixing, then the
     reduced position MILP on the chosen adapter (see the module docstring)."""
 
@@ -313,10 +312,4 @@ class PositionRcfFormulation(DecompositionFormulation):
         "position MILP after reduced-cost fixing by the 2-cycle-free q-route bound, heuristic MIP start",
     )
 
-    def can_use(self, adapter: object) -> str | None:
-        return needs_mip(adapter)
-
-    def solve(
-        self, instance: Instance, weights: Weights, adapter: SolverAdapter, options: SolveOptions
-    ) -> DirectResult:
-        return solve_exact(instance, weights, adapter, options)
+    run = staticmethod(solve_exact)
