@@ -86,6 +86,10 @@ TOUR_BOUND_MAX_S = 1.5
 #: at b > 0, most of the budget the q-route bound and the tour bound may take (before the search;
 #: a converged q-route bound gives the rest of its share to the search)
 QROUTE_SHARE = 0.55
+#: Wentges smoothing of the q-route bound from the start duals: measured at K = 200 (5 CPU s,
+#: uniform seed 0) lambda 0.1 reached 6.3 / 1.7 / 1.2 % below the heuristic at 0.7 / 0.95 / 0.98,
+#: lambda 0.5 converged at all three (4.0 / ~3.5 / 4.6 s), lambda 0.9 alike at 0.7 and 0.95
+QROUTE_SMOOTHING = 0.95
 TOUR_BOUND_SHARE = 0.08
 #: with an iteration budget the clock stops the run only past this many times the time limit, and
 #: not before SAFETY_MIN_S (a safety stop, reported: the answer is then not reproducible)
@@ -374,6 +378,7 @@ class HeuristicFormulation(DirectFormulation):
                 time_limit_s=min(QROUTE_SHARE * budget, 0.8 * (left if left is not None else budget)),
                 initial_duals=start_duals(pricer, trips),
                 max_columns=MAX_COLUMNS_PER_ROUND,
+                smoothing=QROUTE_SMOOTHING,
             )
             extra["bound_qroute"] = lb.value
             extra["bound_method"] = lb.method

@@ -87,6 +87,20 @@ class QRoutePricer:
         self.ae_min = float(ae[1:][off].min()) if self.k > 1 else float(self.ae_back.min())
         self.bt_min = float(bt[1:][off].min()) if self.k > 1 else float(self.bt_back.min())
         self.layers_used = 0
+        self._leave: np.ndarray | None = None
+
+    def leave_min(self) -> np.ndarray:
+        """``[q - 1, i]``: the least cost ``ae + q bt`` of an arc leaving sensor i as its q-th
+        visit (to another sensor or the depot), q = 1..K (computed once, K x K)."""
+        if self._leave is None:
+            k = self.k
+            ae = np.column_stack([self.ae_ss, self.ae_back])
+            bt = np.column_stack([self.bt_ss, self.bt_back])
+            out = np.empty((k, k))
+            for q in range(1, k + 1):
+                out[q - 1] = (ae + q * bt).min(axis=1)
+            self._leave = out
+        return self._leave
 
     def walk_cost(self, walk: Sequence[int]) -> float:
         """Cost of a walk of sensor ids (1-based) under the position-weighted arc costs."""
@@ -102,7 +116,7 @@ class QRoutePricer:
         """Forward labels per visit count p = 1, 2, ...: best and second-best (distinct
         predecessor) reduced cost of a walk from the depot whose p-th visit is each sensor, the
         reduced costs of closing each at the depot, and the best closed walk per p. ``stop(p,
-        least label, best)`` ends the layers after p."""
+        best labels of layer p, best)`` ends the layers after p."""
         k = self.k
         idx = np.arange(k)
         f1 = self.ae_out - u
@@ -121,7 +135,7 @@ class QRoutePricer:
             closes.append(close)
             best[p - 1] = close.min()
             self.layers_used = p
-            if p == k or stop(p, float(f1.min()), best):
+            if p == k or stop(p, f1, best):
                 break
             base += bt_t
             m = f1[None, :] + base
@@ -148,11 +162,13 @@ class QRoutePricer:
         least reduced costs, ``columns_per_length`` per p at most (only negative ones if asked).
 
         The layers stop at the first p past which no walk can have a reduced cost per visit below
-        min(0, the best so far): each arc leaving the q-th visit costs at least ``ae_min + q
-        bt_min`` and each further visit earns at most max(u). Those counts get that lower bound,
+        min(0, the best so far) (:meth:`_longer_walks_useless`); those counts get that lower bound,
         p * min(0, r*), instead of their exact value."""
-        u_max = float(u.max())
-        layers, closes, best = self._forward(u, lambda p, f_min, b: self._longer_walks_useless(p, f_min, b, u_max))
+        leave = self.leave_min()
+        # g[q - 1]: the least a (q)-th visit adds to a walk's reduced cost (its dual earned, the arc
+        # leaving it paid); gains[n] = g_1 + ... + g_n
+        gains = np.concatenate([[0.0], np.cumsum((leave - u[None, :]).min(axis=1))])
+        layers, closes, best = self._forward(u, lambda p, f1, b: self._longer_walks_useless(p, f1, b, gains))
         done = len(closes)
         if done < self.k:
             # the walks of more visits, not enumerated, have a reduced cost per visit of at least
@@ -220,7 +236,7 @@ class QRoutePricer:
         i -> j (i the p-th visit); per p = 1..P the closing arcs i -> depot (a P x K array); and the
         departing arcs depot -> j (length K)."""
         u_max = float(u.max())
-        layers, closes, _best = self._forward(u, lambda p, f_min, b: self._min_longer(p, f_min, u_max) > gap)
+        layers, closes, _best = self._forward(u, lambda p, f1, b: self._min_longer(p, float(f1.min()), u_max) > gap)
         last = len(layers)
         back = self._backward(u, last)
         k = self.k
@@ -243,13 +259,17 @@ class QRoutePricer:
         departing = self.ae_out + back[0][0] if back else np.full(k, np.inf)
         return last, sensor_arcs, closing, departing
 
-    def _longer_walks_useless(self, p: int, f_min: float, best: np.ndarray, u_max: float) -> bool:
-        """True if no walk of more than p visits can have reduced cost below P * min(0, r*),
-        r* the least reduced cost per visit among walks of at most p visits."""
+    def _longer_walks_useless(self, p: int, f1: np.ndarray, best: np.ndarray, gains: np.ndarray) -> bool:
+        """True if no walk of n > p visits can have reduced cost below n * min(0, r*), r* the
+        least reduced cost per visit among walks of at most p visits. Such a walk's first p
+        visits end at some j with reduced cost >= f1[j] (the best label); the arc leaving that
+        p-th visit costs at least ``leave_min()[p - 1, j]``, and each later (q-th) visit adds at
+        least g_q (its dual earned, the least arc leaving it paid; ``gains`` holds the prefix sums
+        of g): so the walk costs at least ``min_j (f1 + leave) + gains[n] - gains[p]``."""
         ratio = min(0.0, float((best[:p] / np.arange(1, p + 1)).min()))
-        big = np.arange(p + 1, self.k + 1, dtype=float)
-        arcs = self.bt_min * (big * (big + 1) / 2 - (p - 1) * p / 2) + self.ae_min * (big - p + 1)
-        return bool(np.all(f_min + arcs - (big - p) * u_max - big * ratio >= 0))
+        head = float((f1 + self.leave_min()[p - 1]).min()) - gains[p]
+        n = np.arange(p + 1, self.k + 1, dtype=float)
+        return bool(head + float((gains[p + 1 :] - n * ratio).min()) >= 0)
 
     def _walk(self, layers: Sequence[tuple[np.ndarray, ...]], p: int, last: int) -> list[int]:
         """Backtrack the walk ending at sensor ``last`` (0-based) after p visits (best label)."""

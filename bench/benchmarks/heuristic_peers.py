@@ -114,6 +114,8 @@ def run_pyvrp(instance: Instance, budget: float, seed: int) -> dict[str, object]
 
 #: the heuristic's iteration budget (None: the clock decides; set by --iterations for reproducibility)
 ITERATIONS: int | None = None
+#: the peers run at the energy end (--peers)
+PEERS: tuple[str, ...] = ("lkh3", "pyvrp")
 
 
 def ours_solve(instance: Instance, weights: tuple[float, float], budget: float) -> tuple[object, float]:
@@ -141,6 +143,8 @@ def energy_record(instance: Instance, k: int, layout: str, seed: int, budget: fl
         "stopped_by": ours.extra.get("stopped_by"),
     }
     for name, runner in (("lkh3", lambda: run_elkai(instance)), ("pyvrp", lambda: run_pyvrp(instance, budget, seed))):
+        if name not in PEERS:
+            continue
         try:
             got = runner()
         except ImportError as exc:
@@ -278,16 +282,22 @@ def main() -> None:
         default=None,
         help="the heuristic's iteration budget (reproducible: the same routes whatever the load)",
     )
+    ap.add_argument("--lambdas", default="0,0.1,0.5,0.9,1", help="the sweep's lambdas")
+    ap.add_argument(
+        "--peers", default="lkh3,pyvrp", help="peers run at the energy end (lkh3 gives the sweep's E_min; '' for none)"
+    )
     ap.add_argument("--table-only", action="store_true", help="only print the tables of the records in --out")
     args = ap.parse_args()
-    global ITERATIONS
+    global ITERATIONS, LAMBDAS, PEERS
     ITERATIONS = args.iterations
+    LAMBDAS = tuple(float(x) for x in args.lambdas.split(",") if x)
+    PEERS = tuple(x for x in args.peers.split(",") if x)
     path = Path(args.out)
     if not args.table_only:
         sweep_sizes = {int(s) for s in args.sweep_sizes.split(",") if s}
         with path.open("a") as fh:
             meta = {"kind": "meta", "machine": platform.platform(), "load": os.getloadavg()}
-            meta.update(budget_s=args.budget, iterations=args.iterations)
+            meta.update(budget_s=args.budget, iterations=args.iterations, lambdas=LAMBDAS, peers=PEERS)
             fh.write(json.dumps(meta) + "\n")
             for k in (int(s) for s in args.sizes.split(",")):
                 for layout in args.layouts.split(","):
