@@ -41,7 +41,8 @@ program; every round a valid Lagrangian bound, ``extra['bound_converged']`` whet
 strong in the middle of the trade-off. At b > 0 the bounds run first, on the start solution (the
 q-route bound at most ``QROUTE_SHARE`` of the budget, from duals sharing each start trip's cost
 among its sensors, no incumbent columns, at most ``MAX_COLUMNS_PER_ROUND`` columns a round; the
-tour bound at most ``TOUR_BOUND_SHARE``), then the search gets what is left; at the energy end the
+tour bound at most ``TOUR_BOUND_SHARE``, skipped when even its ceiling, the shortcut cost of the start's trips run
+one after the other, is below the q-route value), then the search gets what is left; at the energy end the
 tour engine gets all but ``min(TOUR_BOUND_MAX_S, BOUND_SHARE * budget)``, the bound comes after.
 """
 
@@ -84,8 +85,9 @@ BOUND_SHARE = 0.4
 #: the Held-Karp tour bound gets at most this many seconds
 TOUR_BOUND_MAX_S = 1.5
 #: at b > 0, most of the budget the q-route bound and the tour bound may take (before the search;
-#: a converged q-route bound gives the rest of its share to the search)
-QROUTE_SHARE = 0.55
+#: a converged q-route bound gives the rest of its share to the search, and the tour bound is
+#: skipped when its ceiling, :func:`tour_bound_ceiling`, is below the q-route bound)
+QROUTE_SHARE = 0.63
 #: Wentges smoothing of the q-route bound from the start duals: measured at K = 200 (5 CPU s,
 #: uniform seed 0) lambda 0.1 reached 6.3 / 1.7 / 1.2 % below the heuristic at 0.7 / 0.95 / 0.98,
 #: lambda 0.5 converged at all three (4.0 / ~3.5 / 4.6 s), lambda 0.9 alike at 0.7 and 0.95
@@ -362,7 +364,7 @@ class HeuristicFormulation(DirectFormulation):
         share each trip's cost of ``trips`` among its sensors (:func:`start_duals`), and the tour
         bound at most ``TOUR_BOUND_SHARE * budget`` (``TOUR_BOUND_MAX_S``); at b = 0 the tour bound
         gets ``budget``."""
-        from uavbench.formulations.tour_bound import tour_lower_bound
+        from uavbench.formulations.tour_bound import tour_bound_ceiling, tour_lower_bound
         from uavbench.formulations.walk_bound import MAX_COLUMNS_PER_ROUND, QRoutePricer, lower_bound
 
         clock = time.perf_counter()
@@ -392,6 +394,12 @@ class HeuristicFormulation(DirectFormulation):
             tour_share = min(TOUR_BOUND_MAX_S, TOUR_BOUND_SHARE * budget)
             if left is not None:
                 tour_share = max(0.01, min(tour_share, left - (time.perf_counter() - clock)))
+            if lb.value is not None and lb.value >= tour_bound_ceiling(instance, weights, trips):
+                # the tour bound cannot beat the q-route bound: its time goes to the search
+                extra["bound_tour"] = None
+                extra["bound_from"] = "q-route"
+                extra["bound_time_s"] = time.perf_counter() - clock
+                return lb.value
         else:
             tour_share = budget
         tb = tour_lower_bound(instance, weights, upper=upper, time_limit_s=tour_share)

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -68,14 +69,35 @@ def aoi_lower_bound(instance: Instance) -> float:
     return float(dist[1:].sum())
 
 
-def tour_matrix(instance: Instance, weights: Weights, theta: float) -> np.ndarray:
-    """The symmetric matrix s of the module docstring for ``a E + theta b T``."""
+def shortcut_matrix(instance: Instance, weights: Weights, theta: float) -> np.ndarray:
+    """The directed matrix c' of the module docstring for ``a E + theta b T``."""
     e = np.asarray(instance.energy_j, dtype=float)
     t = np.asarray(instance.time_s, dtype=float)
     c = weights.energy * e + theta * weights.aoi_sum * t
     c[0, :] = weights.energy * e[0, :]
     via = c[:, :1] + c[:1, :]
     c[1:, 1:] = np.minimum(c[1:, 1:], via[1:, 1:])
+    return c
+
+
+def tour_bound_ceiling(instance: Instance, weights: Weights, trips: Sequence[Sequence[int]]) -> float:
+    """A value the tour bound can never exceed: at each theta, the Held-Karp value on s is at most
+    the s-cost of any tour, hence (potentials cancel on a cycle, s <= c'' elementwise) at most the
+    c'-cost of the cycle that runs the trips one after the other. So when another valid bound is at
+    least this, computing the tour bound is of no use."""
+    order = [0, *(s for trip in trips for s in trip), 0]
+    a_min = aoi_lower_bound(instance) if weights.aoi_sum > 0 else 0.0
+    out = -math.inf
+    for theta in (1.0, 0.0):
+        c = shortcut_matrix(instance, weights, theta)
+        cycle = float(sum(c[i, j] for i, j in zip(order[:-1], order[1:], strict=True)))
+        out = max(out, cycle + (1.0 - theta) * weights.aoi_sum * a_min)
+    return out
+
+
+def tour_matrix(instance: Instance, weights: Weights, theta: float) -> np.ndarray:
+    """The symmetric matrix s of the module docstring for ``a E + theta b T``."""
+    c = shortcut_matrix(instance, weights, theta)
     g = (c - c.T).mean(axis=1)
     shifted = c - g[:, None] / 2 + g[None, :] / 2
     s = np.minimum(shifted, shifted.T)

@@ -104,11 +104,9 @@ class QRoutePricer:
 
     def walk_cost(self, walk: Sequence[int]) -> float:
         """Cost of a walk of sensor ids (1-based) under the position-weighted arc costs."""
-        cost, prev = 0.0, 0
-        for p, s in enumerate(walk):
-            cost += self.ae[prev, s] + p * self.bt[prev, s]
-            prev = s
-        return float(cost + self.ae[prev, 0] + len(walk) * self.bt[prev, 0])
+        stops = np.asarray([0, *walk, 0], dtype=np.int64)
+        tails, heads = stops[:-1], stops[1:]
+        return float(self.ae[tails, heads].sum() + np.arange(len(tails)) @ self.bt[tails, heads])
 
     def _forward(
         self, u: np.ndarray, stop: Callable[[int, float, np.ndarray], bool]
@@ -168,7 +166,14 @@ class QRoutePricer:
         # g[q - 1]: the least a (q)-th visit adds to a walk's reduced cost (its dual earned, the arc
         # leaving it paid); gains[n] = g_1 + ... + g_n
         gains = np.concatenate([[0.0], np.cumsum((leave - u[None, :]).min(axis=1))])
-        layers, closes, best = self._forward(u, lambda p, f1, b: self._longer_walks_useless(p, f1, b, gains))
+        counts = np.arange(1, self.k + 1, dtype=float)
+        ratio = [0.0]  # min(0, least reduced cost per visit so far), kept from layer to layer
+
+        def stop(p: int, f1: np.ndarray, b: np.ndarray) -> bool:
+            ratio[0] = min(ratio[0], float(b[p - 1]) / p)
+            return self._longer_walks_useless(p, f1, ratio[0], gains, counts)
+
+        layers, closes, best = self._forward(u, stop)
         done = len(closes)
         if done < self.k:
             # the walks of more visits, not enumerated, have a reduced cost per visit of at least
@@ -178,7 +183,10 @@ class QRoutePricer:
         chosen: list[tuple[float, int, int]] = []  # (reduced cost per visit, p, last sensor)
         for p in range(1, len(closes) + 1):
             close = closes[p - 1]
-            order = np.argsort(close, kind="stable")[:columns_per_length]
+            if columns_per_length == 1:
+                order = np.argmin(close)[None]
+            else:
+                order = np.argsort(close, kind="stable")[:columns_per_length]
             for j in order:
                 if only_negative and close[j] >= 0:
                     break
@@ -259,17 +267,17 @@ class QRoutePricer:
         departing = self.ae_out + back[0][0] if back else np.full(k, np.inf)
         return last, sensor_arcs, closing, departing
 
-    def _longer_walks_useless(self, p: int, f1: np.ndarray, best: np.ndarray, gains: np.ndarray) -> bool:
-        """True if no walk of n > p visits can have reduced cost below n * min(0, r*), r* the
-        least reduced cost per visit among walks of at most p visits. Such a walk's first p
+    def _longer_walks_useless(
+        self, p: int, f1: np.ndarray, ratio: float, gains: np.ndarray, counts: np.ndarray
+    ) -> bool:
+        """True if no walk of n > p visits can have reduced cost below n * ratio, ``ratio`` = min(0,
+        r*), r* the least reduced cost per visit among walks of at most p visits. Such a walk's first p
         visits end at some j with reduced cost >= f1[j] (the best label); the arc leaving that
         p-th visit costs at least ``leave_min()[p - 1, j]``, and each later (q-th) visit adds at
         least g_q (its dual earned, the least arc leaving it paid; ``gains`` holds the prefix sums
         of g): so the walk costs at least ``min_j (f1 + leave) + gains[n] - gains[p]``."""
-        ratio = min(0.0, float((best[:p] / np.arange(1, p + 1)).min()))
         head = float((f1 + self.leave_min()[p - 1]).min()) - gains[p]
-        n = np.arange(p + 1, self.k + 1, dtype=float)
-        return bool(head + float((gains[p + 1 :] - n * ratio).min()) >= 0)
+        return bool(head + float((gains[p + 1 :] - counts[p:] * ratio).min()) >= 0)
 
     def _walk(self, layers: Sequence[tuple[np.ndarray, ...]], p: int, last: int) -> list[int]:
         """Backtrack the walk ending at sensor ``last`` (0-based) after p visits (best label)."""
@@ -429,7 +437,7 @@ def lower_bound(
                 best_duals = u + (value - float(u.sum())) / k
             for _, walk in walks:
                 cost = pricer.walk_cost(walk)
-                reduced = cost - float(sum(duals[s - 1] for s in walk))
+                reduced = cost - float(duals[np.asarray(walk) - 1].sum())
                 if reduced < -tol and master.add(cost, walk):
                     added += 1
             if added or alpha == 0.0:
