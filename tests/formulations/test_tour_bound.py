@@ -70,3 +70,20 @@ def test_one_tree_is_a_spanning_tree_plus_two_depot_edges():
     mst = float(minimum_spanning_tree(sub).sum())
     assert value == pytest.approx(mst + float(np.sort(w[0, 1:])[:2].sum()), rel=1e-12)
     assert deg.sum() == 2 * 12 and deg[0] == 2
+
+
+@pytest.mark.parametrize("inst", CASES[:2] + CASES[4:6], ids=lambda i: getattr(i, "name", "matrix"))
+def test_ceiling_is_above_the_tour_bound_for_any_trips(inst):
+    """The heuristic skips the tour bound when another bound reaches its ceiling: the ceiling must
+    be at least the tour bound, whatever trips it is computed from."""
+    from uavbench.formulations.tour_bound import tour_bound_ceiling
+
+    rng = np.random.default_rng(5)
+    k = inst.num_sensors
+    for weights in WEIGHTS:
+        bound = tour_lower_bound(inst, weights).value
+        for _ in range(3):
+            order = [int(s) for s in rng.permutation(np.arange(1, k + 1))]
+            cuts = sorted(rng.choice(np.arange(1, k), size=2, replace=False))
+            trips = [order[: cuts[0]], order[cuts[0] : cuts[1]], order[cuts[1] :]]
+            assert tour_bound_ceiling(inst, weights, trips) >= bound * (1 - 1e-12) - 1e-12
