@@ -18,8 +18,11 @@ rebuilds the model on every call, which made the rounds about ten times slower. 
 -- the walk of least reduced cost ``c_w - sum u_j`` for the master's duals u -- is a shortest path
 over (sensor, number of visits) states, solved exactly by dynamic programming over the layers with
 the best and second-best predecessor kept per state (2-cycle elimination), O(K^3) per round,
-vectorised; layers stop where no longer walk can matter (arc costs grow with the visit count). The
-pricing is done at Wentges-smoothed duals.
+vectorised; layers stop where no longer walk can matter (arc costs grow with the visit count: a
+walk's completion costs at least, per later visit, the least of its sensors' cheapest leaving arc at
+that count minus their dual; at lambda 0.1, K = 200 this halved the layers of the earlier rule, which
+charged every visit the overall cheapest arc and the largest dual). The pricing is done at
+Wentges-smoothed duals.
 
 Every pricing round gives a valid bound, converged or not: since every solution makes exactly K
 visits, ``L(u) = sum_j u_j + K * min_w (reduced cost of w) / (visits of w)`` is a Lagrangian bound

@@ -23,6 +23,8 @@ Not a test; needs the optional peers (``pip install uavbench[peers]``, i.e. ``el
   the triangle inequality). The weights are then those of P2; the gap is the suite's reported gap
   (total, weighted cost without P2's constant), and "flight" the same gap after removing the
   constant hover part ``w_E * hover`` from cost and bound.
+* ``--lambdas 0.1`` measures part of the sweep; ``--peers lkh3`` runs only LKH-3 at the energy end
+  (it gives the sweep's E_min; PyVRP is only compared there).
 * ``--iterations N``: the heuristic's reproducible variant (its iteration budget, not the clock,
   decides its routes; the bound still has the time budget). Every record holds the load (1, 5,
   15 min) and the heuristic's CPU seconds (``cpu_s``) beside its wall time.
