@@ -89,9 +89,10 @@ TOUR_BOUND_MAX_S = 1.5
 #: skipped when its ceiling, :func:`tour_bound_ceiling`, is below the q-route bound)
 QROUTE_SHARE = 0.63
 #: Wentges smoothing of the q-route bound from the start duals: measured at K = 200 (5 CPU s,
-#: uniform seed 0) lambda 0.1 reached 6.3 / 1.7 / 1.2 % below the heuristic at 0.7 / 0.95 / 0.98,
-#: lambda 0.5 converged at all three (4.0 / ~3.5 / 4.6 s), lambda 0.9 alike at 0.7 and 0.95
-QROUTE_SMOOTHING = 0.95
+#: uniform seed 0) lambda 0.1 reached 6.3 / 1.7 / 1.2 % below the heuristic at 0.7 / 0.95 / 0.98;
+#: whole heuristic, 10 CPU s, lambda 0.1: uniform 2 and 4 gaps 1.01 / 0.96 % at 0.95, 0.68 / 0.88 %
+#: at 0.98 (clustered ones rise, 0.41 -> 0.73 % on seed 0); lambda 0.5 and 0.9 converged alike
+QROUTE_SMOOTHING = 0.98
 TOUR_BOUND_SHARE = 0.08
 #: with an iteration budget the clock stops the run only past this many times the time limit, and
 #: not before SAFETY_MIN_S (a safety stop, reported: the answer is then not reproducible)
