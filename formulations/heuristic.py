@@ -90,9 +90,10 @@ TOUR_BOUND_MAX_S = 1.5
 QROUTE_SHARE = 0.63
 #: Wentges smoothing of the q-route bound from the start duals: measured at K = 200 (5 CPU s,
 #: uniform seed 0) lambda 0.1 reached 6.3 / 1.7 / 1.2 % below the heuristic at 0.7 / 0.95 / 0.98;
-#: whole heuristic, 10 CPU s, lambda 0.1: uniform 2 and 4 gaps 1.01 / 0.96 % at 0.95, 0.68 / 0.88 %
-#: at 0.98 (clustered ones rise, 0.41 -> 0.73 % on seed 0); lambda 0.5 and 0.9 converged alike
-QROUTE_SMOOTHING = 0.98
+#: the whole heuristic (10 CPU s, lambda 0.1, uniform + clustered seeds 0-4): gaps median 0.70 /
+#: 0.71 %, worst 1.01 / 1.10 % at 0.95 / 0.98 (0.98 helps uniform, hurts clustered); lambda 0.5 and
+#: 0.9 converged alike
+QROUTE_SMOOTHING = 0.95
 TOUR_BOUND_SHARE = 0.08
 #: with an iteration budget the clock stops the run only past this many times the time limit, and
 #: not before SAFETY_MIN_S (a safety stop, reported: the answer is then not reproducible)
