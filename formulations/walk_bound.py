@@ -112,7 +112,7 @@ class QRoutePricer:
         return float(self.ae[tails, heads].sum() + np.arange(len(tails)) @ self.bt[tails, heads])
 
     def _forward(
-        self, u: np.ndarray, stop: Callable[[int, float, np.ndarray], bool]
+        self, u: np.ndarray, stop: Callable[[int, np.ndarray, np.ndarray], bool]
     ) -> tuple[list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]], list[np.ndarray], np.ndarray]:
         """Forward labels per visit count p = 1, 2, ...: best and second-best (distinct
         predecessor) reduced cost of a walk from the depot whose p-th visit is each sensor, the
@@ -170,11 +170,11 @@ class QRoutePricer:
         # leaving it paid); gains[n] = g_1 + ... + g_n
         gains = np.concatenate([[0.0], np.cumsum((leave - u[None, :]).min(axis=1))])
         counts = np.arange(1, self.k + 1, dtype=float)
-        ratio = [0.0]  # min(0, least reduced cost per visit so far), kept from layer to layer
+        least = [0.0]  # min(0, least reduced cost per visit so far), kept from layer to layer
 
         def stop(p: int, f1: np.ndarray, b: np.ndarray) -> bool:
-            ratio[0] = min(ratio[0], float(b[p - 1]) / p)
-            return self._longer_walks_useless(p, f1, ratio[0], gains, counts)
+            least[0] = min(least[0], float(b[p - 1]) / p)
+            return self._longer_walks_useless(p, f1, least[0], gains, counts)
 
         layers, closes, best = self._forward(u, stop)
         done = len(closes)
@@ -187,7 +187,7 @@ class QRoutePricer:
         for p in range(1, len(closes) + 1):
             close = closes[p - 1]
             if columns_per_length == 1:
-                order = np.argmin(close)[None]
+                order = np.array([np.argmin(close)])
             else:
                 order = np.argsort(close, kind="stable")[:columns_per_length]
             for j in order:
