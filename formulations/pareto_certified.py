@@ -41,6 +41,8 @@ Bound = Callable[[Instance, Weights, "float | None", Sequence[Sequence[int]]], "
 BOUND_SHARE = 0.4
 #: share of the whole budget for the bound at weights (1, 0)
 ENERGY_END_BOUND_SHARE = 0.2
+#: share of the whole budget kept for the Pareto local search that fills the upper set in
+FILL_SHARE = 0.15
 #: a weight's heuristic stops at this many iterations (the budget may stop it sooner)
 MAX_ITERATIONS = 600
 #: the dichotomic search stops splitting segments shorter than this (normalised units)
@@ -75,6 +77,43 @@ def best_bound(
     walk = qroute_bound(instance, weights, rest, columns)
     values = [v for v in (tour, walk) if v is not None and math.isfinite(v)]
     return max(values) if values else None
+
+
+EnergyEnd = Callable[[Instance, float], "tuple[float, Trips | None] | None"]
+
+
+def branch_and_cut_energy_end(instance: Instance, time_limit_s: float) -> tuple[float, Trips | None] | None:
+    """(lower bound on every route's energy, the minimum-energy route or None) from the DFJ
+    branch-and-cut over the multi-return tour costs ``min(E_ij, E_i0 + E_0j)``
+    (:mod:`uavbench.formulations.tsp_bc`, the energy end of :mod:`uavbench.formulations.extremes`).
+
+    Valid: every route (any number of trips) flies one closed walk 0 -> ... -> 0 through all
+    sensors whose depot visits can be short-cut into the tour costs above, so its energy is at
+    least the least tour cost; the MIP's dual bound is below that (the proven optimum when it
+    finishes, the root or best node bound at the time limit). The MILP runs on the registry's
+    ``highs`` adapter (looked up by name, as any caller of a formulation would); None when that is
+    unavailable or no bound came out in time. The bound is lowered by 1e-9 relative for the MIP's
+    own tolerances."""
+    from uavbench.formulations.energy_route import incumbent_order, route_of_tour
+    from uavbench.formulations.solvers import get_solver
+    from uavbench.formulations.solvers.base import SolveOptions
+    from uavbench.formulations.tour_cuts import tour_problem
+    from uavbench.formulations.tsp_bc import solve_tour
+
+    adapter = get_solver("highs")
+    if not adapter.probe().available:
+        return None
+    start = time.perf_counter()
+    problem = tour_problem(instance, "multi")
+    order = incumbent_order(instance, problem, min(2.0, 0.1 * time_limit_s))
+    left = max(time_limit_s - (time.perf_counter() - start), 0.1)
+    res = solve_tour(problem, adapter, SolveOptions(time_limit_s=left, threads=1), incumbent=order)
+    if res.bound is None or not math.isfinite(res.bound):
+        return None
+    bound = res.bound + problem.offset
+    bound -= 1e-9 * abs(bound)
+    trips = route_of_tour(instance, problem, res.order) if res.order else None
+    return bound, trips
 
 
 @dataclass
@@ -192,11 +231,16 @@ def certified_front(
     extra_points: Sequence[Trips] = (),
     max_iterations: int = MAX_ITERATIONS,
     on_point: Callable[[UpperPoint], None] | None = None,
+    energy_end: EnergyEnd | None = branch_and_cut_energy_end,
+    fill_share: float = FILL_SHARE,
 ) -> CertifiedFront:
     """Upper set, lower bound set and hypervolume gap within ``time_limit_s`` (module docstring).
     ``extremes`` (e_min, a_max, e_max, a_min in J and average s) are the exact ones if known;
-    ``extra_points`` (e.g. exact solutions) join the upper set."""
+    ``extra_points`` (e.g. exact solutions) join the upper set. ``energy_end`` gives the energy
+    end's bound and route (None: the Held-Karp bound of ``bound`` alone); the last ``fill_share``
+    of the budget goes to the Pareto local search of :mod:`uavbench.formulations.pareto_fill`."""
     from uavbench.formulations.heuristic import solve_heuristic
+    from uavbench.formulations.pareto_fill import fill_front
 
     bound_fn = bound or best_bound
     start = time.perf_counter()
@@ -234,6 +278,9 @@ def certified_front(
         p = add(trips)
         columns.update(stats.pool if len(columns) < 50 * k else ())
         wanted = budget * BOUND_SHARE if bound_s is None else bound_s
+        if wanted <= 0:
+            history.append((time.perf_counter() - start, None))
+            return p
         known: list[Sequence[int]] = [*sorted(columns), *trips]
         b = bound_fn(instance, w, max(0.05, min(wanted, deadline - time.perf_counter())), known)
         if b is not None and math.isfinite(b):
@@ -247,7 +294,12 @@ def certified_front(
         add(trips)
     # the energy end (a TSP) has the weakest q-route bound and bounds the whole lower set's left
     # side: its column generation gets a larger share of the budget
-    lo = solve_at(Weights(1.0, 0.0), 2 * share, ENERGY_END_BOUND_SHARE * time_limit_s)
+    end = energy_end(instance, ENERGY_END_BOUND_SHARE * time_limit_s) if energy_end is not None else None
+    if end is not None:
+        halfplanes.append((1.0, 0.0, float(end[0])))
+        if end[1] is not None:
+            add(end[1])
+    lo = solve_at(Weights(1.0, 0.0), 2 * share, 0.0 if end is not None else ENERGY_END_BOUND_SHARE * time_limit_s)
     add([[s] for s in instance.sensors])  # the star: the AoI end under the triangle inequality
     hi = solve_at(Weights(0.0, 1.0), share)
     ext = dict(extremes) if extremes else None
@@ -266,7 +318,8 @@ def certified_front(
     del lo, hi
     # dichotomic search, widest normalised segment first
     seen: set[tuple[float, float]] = set()
-    while time.perf_counter() < deadline - 0.5:
+    fill_at = deadline - fill_share * time_limit_s
+    while time.perf_counter() < fill_at - 0.5:
         pts = _front(upper)
         e = current_ext()
         norm = _normaliser({**e, "a_max": e["a_max"] * k, "a_min": e["a_min"] * k})
@@ -288,6 +341,12 @@ def certified_front(
         top = max(we, wa)
         solve_at(Weights(we / top, wa / top), share)
         history[-1] = (history[-1][0], _gap(upper, halfplanes, current_ext(), k)[0])
+    if fill_share > 0:
+        known_sols = {_key(p.trips) for p in upper}
+        for trips in fill_front(instance, [p.trips for p in _front(upper)], deadline):
+            if _key(trips) not in known_sols:
+                add(trips)
+        history.append((time.perf_counter() - start, _gap(upper, halfplanes, current_ext(), k)[0]))
     e = current_ext()
     gap, hv_u, hv_l, verts = _gap(upper, halfplanes, e, k)
     return CertifiedFront(
@@ -322,6 +381,10 @@ def oriented(instance: Instance, trips: Trips) -> Trips:
         fwd, back = parts(trip), parts(trip[::-1])
         out.append(list(trip[::-1]) if back[0] <= fwd[0] and back[1] < fwd[1] else list(trip))
     return out
+
+
+def _key(trips: Trips) -> tuple[tuple[int, ...], ...]:
+    return tuple(sorted(tuple(t) for t in trips))
 
 
 def _front(upper: Sequence[UpperPoint]) -> list[UpperPoint]:
