@@ -116,6 +116,35 @@ def branch_and_cut_energy_end(instance: Instance, time_limit_s: float) -> tuple[
     return bound, trips
 
 
+Exact = Callable[[Instance, Weights, float], "tuple[Trips, float] | None"]
+
+
+def bpc_weighted(instance: Instance, weights: Weights, time_limit_s: float) -> tuple[Trips, float] | None:
+    """(best trips, lower bound on w_E E + w_A A_sum over every route) from a time-limited
+    branch-price-and-cut (:mod:`uavbench.formulations.bpc`) on the registry's ``highs`` adapter, or
+    None when its root did not finish (no bound) or HiGHS is unavailable.
+
+    Valid: bpc's bound is a node LP bound less K times its pricing tolerance (its docstring),
+    proven optimal when it finishes; its objective leaves out a weighted constant, recovered here
+    as the checker's weighted value of its trips minus its objective (the same for every route) and
+    added back. Where it finishes (the middle and the flat end of the front, at K = 50 within a few
+    CPU seconds) the half-plane touches the front and the point is exact; near the energy end its
+    root is slow and the caller falls back to the q-route bound."""
+    from uavbench.formulations.bpc import solve_bpc
+    from uavbench.formulations.solvers import get_solver
+    from uavbench.formulations.solvers.base import SolveOptions
+
+    adapter = get_solver("highs")
+    if not adapter.probe().available:
+        return None
+    res = solve_bpc(instance, weights, adapter, SolveOptions(time_limit_s=time_limit_s, threads=1))
+    if res.bound is None or res.trips is None or res.objective is None or not math.isfinite(res.bound):
+        return None
+    ev = evaluate(instance, res.trips)
+    constant = weights.energy * ev.energy_j + weights.aoi_sum * ev.aoi_sum_s - res.objective
+    return res.trips, float(res.bound + constant)
+
+
 @dataclass
 class UpperPoint:
     energy: float
@@ -232,6 +261,7 @@ def certified_front(
     max_iterations: int = MAX_ITERATIONS,
     on_point: Callable[[UpperPoint], None] | None = None,
     energy_end: EnergyEnd | None = branch_and_cut_energy_end,
+    exact: Exact | None = bpc_weighted,
     fill_share: float = FILL_SHARE,
 ) -> CertifiedFront:
     """Upper set, lower bound set and hypervolume gap within ``time_limit_s`` (module docstring).
@@ -264,8 +294,17 @@ def certified_front(
         return p
 
     def solve_at(w: Weights, share: float, bound_s: float | None = None) -> UpperPoint:
-        nonlocal tried
+        nonlocal tried, exact_fails_at
         tried += 1
+        ratio = w.aoi_sum / w.energy if w.energy > 0 else math.inf
+        if exact is not None and w.energy > 0 and w.aoi_sum > 0 and ratio > exact_fails_at:
+            got = exact(instance, w, max(0.5, min(share, fill_at - time.perf_counter())))
+            if got is not None:
+                p = add(got[0])
+                halfplanes.append((w.energy, w.aoi_sum, got[1]))
+                history.append((time.perf_counter() - start, None))
+                return p
+            exact_fails_at = max(exact_fails_at, ratio)  # steeper weights (smaller ratios) go to the q-route bound
         left = max(deadline - time.perf_counter(), 0.0)
         budget = min(left, share)
         trips, _, stats = solve_heuristic(
@@ -290,6 +329,8 @@ def certified_front(
 
     # per-weight budget: enough weights for a dense front within the limit
     share = max(1.0, time_limit_s / 40)
+    fill_at = deadline - fill_share * time_limit_s
+    exact_fails_at = 0.0
     for trips in extra_points:
         add(trips)
     # the energy end (a TSP) has the weakest q-route bound and bounds the whole lower set's left
@@ -318,7 +359,6 @@ def certified_front(
     del lo, hi
     # dichotomic search, widest normalised segment first
     seen: set[tuple[float, float]] = set()
-    fill_at = deadline - fill_share * time_limit_s
     while time.perf_counter() < fill_at - 0.5:
         pts = _front(upper)
         e = current_ext()

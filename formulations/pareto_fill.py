@@ -65,7 +65,7 @@ class TripCosts:
 class Archive:
     """Mutually non-dominated (E, A_sum) solutions, sorted by energy (AoI then strictly falls)."""
 
-    def __init__(self, rtol: float = 1e-12) -> None:
+    def __init__(self, rtol: float = 1e-9) -> None:
         self.energy: list[float] = []
         self.aoi: list[float] = []
         self.sols: list[Solution] = []
@@ -76,12 +76,13 @@ class Archive:
         return i >= 0 and self.aoi[i] <= a * (1 + self.rtol)
 
     def insert(self, e: float, a: float, sol: Solution) -> bool:
-        """Adds the solution unless dominated (or equal); drops the members it dominates."""
+        """Adds the solution unless dominated (or equal, within ``rtol``); drops the members it
+        dominates."""
         if self.dominated(e, a):
             return False
-        i = bisect.bisect_left(self.energy, e)
+        i = bisect.bisect_left(self.energy, e * (1 - self.rtol))  # ties within rtol count as equal
         j = i
-        while j < len(self.energy) and self.aoi[j] >= a:
+        while j < len(self.energy) and self.aoi[j] >= a * (1 - self.rtol):
             j += 1
         self.energy[i:j], self.aoi[i:j], self.sols[i:j] = [e], [a], [sol]
         return True

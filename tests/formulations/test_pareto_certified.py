@@ -6,8 +6,15 @@ import numpy as np
 import pytest
 
 from uavbench.formulations.pareto import build_front
-from uavbench.formulations.pareto_certified import certified_front, hv_lower, hv_upper, lower_boundary
-from uavbench.instances.evaluation import evaluate
+from uavbench.formulations.pareto_certified import (
+    bpc_weighted,
+    branch_and_cut_energy_end,
+    certified_front,
+    hv_lower,
+    hv_upper,
+    lower_boundary,
+)
+from uavbench.instances.evaluation import Weights, evaluate
 from uavbench.instances.generate import generate, paper_instance
 
 
@@ -50,3 +57,33 @@ def test_lower_bound_set_is_never_above_an_exact_point(inst) -> None:
         assert np.any((exact[:, 0] <= p.energy * (1 + 1e-9)) & (exact[:, 1] <= p.aoi_sum / k * (1 + 1e-9)))
     assert cf.hv_gap is not None and 0.0 <= cf.hv_gap < 1.0
     assert cf.hv_upper <= cf.hv_lower
+    # hv_gap is the one the returned sets give
+    pts = np.array([(p.energy, p.aoi_sum / k) for p in cf.points])
+    hu, hl = hv_upper(pts, cf.extremes), hv_lower(cf.lower_bound_set, cf.extremes)
+    assert cf.hv_gap == pytest.approx((hl - hu) / hl, rel=1e-12)
+
+
+def test_energy_end_bound_is_below_the_exact_minimum_energy_and_its_route_attains_it() -> None:
+    inst = paper_instance(10, seed=4)
+    exact = build_front(inst, "pareto-dp", "dp").objective_array()
+    got = branch_and_cut_energy_end(inst, 30.0)
+    assert got is not None
+    bound, trips = got
+    assert bound <= exact[:, 0].min()
+    assert trips is not None and evaluate(inst, trips).energy_j == pytest.approx(exact[:, 0].min(), rel=1e-9)
+
+
+@pytest.mark.parametrize("ratio", [0.5, 20.0, 500.0])
+def test_bpc_half_plane_holds_at_every_exact_point(ratio: float) -> None:
+    inst = paper_instance(9, seed=2)
+    k = inst.num_sensors
+    exact = build_front(inst, "pareto-dp", "dp").objective_array()
+    w = Weights(1.0, ratio)
+    got = bpc_weighted(inst, w, 30.0)
+    assert got is not None
+    trips, bound = got
+    values = w.energy * exact[:, 0] + w.aoi_sum * exact[:, 1] * k
+    assert bound <= values.min() * (1 + 1e-9)
+    ev = evaluate(inst, trips)  # bpc finishes here: its point is a weighted optimum
+    assert w.energy * ev.energy_j + w.aoi_sum * ev.aoi_sum_s == pytest.approx(values.min(), rel=1e-7)
+    assert bound == pytest.approx(values.min(), rel=1e-6)
