@@ -53,7 +53,7 @@ class TripCosts:
                 energy += self.e[a, b]
                 aoi += p * self.t[a, b]
             got = (float(energy), float(aoi))
-            if len(self.memo) < 2_000_000:
+            if len(self.memo) < 300_000:  # bounded memory at K = 100
                 self.memo[trip] = got
         return got
 

@@ -7,7 +7,8 @@ finishes, so an interrupted run keeps what finished:
 * ``exact``: ``--method exact`` (the two-phase method above K = 15) with ``--limit`` seconds:
   complete or not, points, time, share of the DP front where K <= 15;
 * ``small``: the two-phase method forced at small K against ``pareto-dp``, point for point;
-* ``certified``: ``--method certified`` with ``--limit`` seconds: points, hv gap, weights tried;
+* ``certified``: ``--method certified`` with ``--limit`` seconds: points, hv gap, weights tried,
+  the hypervolumes, the gap after each weight, and the upper set's convexity floor (``hull_floor``);
 * ``weighted-sum``: the paper's lambda sweep (step 0.01) over the dynamic program (K <= 15) or
   ``position-rcf``/HiGHS above, with the points found and the share of the reference front
   (the DP front where it fits, else the union of every front in the JSONL file for that instance).
@@ -104,6 +105,9 @@ def run_one(part: str, k: int, seed: int, limit: float) -> dict[str, Any]:
         )
         rec["front"] = front.objective_array().tolist()
         rec["lower_bound_set"] = front.lower_bound_set
+        for key in ("hv_upper", "hv_lower", "extremes", "history"):
+            rec[key] = front.extra.get(key)
+        rec["hull_floor"] = hull_floor(rec["front"])
     elif part == "weighted-sum":
         if k <= 15:
             ws = build_front(inst, "weighted-sum", "dp", None, time_limit_s=limit)
@@ -126,18 +130,43 @@ def run_one(part: str, k: int, seed: int, limit: float) -> dict[str, Any]:
     return rec
 
 
+def hull_floor(front: list[list[float]]) -> float | None:
+    """The convexity floor measured on an upper set: hv_gap of its own lower convex hull against it
+    (in the certified front's units, normalised by the set's own extremes). No lower bound set made
+    of half-planes can give a smaller gap against this set; it is the share of the gap that only
+    non-convex (box) bounds or more points inside the hull's triangles can remove."""
+    from uavbench.formulations.pareto_certified import hv_lower, hv_upper
+
+    pts = sorted((float(e), float(a)) for e, a in front)
+    if len(pts) < 2:
+        return None
+    hull: list[tuple[float, float]] = []
+    for p in pts:
+        while len(hull) >= 2:
+            (x1, y1), (x2, y2) = hull[-2], hull[-1]
+            if (x2 - x1) * (p[1] - y1) - (y2 - y1) * (p[0] - x1) > 0:
+                break
+            hull.pop()
+        hull.append(p)
+    ext = {"e_min": pts[0][0], "a_max": pts[0][1], "e_max": pts[-1][0], "a_min": pts[-1][1]}
+    hu, hl = hv_upper(np.array(pts), ext), hv_lower(hull, ext)
+    return (hl - hu) / hl if hl > 0 else None
+
+
 def table(path: Path) -> str:
     rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
     out = [
-        "| part | K | seed | method | complete | points | time s | hv gap | same as DP / share of exact |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| part | K | seed | method | complete | points | time s | hv gap | hull floor | same as DP / share of exact |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in sorted(rows, key=lambda r: (r["part"], r["K"], r["seed"])):
         extra = r.get("same_as_dp", r.get("share_of_exact", ""))
         gap = "" if r.get("hv_gap") is None else f"{100 * r['hv_gap']:.2f}%"
+        floor = hull_floor(r["front"]) if r["part"] == "certified" and r.get("front") else None
+        floor_s = "" if floor is None else f"{100 * floor:.2f}%"
         out.append(
             f"| {r['part']} | {r['K']} | {r['seed']} | {r.get('method')} | {r.get('complete', '')} | "
-            f"{r.get('points')} | {r.get('time_s', 0):.1f} | {gap} | {extra} |"
+            f"{r.get('points')} | {r.get('time_s', 0):.1f} | {gap} | {floor_s} | {extra} |"
         )
     return "\n".join(out)
 
