@@ -281,6 +281,8 @@ def certified_front(
     columns: set[tuple[int, ...]] = set()
     history: list[tuple[float, float | None]] = []
     tried = 0
+    fill_at = deadline - fill_share * time_limit_s  # the dichotomic search ends here, the fill search starts
+    exact_fails_at = 0.0  # bpc is tried only at weights flatter than the steepest one where it failed
 
     def add(trips: Trips) -> UpperPoint:
         ev = evaluate(instance, oriented(instance, trips))  # the checker's values, always
@@ -329,8 +331,6 @@ def certified_front(
 
     # per-weight budget: enough weights for a dense front within the limit
     share = max(1.0, time_limit_s / 40)
-    fill_at = deadline - fill_share * time_limit_s
-    exact_fails_at = 0.0
     for trips in extra_points:
         add(trips)
     # the energy end (a TSP) has the weakest q-route bound and bounds the whole lower set's left
