@@ -12,7 +12,8 @@ the dynamic program; ``pareto-dp`` is the exact bi-objective dynamic program (fa
 K <= 16); ``exact`` picks the fastest exact method for K (the dynamic program up to K = 15, the
 two-phase method over reduced position MILPs above, with ``--solver``, default HiGHS) and says
 ``complete: true`` only with its proof; ``certified --time-limit SEC`` returns a heuristic upper
-set with a lower bound set (``lower_bound_set``, [energy_j, avg_aoi_s] vertices) and the relative
+set (with exact points where a weighted branch-price-and-cut on ``--solver``, default HiGHS,
+finishes) with a lower bound set (``lower_bound_set``, [energy_j, avg_aoi_s] vertices) and the relative
 hypervolume gap ``hv_gap`` between them, within the time given. Without ``--formulation`` the
 dynamic program is used where it fits (and no ``--solver``
 was asked for), else ``flow-strong``; a MILP formulation without ``--solver`` uses HiGHS. The
@@ -193,6 +194,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _run_large(args: argparse.Namespace, instance: Any) -> int:
     """``--method exact`` (route chosen by K) and ``--method certified``."""
+    from uavbench.formulations.base import needs_mip
     from uavbench.formulations.pareto import build_front
     from uavbench.formulations.pareto_exact import ExactSolveError
     from uavbench.formulations.pareto_methods import exact_route
@@ -202,11 +204,13 @@ def _run_large(args: argparse.Namespace, instance: Any) -> int:
     if args.formulation is not None:
         raise UserError(f"method {args.method!r} chooses its own route: drop --formulation {args.formulation}")
     adapter = None
-    if args.method == "exact" and exact_route(instance.num_sensors) != "pareto-dp":
+    if args.method == "certified" or exact_route(instance.num_sensors) != "pareto-dp":
         adapter = resolve_solver(args.solver or DEFAULT_SOLVER)
+        reason = needs_mip(adapter)
+        if reason is not None:
+            raise UserError(f"method {args.method!r} solves integer programs: {reason}")
     elif args.solver is not None:
-        what = "the certified method" if args.method == "certified" else "the dynamic program at this K"
-        raise UserError(f"{what} needs no solver: drop --solver {args.solver}")
+        raise UserError(f"the dynamic program at this K needs no solver: drop --solver {args.solver}")
     try:
         with native_stdout_to_stderr():
             front = build_front(

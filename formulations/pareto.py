@@ -530,7 +530,7 @@ def build_front(
         raise FormulationError(f"the time limit must be positive, got {time_limit_s}")
     if method in ("exact", "certified"):
         if method == "certified":
-            return certified(instance, time_limit_s)
+            return certified(instance, time_limit_s, adapter=adapter)
         return exact_front(instance, adapter, time_limit_s=time_limit_s, threads=threads)
     form = get_formulation(formulation) if isinstance(formulation, str) else formulation
     start = time.perf_counter()
@@ -647,20 +647,22 @@ def certified(
     *,
     seed: int = 0,
     extremes: dict[str, float] | None = None,
+    adapter: SolverAdapter | None = None,
 ) -> Front:
-    """Upper set, lower bound set and hypervolume gap within the time given."""
+    """Upper set, lower bound set and hypervolume gap within the time given; ``adapter`` (a MILP
+    solver) runs the exact energy end and the weighted branch-price-and-cut solves."""
     from uavbench.formulations.pareto_certified import certified_front, to_dict
 
     if time_limit_s is None:
         raise FormulationError("method 'certified' needs --time-limit SEC (its budget)")
     k = instance.num_sensors
-    cf = certified_front(instance, time_limit_s, seed=seed, extremes=extremes)
+    cf = certified_front(instance, time_limit_s, seed=seed, extremes=extremes, adapter=adapter)
     points = [FrontPoint(p.energy, p.aoi_sum / k, p.aoi_sum, p.trips, found_s=p.found_s) for p in cf.points]
     details = to_dict(cf)
     front = Front(
         method="certified",
         formulation="heuristic",
-        solver="none",
+        solver="none" if adapter is None else adapter.name,
         instance=instance.name,
         num_sensors=k,
         mode="multi",

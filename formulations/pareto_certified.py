@@ -28,13 +28,16 @@ import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from uavbench.formulations.pareto_dp import nondominated_indices
 from uavbench.instances.evaluation import Trips, Weights, evaluate
 from uavbench.instances.instance import Instance
+
+if TYPE_CHECKING:  # the adapter interface only: the caller picks the solver
+    from uavbench.formulations.solvers.base import SolverAdapter
 
 Bound = Callable[[Instance, Weights, "float | None", Sequence[Sequence[int]]], "float | None"]
 #: share of the time spent on each weight's bound (the rest goes to its heuristic search)
@@ -79,10 +82,12 @@ def best_bound(
     return max(values) if values else None
 
 
-EnergyEnd = Callable[[Instance, float], "tuple[float, Trips | None] | None"]
+EnergyEnd = Callable[[Instance, float, "SolverAdapter"], "tuple[float, Trips | None] | None"]
 
 
-def branch_and_cut_energy_end(instance: Instance, time_limit_s: float) -> tuple[float, Trips | None] | None:
+def branch_and_cut_energy_end(
+    instance: Instance, time_limit_s: float, adapter: SolverAdapter
+) -> tuple[float, Trips | None] | None:
     """(lower bound on every route's energy, the minimum-energy route or None) from the DFJ
     branch-and-cut over the multi-return tour costs ``min(E_ij, E_i0 + E_0j)``
     (:mod:`uavbench.formulations.tsp_bc`, the energy end of :mod:`uavbench.formulations.extremes`).
@@ -90,19 +95,14 @@ def branch_and_cut_energy_end(instance: Instance, time_limit_s: float) -> tuple[
     Valid: every route (any number of trips) flies one closed walk 0 -> ... -> 0 through all
     sensors whose depot visits can be short-cut into the tour costs above, so its energy is at
     least the least tour cost; the MIP's dual bound is below that (the proven optimum when it
-    finishes, the root or best node bound at the time limit). The MILP runs on the registry's
-    ``highs`` adapter (looked up by name, as any caller of a formulation would); None when that is
-    unavailable or no bound came out in time. The bound is lowered by 1e-9 relative for the MIP's
-    own tolerances."""
+    finishes, the root or best node bound at the time limit). The MILP runs on the caller's
+    ``adapter`` (the front command's ``--solver``); None when no bound came out in time. The
+    bound is lowered by 1e-9 relative for the MIP's own tolerances."""
     from uavbench.formulations.energy_route import incumbent_order, route_of_tour
-    from uavbench.formulations.solvers import get_solver
     from uavbench.formulations.solvers.base import SolveOptions
     from uavbench.formulations.tour_cuts import tour_problem
     from uavbench.formulations.tsp_bc import solve_tour
 
-    adapter = get_solver("highs")
-    if not adapter.probe().available:
-        return None
     start = time.perf_counter()
     problem = tour_problem(instance, "multi")
     order = incumbent_order(instance, problem, min(2.0, 0.1 * time_limit_s))
@@ -116,13 +116,15 @@ def branch_and_cut_energy_end(instance: Instance, time_limit_s: float) -> tuple[
     return bound, trips
 
 
-Exact = Callable[[Instance, Weights, float], "tuple[Trips, float] | None"]
+Exact = Callable[[Instance, Weights, float, "SolverAdapter"], "tuple[Trips, float] | None"]
 
 
-def bpc_weighted(instance: Instance, weights: Weights, time_limit_s: float) -> tuple[Trips, float] | None:
+def bpc_weighted(
+    instance: Instance, weights: Weights, time_limit_s: float, adapter: SolverAdapter
+) -> tuple[Trips, float] | None:
     """(best trips, lower bound on w_E E + w_A A_sum over every route) from a time-limited
-    branch-price-and-cut (:mod:`uavbench.formulations.bpc`) on the registry's ``highs`` adapter, or
-    None when its root did not finish (no bound) or HiGHS is unavailable.
+    branch-price-and-cut (:mod:`uavbench.formulations.bpc`) on the caller's ``adapter``, or
+    None when its root did not finish (no bound).
 
     Valid: bpc's bound is a node LP bound less K times its pricing tolerance (its docstring),
     proven optimal when it finishes; its objective leaves out a weighted constant, recovered here
@@ -131,12 +133,8 @@ def bpc_weighted(instance: Instance, weights: Weights, time_limit_s: float) -> t
     CPU seconds) the half-plane touches the front and the point is exact; near the energy end its
     root is slow and the caller falls back to the q-route bound."""
     from uavbench.formulations.bpc import solve_bpc
-    from uavbench.formulations.solvers import get_solver
     from uavbench.formulations.solvers.base import SolveOptions
 
-    adapter = get_solver("highs")
-    if not adapter.probe().available:
-        return None
     res = solve_bpc(instance, weights, adapter, SolveOptions(time_limit_s=time_limit_s, threads=1))
     if res.bound is None or res.trips is None or res.objective is None or not math.isfinite(res.bound):
         return None
@@ -263,12 +261,14 @@ def certified_front(
     energy_end: EnergyEnd | None = branch_and_cut_energy_end,
     exact: Exact | None = bpc_weighted,
     fill_share: float = FILL_SHARE,
+    adapter: SolverAdapter | None = None,
 ) -> CertifiedFront:
     """Upper set, lower bound set and hypervolume gap within ``time_limit_s`` (module docstring).
-    ``extremes`` (e_min, a_max, e_max, a_min in J and average s) are the exact ones if known;
-    ``extra_points`` (e.g. exact solutions) join the upper set. ``energy_end`` gives the energy
-    end's bound and route (None: the Held-Karp bound of ``bound`` alone); the last ``fill_share``
-    of the budget goes to the Pareto local search of :mod:`uavbench.formulations.pareto_fill`."""
+        ``extremes`` (e_min, a_max, e_max, a_min in J and average s) are the exact ones if known;
+        ``extra_points`` (e.g. exact solutions) join the upper set. ``energy_end`` gives the energy
+        end's bound and route and ``exact`` a weighted solve with its dual bound, both on ``adapter`` (a
+    MILP solver; without one neither runs: the Held-Karp and q-route bounds of ``bound`` alone); the last ``fill_share``
+        of the budget goes to the Pareto local search of :mod:`uavbench.formulations.pareto_fill`."""
     from uavbench.formulations.heuristic import solve_heuristic
     from uavbench.formulations.pareto_fill import fill_front
 
@@ -299,8 +299,8 @@ def certified_front(
         nonlocal tried, exact_fails_at
         tried += 1
         ratio = w.aoi_sum / w.energy if w.energy > 0 else math.inf
-        if exact is not None and w.energy > 0 and w.aoi_sum > 0 and ratio > exact_fails_at:
-            got = exact(instance, w, max(0.5, min(share, fill_at - time.perf_counter())))
+        if exact is not None and adapter is not None and w.energy > 0 and w.aoi_sum > 0 and ratio > exact_fails_at:
+            got = exact(instance, w, max(0.5, min(share, fill_at - time.perf_counter())), adapter)
             if got is not None:
                 p = add(got[0])
                 halfplanes.append((w.energy, w.aoi_sum, got[1]))
@@ -335,7 +335,11 @@ def certified_front(
         add(trips)
     # the energy end (a TSP) has the weakest q-route bound and bounds the whole lower set's left
     # side: its column generation gets a larger share of the budget
-    end = energy_end(instance, ENERGY_END_BOUND_SHARE * time_limit_s) if energy_end is not None else None
+    end = (
+        energy_end(instance, ENERGY_END_BOUND_SHARE * time_limit_s, adapter)
+        if energy_end is not None and adapter is not None
+        else None
+    )
     if end is not None:
         halfplanes.append((1.0, 0.0, float(end[0])))
         if end[1] is not None:

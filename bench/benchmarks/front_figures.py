@@ -94,7 +94,9 @@ def run_one(part: str, k: int, seed: int, limit: float) -> dict[str, Any]:
             rec["dp_points"], rec["dp_time_s"] = len(dp), dp_s
             rec["same_as_dp"] = _same(front.objective_array(), dp)
     elif part == "certified":
-        front = build_front(inst, "certified", "dp", None, time_limit_s=limit)
+        from uavbench.formulations.solvers import get_solver
+
+        front = build_front(inst, "certified", "dp", get_solver("highs"), time_limit_s=limit)
         rec.update(
             method="certified",
             points=len(front.points),

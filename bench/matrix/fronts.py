@@ -88,7 +88,7 @@ def front_task(task: FrontTask) -> dict[str, Any]:
     try:
         if method in ("exact", "certified"):
             form: Any = "dp"
-            if method == "exact" and exact_route(instance.num_sensors) != "pareto-dp":
+            if method == "certified" or exact_route(instance.num_sensors) != "pareto-dp":
                 adapter = resolve_solver(solver or "highs")
         else:
             name = resolve_formulation_name(instance, method, task.route, solver)

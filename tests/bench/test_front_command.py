@@ -123,6 +123,12 @@ def test_method_certified_adds_the_lower_bound_set_and_gap(k6: Path) -> None:
     assert verts and all(len(v) == 2 for v in verts)
     assert [v[0] for v in verts] == sorted(v[0] for v in verts)
     assert data["time_s"] <= 3.0 + 2.0
+    assert data["solver"] == "highs"  # the default MILP solver of its exact energy end and bpc solves
+
+
+def test_certified_on_a_solver_without_integer_programs_is_one_line(k6: Path) -> None:
+    line = error_line(run("front", str(k6), "--method", "certified", "--time-limit", "3", "-s", "clarabel", code=2))
+    assert "certified" in line and "integer programs" in line
 
 
 def test_exact_with_a_formulation_is_one_line(k6: Path) -> None:

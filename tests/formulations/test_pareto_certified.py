@@ -14,6 +14,7 @@ from uavbench.formulations.pareto_certified import (
     hv_upper,
     lower_boundary,
 )
+from uavbench.formulations.solvers import get_solver
 from uavbench.instances.evaluation import Weights, evaluate
 from uavbench.instances.generate import generate, paper_instance
 
@@ -41,7 +42,7 @@ def test_hypervolumes_of_a_hand_made_case() -> None:
 def test_lower_bound_set_is_never_above_an_exact_point(inst) -> None:
     k = inst.num_sensors
     exact = build_front(inst, "pareto-dp", "dp").objective_array()
-    cf = certified_front(inst, 6.0)
+    cf = certified_front(inst, 6.0, adapter=get_solver("highs"))
     assert cf.halfplanes and cf.lower_bound_set
     for we, wa, b in cf.halfplanes:  # every half-plane holds at every exact point
         assert np.all(we * exact[:, 0] + wa * exact[:, 1] * k >= b - 1e-9 * abs(b))
@@ -66,7 +67,7 @@ def test_lower_bound_set_is_never_above_an_exact_point(inst) -> None:
 def test_energy_end_bound_is_below_the_exact_minimum_energy_and_its_route_attains_it() -> None:
     inst = paper_instance(10, seed=4)
     exact = build_front(inst, "pareto-dp", "dp").objective_array()
-    got = branch_and_cut_energy_end(inst, 30.0)
+    got = branch_and_cut_energy_end(inst, 30.0, get_solver("highs"))
     assert got is not None
     bound, trips = got
     assert bound <= exact[:, 0].min()
@@ -79,7 +80,7 @@ def test_bpc_half_plane_holds_at_every_exact_point(ratio: float) -> None:
     k = inst.num_sensors
     exact = build_front(inst, "pareto-dp", "dp").objective_array()
     w = Weights(1.0, ratio)
-    got = bpc_weighted(inst, w, 30.0)
+    got = bpc_weighted(inst, w, 30.0, get_solver("highs"))
     assert got is not None
     trips, bound = got
     values = w.energy * exact[:, 0] + w.aoi_sum * exact[:, 1] * k
