@@ -372,12 +372,15 @@ def two_phase_front(
     on_point: Callable[[Point], None] | None = None,
     walk: bool = True,
     columns: bool = True,
+    staircase: bool = True,
 ) -> ExactFrontResult:
     """The whole front by the two-phase method (module docstring). On a time limit the points found
     so far (every one non-dominated) come back with ``complete=False``; the proof says what is open.
     ``energy_extreme`` overrides ``extremes`` for the energy end only. ``columns``: search each
     pair's box over its enumerated trips (:mod:`uavbench.formulations.pareto_columns`) where they
-    fit, else (or with ``columns=False``) by the reduced position model."""
+    fit, else (or with ``columns=False``) by the reduced position model. ``staircase``: each pair
+    first by :func:`_staircase_pair` (phase 1 over the trips below its segment, then the box closed
+    at a gap its own points certify), the routes above only where that stops at its caps."""
     if instance.num_sensors < 1:
         raise FormulationError("an instance without sensors has no front")
     clock = Clock(time_limit_s)
@@ -440,6 +443,20 @@ def two_phase_front(
                 records.append(rec)
                 w = _unit(z1.aoi_sum - z2.aoi_sum, z2.energy - z1.energy)
                 upper = w.energy * z2.energy + w.aoi_sum * z1.aoi_sum
+                if columns and staircase and parent is None:
+                    kind, got = _staircase_pair(instance, w, z1, z2, pool, adapter, threads, clock, rec)
+                    solves += rec.region.get("phase1", {}).get("milp_solves", 0)
+                    if kind == "split":
+                        keep(got[0])
+                        rec.points, rec.outcome, rec.open_boxes = 1, "split", 0
+                        push(z1, got[0], None)
+                        push(got[0], z2, None)
+                        continue
+                    if kind == "closed":
+                        for found_point in got:
+                            keep(found_point)
+                        rec.points, rec.outcome, rec.open_boxes = len(got), "closed", 0
+                        continue
                 if columns:
                     region = _column_region(instance, w, upper, pool, adapter, threads, clock, rec, parent)
                     if region is not None:
@@ -590,6 +607,60 @@ def _column_region(
         return None
     rec.region = {"bound_s": round(bound_s, 4)}
     return region
+
+
+def _staircase_pair(
+    instance: Instance,
+    w: Weights,
+    z1: Point,
+    z2: Point,
+    pool: set[tuple[int, ...]],
+    adapter: SolverAdapter,
+    threads: int,
+    clock: Clock,
+    rec: PairRecord,
+) -> tuple[str | None, list[Point]]:
+    """A pair of neighbouring front points by enumerated trips at small gaps
+    (:mod:`uavbench.formulations.pareto_staircase`): phase 1 over the trips that a solution below
+    the segment can fly (gap: the duality gap at the segment), then, on a hull edge, the box closed by
+    :func:`~uavbench.formulations.pareto_staircase.close_box`. Returns ("split", [new supported
+    point]), ("closed", [every point strictly inside the box]) or (None, []) when an enumeration or
+    dynamic program stopped at its cap (the caller falls back to the wide-box routes)."""
+    from uavbench.formulations.pareto_staircase import PHASE1_LABEL_CAP, close_box
+    from uavbench.formulations.walk_bound import lower_bound
+
+    t0 = time.process_time()
+    lb = lower_bound(instance, w, time_limit_s=clock.left(), incumbent=[list(t) for t in sorted(pool)])
+    clock.left()
+    if lb.value is None or lb.duals is None:
+        raise ExactTimeLimit
+    level = w.energy * z1.energy + w.aoi_sum * z1.aoi_sum
+    info: dict[str, Any] = {"route": "staircase", "bound_cpu_s": round(time.process_time() - t0, 4)}
+    rec.region = info
+    try:
+        t0 = time.process_time()
+        below = ColumnRegion(instance, w, level, lb, adapter, threads, clock, label_cap=PHASE1_LABEL_CAP)
+        p = _first_below(below, z1, z2)
+        info["phase1"] = {"trips": below.arcs, "milp_solves": below.solves, "cpu_s": round(time.process_time() - t0, 4)}
+        if p is not None:
+            return "split", [p]
+        t0 = time.process_time()
+        closing = close_box(
+            instance, (z1.energy, z1.aoi_sum), (z2.energy, z2.aoi_sum), w, lb, adapter, threads, clock
+        )
+    except EnumerationStopped as exc:
+        clock.left()
+        info["stopped"] = str(exc)
+        return None, []
+    info.update(closing.record, box_cpu_s=round(time.process_time() - t0, 4))
+    points = [_checked(instance, trips, clock.elapsed()) for _e, _a, trips in closing.points]
+    for q in points:
+        for z in (z1, z2):
+            if q.energy >= z.energy * (1 - SAME_RTOL) and q.aoi_sum >= z.aoi_sum * (1 - SAME_RTOL):
+                raise ExactSolveError(
+                    f"the staircase box returned a point dominated by ({z.energy:.12g}, {z.aoi_sum:.12g})"
+                )
+    return "closed", points
 
 
 def _sub_region(region: ColumnRegion, z1: Point, z2: Point, pool: set[tuple[int, ...]], clock: Clock) -> ColumnRegion:

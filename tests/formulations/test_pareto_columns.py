@@ -95,10 +95,10 @@ def test_the_box_dp_and_its_milp_fallback_agree_with_enumeration(seed: int, monk
                 ref.append((en, ao))
     dp = build_front(inst, "pareto-dp", "dp").objective_array()
     np.testing.assert_allclose(np.array(ref), dp, rtol=1e-7)
-    by_dp = two_phase_front(inst, HIGHS)
+    by_dp = two_phase_front(inst, HIGHS, staircase=False)  # the wide-box routes (staircase fallbacks)
     assert by_dp.complete and by_dp.solves == 0  # every box closed by its dynamic program
     monkeypatch.setattr(pc, "DP_LABEL_CAP", 0)  # the box DP gives up: MILPs over the same trips
-    by_milp = two_phase_front(inst, HIGHS)
+    by_milp = two_phase_front(inst, HIGHS, staircase=False)
     assert by_milp.complete and by_milp.solves > 0
     assert any("box_dp" in r for r in by_milp.proof["pairs"])
     for result in (by_dp, by_milp):
@@ -113,7 +113,7 @@ def test_a_box_too_wide_to_enumerate_is_split_by_weighted_solves(monkeypatch) ->
     inst = generate(6, seed=1)
     k = inst.num_sensors
     monkeypatch.setattr(pc, "LABEL_CAP", 40)
-    result = two_phase_front(inst, HIGHS)
+    result = two_phase_front(inst, HIGHS, staircase=False)
     assert result.complete
     pairs = result.proof["pairs"]
     assert any(str(r.get("enumeration", "")).startswith("stopped") for r in pairs)
