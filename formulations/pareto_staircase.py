@@ -23,7 +23,6 @@ completion: the rest of the sensors adds at least the least leaving-arc energy a
 
 from __future__ import annotations
 
-import heapq
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -47,14 +46,26 @@ SAME_RTOL = 1e-9
 
 
 def least_leaving(instance: Instance) -> tuple[np.ndarray, np.ndarray]:
-    """Per sensor (0-based) the least energy and the least time of an arc leaving it: lower bounds
-    on what the sensor adds to a solution's energy and AoI sum."""
+    """Per sensor (0-based) lower bounds whose sums over any sensor set R bound what the trips over
+    R add to a solution's energy and AoI sum: energy, the least arc leaving each sensor (each has
+    one leaving arc); AoI, the time back to the depot when times obey the triangle inequality
+    (then a trip's AoI sum is at least the sum of its sensors' return times: the arc leaving the
+    p-th visit carries weight p, and t(s_p, 0) <= the rest of the trip from s_p), else the least
+    leaving time (each leaving arc has AoI weight >= 1)."""
     e = np.asarray(instance.energy_j, dtype=float)[1:].copy()
-    t = np.asarray(instance.time_s, dtype=float)[1:].copy()
+    t = np.asarray(instance.time_s, dtype=float)
     k = instance.num_sensors
-    e[np.arange(k), np.arange(k) + 1] = np.inf
-    t[np.arange(k), np.arange(k) + 1] = np.inf
-    return e.min(axis=1), t.min(axis=1)
+    diag = (np.arange(k), np.arange(k) + 1)
+    e[diag] = np.inf
+    back = t[1:, 0]
+    ts = t[1:, 1:]
+    # t(i, 0) <= t(i, j) + t(j, 0) for all sensors i, j (the depot row aside)
+    triangle = bool(np.all(back[:, None] <= ts + back[None, :] + 1e-12 * max(float(back.max(initial=0.0)), 1.0)))
+    if triangle:
+        return e.min(axis=1), back.copy()
+    tl = t[1:].copy()
+    tl[diag] = np.inf
+    return e.min(axis=1), tl.min(axis=1)
 
 
 class Staircase:
@@ -105,9 +116,12 @@ def staircase_front(
     """Every non-dominated (E, A) point over the region's trips that lies in a local box of
     ``stairs`` (no staircase point weakly dominates it), each with its trips, by energy.
 
-    The dynamic program of :func:`uavbench.formulations.pareto_columns.box_front` (covered sets in
-    increasing order, a Pareto label set per set) with the staircase test on every new partial
-    partition. Raises :class:`EnumerationStopped` past ``label_cap`` labels or the deadline."""
+    A dynamic program over covered sets with one Pareto label set per set: the next trip holds the
+    lowest sensor not yet covered, so the sets whose lowest uncovered sensor is i are complete once
+    the sets of lower i are extended, and are extended together (one vectorised layer per i). A
+    new partial partition is kept only if a local box can still hold its completion (module
+    docstring) and its reduced cost is within the region's gap. Raises
+    :class:`EnumerationStopped` past ``label_cap`` labels or the deadline."""
     label_cap = STAIR_LABEL_CAP if label_cap is None else label_cap
     cols = region.columns
     k = region.instance.num_sensors
@@ -119,82 +133,92 @@ def staircase_front(
     c_e, c_a, c_rc = cols.energy, cols.aoi, region.rc
     le, la = lows
     bitmat = ((c_mask[:, None] >> np.arange(k, dtype=np.int64)[None, :]) & 1).astype(float)
-    c_le, c_la = bitmat @ le, bitmat @ la  # least-leaving sums of each column's sensors
+    c_le, c_la = bitmat @ le, bitmat @ la  # the lower-bound sums of each column's sensors
     tot_le, tot_la = float(le.sum()), float(la.sum())
     lowest = np.zeros(len(c_mask), dtype=np.int64)
     if len(c_mask):
         lowest = np.log2(c_mask & -c_mask).round().astype(np.int64)
     by_low = [np.nonzero(lowest == i)[0] for i in range(k)]
-    none = np.full(1, -1, dtype=np.int64)
+    keys = ("state", "e", "a", "rc", "ce", "ca", "pl", "pi", "col")
     z = np.zeros(1)
-    pending: dict[int, list[tuple[np.ndarray, ...]]] = {0: [(z, z, z, z, z, none, none)]}
-    done: dict[int, tuple[np.ndarray, ...]] = {}
-    heap = [0]
+    m1 = np.full(1, -1, dtype=np.int64)
+    pending: list[list[dict[str, np.ndarray]]] = [[] for _ in range(k + 1)]
+    pending[0].append(dict(zip(keys, (np.zeros(1, dtype=np.int64), z, z, z, z, z, m1, m1, m1), strict=True)))
+    done: list[dict[str, np.ndarray] | None] = [None] * (k + 1)
     labels = 0
-    while heap:
+    for i in range(k + 1):
         if deadline is not None and time.perf_counter() > deadline:
             raise EnumerationStopped("deadline")
-        s = heapq.heappop(heap)
-        chunks = pending.pop(s)
-        e, a, rc, ce, ca, par, col = (np.concatenate([c[i] for c in chunks]) for i in range(7))
-        if len(chunks) > 1:
-            idx = nondominated_indices(e, a)
-            e, a, rc, ce, ca, par, col = e[idx], a[idx], rc[idx], ce[idx], ca[idx], par[idx], col[idx]
-        done[s] = (e, a, par, col)
-        if s == full:
+        if not pending[i]:
             continue
-        free = ~s & full
-        i = (free & -free).bit_length() - 1
+        lab = {key: np.concatenate([c[key] for c in pending[i]]) for key in keys}
+        pending[i] = []
+        idx = nondominated_indices(lab["e"], lab["a"], group=lab["state"])
+        lab = {key: v[idx] for key, v in lab.items()}
+        done[i] = lab
+        if i == k:
+            break
         cand = by_low[i]
-        cand = cand[(c_mask[cand] & s) == 0]
-        if len(cand) == 0:
+        n = len(lab["e"])
+        if len(cand) == 0 or n == 0:
             continue
-        ne = e[:, None] + c_e[cand][None, :]
-        na = a[:, None] + c_a[cand][None, :]
-        nr = rc[:, None] + c_rc[cand][None, :]
-        nce = ce[:, None] + c_le[cand][None, :]
-        nca = ca[:, None] + c_la[cand][None, :]
-        # the rest adds at least its least-leaving energy and time
-        e_low = (ne + (tot_le - nce)).ravel()
-        a_low = (na + (tot_la - nca)).ravel()
-        nr_flat = nr.ravel()
-        ok = stairs.alive(e_low, a_low, nr_flat, slack) & (nr_flat <= region_gap)
-        flat = np.nonzero(ok)[0]
-        if len(flat) == 0:
-            continue
-        li, ci = np.divmod(flat, len(cand))
-        labels += len(li)
-        if labels > label_cap:
-            raise EnumerationStopped(f"more than {label_cap} partial partitions")
-        targets = s | c_mask[cand[ci]]
-        order = np.argsort(targets, kind="stable")
-        targets, li, ci = targets[order], li[order], ci[order]
-        cuts = np.nonzero(np.diff(targets))[0] + 1
-        for grp in np.split(np.arange(len(targets)), cuts):
-            tgt = int(targets[grp[0]])
-            ll, cg = li[grp], ci[grp]
-            chunk = (ne[ll, cg], na[ll, cg], nr[ll, cg], nce[ll, cg], nca[ll, cg], ll.astype(np.int64), cand[cg])
-            if tgt not in pending:
-                pending[tgt] = []
-                heapq.heappush(heap, tgt)
-            pending[tgt].append(chunk)
-    if full not in done:
+        step = max(1, 4_000_000 // len(cand))
+        for lo in range(0, n, step):
+            if deadline is not None and time.perf_counter() > deadline:
+                raise EnumerationStopped("deadline")
+            st = lab["state"][lo : lo + step]
+            li, cj = np.nonzero((st[:, None] & c_mask[cand][None, :]) == 0)
+            li = li + lo
+            cc = cand[cj]
+            ne = lab["e"][li] + c_e[cc]
+            na = lab["a"][li] + c_a[cc]
+            nr = lab["rc"][li] + c_rc[cc]
+            nce = lab["ce"][li] + c_le[cc]
+            nca = lab["ca"][li] + c_la[cc]
+            ok = (nr <= region_gap) & stairs.alive(ne + (tot_le - nce), na + (tot_la - nca), nr, slack)
+            sel = np.nonzero(ok)[0]
+            if len(sel) == 0:
+                continue
+            labels += len(sel)
+            if labels > label_cap:
+                raise EnumerationStopped(f"more than {label_cap} partial partitions")
+            tgt = lab["state"][li[sel]] | c_mask[cc[sel]]
+            free = ~tgt & full
+            layer = np.where(free == 0, k, np.log2(np.where(free == 0, 1, free & -free)).round().astype(np.int64))
+            chunk = {
+                "state": tgt,
+                "e": ne[sel],
+                "a": na[sel],
+                "rc": nr[sel],
+                "ce": nce[sel],
+                "ca": nca[sel],
+                "pl": np.full(len(sel), i, dtype=np.int64),
+                "pi": li[sel].astype(np.int64),
+                "col": cc[sel].astype(np.int64),
+            }
+            order = np.argsort(layer, kind="stable")
+            layer_s = layer[order]
+            cuts = np.nonzero(np.diff(layer_s))[0] + 1
+            for grp in np.split(order, cuts):
+                pending[int(layer[grp[0]])].append({key: v[grp] for key, v in chunk.items()})
+    last = done[k]
+    if last is None or len(last["e"]) == 0:
         return []
-    e, a, par, col = done[full]
+    e, a = last["e"], last["a"]
     scale_e, scale_a = max(float(np.abs(e).max(initial=0.0)), 1.0), max(float(np.abs(a).max(initial=0.0)), 1.0)
     final = nondominated_indices(e, a, TIE_RTOL * scale_e, TIE_RTOL * scale_a)
     out: list[tuple[float, float, Trips]] = []
-    for n in final:
-        if not stairs.holds(float(e[n]), float(a[n])):
+    for n_ in final:
+        if not stairs.holds(float(e[n_]), float(a[n_])):
             continue
         trips: Trips = []
-        state, label = full, int(n)
-        while state:
-            _e, _a, p_, c_ = done[state]
-            column = int(c_[label])
-            trips.append(list(cols.trips[column]))
-            state, label = state ^ int(c_mask[column]), int(p_[label])
-        out.append((float(e[n]), float(a[n]), trips))
+        layer_no, pos = k, int(n_)
+        while layer_no > 0:
+            cur = done[layer_no]
+            assert cur is not None
+            trips.append(list(cols.trips[int(cur["col"][pos])]))
+            layer_no, pos = int(cur["pl"][pos]), int(cur["pi"][pos])
+        out.append((float(e[n_]), float(a[n_]), trips))
     return sorted(out)
 
 
