@@ -175,8 +175,9 @@ def staircase_front(
             nr = lab["rc"][li] + c_rc[cc]
             nce = lab["ce"][li] + c_le[cc]
             nca = lab["ca"][li] + c_la[cc]
-            ok = (nr <= region_gap) & stairs.alive(ne + (tot_le - nce), na + (tot_la - nca), nr, slack)
-            sel = np.nonzero(ok)[0]
+            pre = np.nonzero(nr <= region_gap)[0]
+            ok = stairs.alive(ne[pre] + (tot_le - nce[pre]), na[pre] + (tot_la - nca[pre]), nr[pre], slack)
+            sel = pre[ok]
             if len(sel) == 0:
                 continue
             labels += len(sel)
@@ -252,6 +253,8 @@ def close_box(
     lb = float(bound.value)
     level = max(w.energy * z1[0] + w.aoi_sum * z1[1], w.energy * z2[0] + w.aoi_sum * z2[1])
     corner = w.energy * z2[0] + w.aoi_sum * z1[1]
+    if corner < lb - RC_SLACK_RTOL * max(abs(corner), 1.0):
+        raise ValueError(f"the box's corner {corner:.12g} lies below the bound {lb:.12g}: its ends are not solutions")
     lows = least_leaving(instance)
     gap = max(level - lb, 0.0) + first_share * max(corner - level, 0.0)
     passes: list[dict[str, Any]] = []
