@@ -445,12 +445,13 @@ def two_phase_front(
                 upper = w.energy * z2.energy + w.aoi_sum * z1.aoi_sum
                 if columns and staircase and parent is None:
                     kind, got = _staircase_pair(instance, w, z1, z2, pool, adapter, threads, clock, rec)
-                    solves += rec.region.get("phase1", {}).get("milp_solves", 0)
+                    solves += 1 if "status" in rec.region.get("phase1", {}) else 0
                     if kind == "split":
-                        keep(got[0])
-                        rec.points, rec.outcome, rec.open_boxes = 1, "split", 0
-                        push(z1, got[0], None)
-                        push(got[0], z2, None)
+                        for found_point in got:
+                            keep(found_point)
+                        rec.points, rec.outcome, rec.open_boxes = len(got), "split", 0
+                        for left_end, right_end in itertools.pairwise([z1, *got, z2]):
+                            push(left_end, right_end, None)
                         continue
                     if kind == "closed":
                         for found_point in got:
@@ -621,12 +622,22 @@ def _staircase_pair(
     rec: PairRecord,
 ) -> tuple[str | None, list[Point]]:
     """A pair of neighbouring front points by enumerated trips at small gaps
-    (:mod:`uavbench.formulations.pareto_staircase`): phase 1 over the trips that a solution below
-    the segment can fly (gap: the duality gap at the segment), then, on a hull edge, the box closed by
-    :func:`~uavbench.formulations.pareto_staircase.close_box`. Returns ("split", [new supported
-    point]), ("closed", [every point strictly inside the box]) or (None, []) when an enumeration or
-    dynamic program stopped at its cap (the caller falls back to the wide-box routes)."""
-    from uavbench.formulations.pareto_staircase import PHASE1_LABEL_CAP, close_box
+    (:mod:`uavbench.formulations.pareto_staircase`).
+
+    Phase 1: the trips a solution on or below the segment can fly (gap: the duality gap at the
+    segment) and the front of the box over them: every point found is a front point (a point
+    dominating it would be below the segment too, hence over the same trips). Points: ("split",
+    them), the caller pushes the pairs between them. None (a hull edge): the box closed by
+    :func:`~uavbench.formulations.pareto_staircase.close_box`, ("closed", every point strictly
+    inside). Phase 1 too wide to enumerate: the weighted position-rcf solve instead. (None, [])
+    when the box stops at a cap (the caller falls back to the wide-box routes)."""
+    from uavbench.formulations.pareto_staircase import (
+        PHASE1_LABEL_CAP,
+        Staircase,
+        close_box,
+        least_leaving,
+        staircase_front,
+    )
     from uavbench.formulations.walk_bound import lower_bound
 
     t0 = time.process_time()
@@ -635,32 +646,49 @@ def _staircase_pair(
     if lb.value is None or lb.duals is None:
         raise ExactTimeLimit
     level = w.energy * z1.energy + w.aoi_sum * z1.aoi_sum
+    ends = [(z1.energy, z1.aoi_sum), (z2.energy, z2.aoi_sum)]
     info: dict[str, Any] = {"route": "staircase", "bound_cpu_s": round(time.process_time() - t0, 4)}
     rec.region = info
+    t0 = time.process_time()
     try:
-        t0 = time.process_time()
         below = ColumnRegion(instance, w, level, lb, adapter, threads, clock, label_cap=PHASE1_LABEL_CAP)
-        p = _first_below(below, z1, z2)
-        info["phase1"] = {"trips": below.arcs, "milp_solves": below.solves, "cpu_s": round(time.process_time() - t0, 4)}
-        if p is not None:
-            return "split", [p]
-        t0 = time.process_time()
-        closing = close_box(
-            instance, (z1.energy, z1.aoi_sum), (z2.energy, z2.aoi_sum), w, lb, adapter, threads, clock
+        left = clock.left()
+        raw = staircase_front(
+            below,
+            Staircase(ends, w, float(lb.value)),
+            least_leaving(instance),
+            deadline=None if left is None else time.perf_counter() + left,
         )
+        info["phase1"] = {"trips": below.arcs, "points": len(raw), "cpu_s": round(time.process_time() - t0, 4)}
+        found = _inside(instance, [trips for _e, _a, trips in raw], z1, z2, clock)
+    except EnumerationStopped as exc:
+        clock.left()
+        p, info["phase1"] = _weighted_below(instance, w, z1, z2, adapter, threads, clock)
+        info["phase1"]["enumeration"] = f"stopped: {exc}"
+        found = [] if p is None else [p]
+    if found:
+        return "split", found
+    t0 = time.process_time()
+    try:
+        closing = close_box(instance, ends[0], ends[1], w, lb, adapter, threads, clock)
     except EnumerationStopped as exc:
         clock.left()
         info["stopped"] = str(exc)
         return None, []
     info.update(closing.record, box_cpu_s=round(time.process_time() - t0, 4))
-    points = [_checked(instance, trips, clock.elapsed()) for _e, _a, trips in closing.points]
+    return "closed", _inside(instance, [trips for _e, _a, trips in closing.points], z1, z2, clock)
+
+
+def _inside(instance: Instance, solutions: list[Trips], z1: Point, z2: Point, clock: Clock) -> list[Point]:
+    """The solutions as checked points, by energy; each must lie strictly inside the box z1, z2."""
+    points = sorted((_checked(instance, trips, clock.elapsed()) for trips in solutions), key=lambda q: q.energy)
     for q in points:
         for z in (z1, z2):
             if q.energy >= z.energy * (1 - SAME_RTOL) and q.aoi_sum >= z.aoi_sum * (1 - SAME_RTOL):
                 raise ExactSolveError(
-                    f"the staircase box returned a point dominated by ({z.energy:.12g}, {z.aoi_sum:.12g})"
+                    f"a staircase box returned a point dominated by ({z.energy:.12g}, {z.aoi_sum:.12g})"
                 )
-    return "closed", points
+    return points
 
 
 def _sub_region(region: ColumnRegion, z1: Point, z2: Point, pool: set[tuple[int, ...]], clock: Clock) -> ColumnRegion:
