@@ -26,7 +26,9 @@ line by line, ``--table-only`` prints the table of a finished file):
 * weighted sum beside them:       ``python bench/benchmarks/front_figures.py
    --part weighted-sum --sizes 10,15,20 --seeds 0-4 --limit 600 --jsonl ws.jsonl``
 
-Each line records wall and CPU seconds (``time_s``, ``cpu_s``) and the 1-minute load average.
+Each line records wall and CPU seconds (``time_s``, ``cpu_s``) and the 1-minute load average; an
+exact run's proof record (per pair: route, gaps, trips, CPU s) goes beside the file as
+``<jsonl stem>-<part>-K<K>-s<seed>.proof.json``.
 """
 
 from __future__ import annotations
@@ -87,6 +89,7 @@ def run_one(part: str, k: int, seed: int, limit: float) -> dict[str, Any]:
         if proof:
             rec["pairs"] = len(proof["pairs"])
             rec["open_pairs"] = sum(1 for p in proof["pairs"] if p["outcome"] == "open")
+            rec["proof"] = proof
         rec["front"] = front.objective_array().tolist()
         if k <= 15:
             dp, dp_s = _dp_front(inst)
@@ -169,6 +172,10 @@ def main() -> None:
                 "python": platform.python_version(),
                 "load_1min": os.getloadavg()[0],
             }
+            proof = rec.pop("proof", None)
+            if proof is not None:  # the proof record (per pair: route, gaps, trips, CPU s) beside the JSONL
+                name = f"{args.jsonl.stem}-{args.part}-K{k}-s{seed}.proof.json"
+                (args.jsonl.parent / name).write_text(json.dumps(proof, default=float, indent=1))
             with args.jsonl.open("a") as fh:
                 fh.write(json.dumps(rec, default=float) + "\n")
             print({k_: v for k_, v in rec.items() if k_ not in ("front", "lower_bound_set")}, flush=True)
