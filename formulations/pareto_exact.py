@@ -168,8 +168,14 @@ def two_phase_front(
     scale = [1.0, 1.0]
     order = itertools.count()
 
-    def push(z1: Point, z2: Point, region: Any, parent: ColumnRegion | None = None) -> None:
+    #: pairs of neighbouring front points not known to be neighbouring supported points (parts of a
+    #: staircase phase 1): a weighted solve over all solutions says nothing of their box
+    loose: set[tuple[int, int]] = set()
+
+    def push(z1: Point, z2: Point, region: Any, parent: ColumnRegion | None = None, supported: bool = True) -> None:
         area = (z2.energy - z1.energy) / scale[0] * (z1.aoi_sum - z2.aoi_sum) / scale[1]
+        if not supported:
+            loose.add((id(z1), id(z2)))
         heapq.heappush(heap, (-area, next(order), z1, z2, region, parent))
 
     try:
@@ -187,25 +193,29 @@ def two_phase_front(
         while heap:
             _, _, z1, z2, region, parent = heapq.heappop(heap)
             top = region is None
+            is_loose = (id(z1), id(z2)) in loose
             if region is None:
                 rec = PairRecord((z1.energy, z1.aoi_sum), (z2.energy, z2.aoi_sum), open_boxes=1)
                 records.append(rec)
                 w = _unit(z1.aoi_sum - z2.aoi_sum, z2.energy - z1.energy)
                 upper = w.energy * z2.energy + w.aoi_sum * z1.aoi_sum
                 if columns and staircase and parent is None:
-                    kind, got = _staircase_pair(instance, w, z1, z2, pool, adapter, threads, clock, rec)
+                    kind, got = _staircase_pair(
+                        instance, w, z1, z2, pool, adapter, threads, clock, rec, supported=not is_loose
+                    )
                     solves += 1 if "status" in rec.region.get("phase1", {}) else 0
                     if kind == "split":
                         for found_point in got:
                             keep(found_point)
                         rec.points, rec.outcome, rec.open_boxes = len(got), "split", 0
                         level = w.energy * z1.energy + w.aoi_sum * z1.aoi_sum
+                        hull = _hull_ids([z1, *got, z2])
                         for left_end, right_end in itertools.pairwise([z1, *got, z2]):
                             # a part whose corner is on or below the segment holds only solutions
                             # over phase 1's trips, all found: empty
                             corner = w.energy * right_end.energy + w.aoi_sum * left_end.aoi_sum
                             if "status" in rec.region["phase1"] or corner > level * (1 + SAME_RTOL):
-                                push(left_end, right_end, None)
+                                push(left_end, right_end, None, supported=hull >= {id(left_end), id(right_end)})
                             else:
                                 rec.region["parts_closed"] = rec.region.get("parts_closed", 0) + 1
                         continue
@@ -214,7 +224,7 @@ def two_phase_front(
                             keep(found_point)
                         rec.points, rec.outcome, rec.open_boxes = len(got), "closed", 0
                         continue
-                if columns:
+                if columns and not is_loose:
                     region = _column_region(instance, w, upper, pool, adapter, threads, clock, rec, parent)
                     if region is not None:
                         owner[id(region)] = rec
@@ -259,7 +269,7 @@ def two_phase_front(
                             continue
                         push(z1, z2, region)
                         continue
-                if walk:
+                if walk and not is_loose:
                     # phase 1 by an exact weighted solve whose fixing keeps only solutions below the
                     # segment (position-rcf from the pair's own points as incumbent)
                     p, info = _weighted_below(instance, w, z1, z2, adapter, threads, clock)
@@ -313,8 +323,8 @@ def two_phase_front(
                 and w.energy * p.energy + w.aoi_sum * p.aoi_sum < level - SAME_RTOL * max(abs(level), 1.0)
             ):
                 rec.outcome = "split"  # a new supported point: two new pairs, each with its own region
-                push(z1, p, None)
-                push(p, z2, None)
+                push(z1, p, None, supported=not is_loose)
+                push(p, z2, None, supported=not is_loose)
             else:
                 rec.open_boxes += 2  # the box's columns hold every solution of its two sub-boxes
                 push(z1, p, region)
@@ -376,6 +386,7 @@ def _staircase_pair(
     threads: int,
     clock: Clock,
     rec: PairRecord,
+    supported: bool = True,
 ) -> tuple[str | None, list[Point]]:
     """A pair of neighbouring front points by enumerated trips at small gaps
     (:mod:`uavbench.formulations.pareto_staircase`).
@@ -386,7 +397,8 @@ def _staircase_pair(
     them), the caller pushes the pairs between them (but those whose corner is on or below the
     segment: every solution there flies phase 1's trips, so the parts are empty). None (a hull edge): the box closed by
     :func:`~uavbench.formulations.pareto_staircase.close_box`, ("closed", every point strictly
-    inside). Phase 1 too wide to enumerate: the weighted position-rcf solve instead. (None, [])
+    inside). Phase 1 too wide to enumerate: the weighted position-rcf solve instead, if the pair is
+    one of neighbouring supported points (``supported``; else its box is left to the caller). (None, [])
     when the box stops at a cap (the caller falls back to the wide-box routes)."""
     from uavbench.formulations.pareto_staircase import (
         PHASE1_LABEL_CAP,
@@ -420,9 +432,12 @@ def _staircase_pair(
         found = _inside(instance, [trips for _e, _a, trips in raw], z1, z2, clock)
     except EnumerationStopped as exc:
         clock.left()
+        if not supported:
+            info["phase1"] = {"enumeration": f"stopped: {exc}", "cpu_s": round(time.process_time() - t0, 4)}
+            return None, []
         p, info["phase1"] = _weighted_below(instance, w, z1, z2, adapter, threads, clock)
         info["phase1"]["enumeration"] = f"stopped: {exc}"
-        found = [] if p is None else [p]
+        found = [] if p is None else _inside(instance, [p.trips], z1, z2, clock)
     if found:
         return "split", found
     t0 = time.process_time()
@@ -434,6 +449,24 @@ def _staircase_pair(
         return None, []
     info.update(closing.record, box_cpu_s=round(time.process_time() - t0, 4))
     return "closed", _inside(instance, [trips for _e, _a, trips in closing.points], z1, z2, clock)
+
+
+def _hull_ids(points: list[Point]) -> set[int]:
+    """Ids of the points (by energy, AoI decreasing) on the lower-left convex hull, collinear ones
+    included."""
+    hull: list[Point] = []
+    for p in points:
+        while len(hull) >= 2:
+            a, b = hull[-2], hull[-1]
+            # b is off the hull if it lies strictly above the segment a-p
+            cross = (b.energy - a.energy) * (p.aoi_sum - a.aoi_sum) - (b.aoi_sum - a.aoi_sum) * (p.energy - a.energy)
+            scale = max(abs(p.energy - a.energy) * abs(a.aoi_sum - p.aoi_sum), 1e-300)
+            if cross < -SAME_RTOL * scale:
+                hull.pop()
+            else:
+                break
+        hull.append(p)
+    return {id(p) for p in hull}
 
 
 def _inside(instance: Instance, solutions: list[Trips], z1: Point, z2: Point, clock: Clock) -> list[Point]:

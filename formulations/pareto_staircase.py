@@ -40,7 +40,7 @@ STAIR_LABEL_CAP = 3_000_000
 FIRST_GAP_SHARE = 0.1
 #: labels the phase-1 enumeration (trips below a pair's segment) may hold before the pair falls
 #: back to the weighted position-rcf solve
-PHASE1_LABEL_CAP = 400_000
+PHASE1_LABEL_CAP = 1_500_000
 #: two values within this (relative) are one value
 SAME_RTOL = 1e-9
 

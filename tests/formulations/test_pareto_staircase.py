@@ -89,3 +89,16 @@ def test_two_phase_by_staircase_agrees_with_the_dp(seed: int) -> None:
     assert any(r.get("route") == "staircase" and r["outcome"] == "closed" for r in result.proof["pairs"])
     got = np.array(sorted((p.energy, p.aoi_sum / k) for p in result.points))
     np.testing.assert_allclose(got, build_front(inst, "pareto-dp", "dp").objective_array(), rtol=1e-7)
+
+
+def test_phase1_too_wide_falls_back_to_exact_routes(monkeypatch) -> None:
+    import uavbench.formulations.pareto_staircase as ps
+
+    inst = generate(6, seed=2)
+    k = inst.num_sensors
+    monkeypatch.setattr(ps, "PHASE1_LABEL_CAP", 20)  # every phase-1 enumeration stops
+    result = two_phase_front(inst, HIGHS)
+    assert result.complete
+    assert any("stopped" in str(r.get("phase1", {}).get("enumeration", "")) for r in result.proof["pairs"])
+    got = np.array(sorted((p.energy, p.aoi_sum / k) for p in result.points))
+    np.testing.assert_allclose(got, build_front(inst, "pareto-dp", "dp").objective_array(), rtol=1e-7)
