@@ -73,6 +73,7 @@ DP_TRIPS_MAX = 25_000
 #: a box of more trips than this is split by a position-rcf weighted solve, not over its trips
 SPLIT_OVER_TRIPS_MAX = 20_000
 
+
 def _unit(w_e: float, w_a: float) -> Weights:
     top = max(w_e, w_a)
     return Weights(w_e / top, w_a / top)
