@@ -167,6 +167,20 @@ class CertifiedFront:
     history: list[tuple[float, float | None]] = field(default_factory=list)
 
 
+def lower_convex_hull(points: Sequence[Sequence[float]]) -> list[tuple[float, float]]:
+    """Vertices (by energy) of the lower-left convex hull of the points (E, A): the best lower
+    boundary any set of half-planes can give against them (collinear points dropped)."""
+    hull: list[tuple[float, float]] = []
+    for p in sorted((float(e), float(a)) for e, a in points):
+        while len(hull) >= 2:
+            (x1, y1), (x2, y2) = hull[-2], hull[-1]
+            if (x2 - x1) * (p[1] - y1) - (y2 - y1) * (p[0] - x1) > 0:
+                break
+            hull.pop()
+        hull.append(p)
+    return hull
+
+
 def lower_boundary(halfplanes: Sequence[tuple[float, float, float]]) -> list[tuple[float, float]]:
     """Vertices (E, A_sum) of the boundary of {w_E E + w_A A >= b for all} clipped by the ideal point
     (the half-planes of weights (1, 0) and (0, 1) must be among them), by energy."""

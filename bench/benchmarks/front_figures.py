@@ -140,19 +140,12 @@ def hull_floor(front: list[list[float]]) -> float | None:
     (in the certified front's units, normalised by the set's own extremes). No lower bound set made
     of half-planes can give a smaller gap against this set; it is the share of the gap that only
     non-convex (box) bounds or more points inside the hull's triangles can remove."""
-    from uavbench.formulations.pareto_certified import hv_lower, hv_upper
+    from uavbench.formulations.pareto_certified import hv_lower, hv_upper, lower_convex_hull
 
     pts = sorted((float(e), float(a)) for e, a in front)
     if len(pts) < 2:
         return None
-    hull: list[tuple[float, float]] = []
-    for p in pts:
-        while len(hull) >= 2:
-            (x1, y1), (x2, y2) = hull[-2], hull[-1]
-            if (x2 - x1) * (p[1] - y1) - (y2 - y1) * (p[0] - x1) > 0:
-                break
-            hull.pop()
-        hull.append(p)
+    hull = lower_convex_hull(pts)
     ext = {"e_min": pts[0][0], "a_max": pts[0][1], "e_max": pts[-1][0], "a_min": pts[-1][1]}
     hu, hl = hv_upper(np.array(pts), ext), hv_lower(hull, ext)
     return (hl - hu) / hl if hl > 0 else None

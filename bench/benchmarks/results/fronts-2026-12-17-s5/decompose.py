@@ -9,7 +9,7 @@ import sys
 
 import numpy as np
 
-from uavbench.formulations.pareto_certified import hv_lower, hv_upper
+from uavbench.formulations.pareto_certified import hv_lower, hv_upper, lower_convex_hull
 
 
 def main() -> None:
@@ -21,15 +21,7 @@ def main() -> None:
         pts = sorted(map(tuple, U))
         ext = r.get("extremes") or {"e_min": pts[0][0], "a_max": pts[0][1], "e_max": pts[-1][0], "a_min": pts[-1][1]}
         hu, hl = hv_upper(U, ext), hv_lower(r["lower_bound_set"], ext)
-        hull: list[tuple[float, float]] = []
-        for p in pts:
-            while len(hull) >= 2:
-                (x1, y1), (x2, y2) = hull[-2], hull[-1]
-                if (x2 - x1) * (p[1] - y1) - (y2 - y1) * (p[0] - x1) > 0:
-                    break
-                hull.pop()
-            hull.append(p)
-        hh = hv_lower(hull, ext)
+        hh = hv_lower(lower_convex_hull(pts), ext)
         print(
             f"K={k} seed={r['seed']} points={len(U)} gap {(hl - hu) / hl:.4f} = bound slack {(hl - hh) / hl:.4f}"
             f" + convexity floor of the upper set {(hh - hu) / hl:.4f}"
