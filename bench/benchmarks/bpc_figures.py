@@ -7,10 +7,11 @@ thread, HiGHS, each route with its time limit (``--limits``, per K, default 600 
 its converged root LP after ng growth and cuts; position-rcf: its q-route bound) and the root gap to
 the best solution any route found for the instance.
 
-Normalisation: exact lexicographic extremes are out of reach at these K (they need MILPs that take
-minutes each), so the weights come from the approximate normalisation of
-``large_k_runs.py`` (the star and a heuristic minimum-energy tour); every route solves the same
-weighted problem (the equivalent of ``--weights``), and the file says so per row.
+Normalisation (``--normalisation``): ``exact`` (default) fixes the weights by the exact
+lexicographic extremes (the closed-form AoI end and the energy end by DFJ branch-and-cut on HiGHS,
+timed apart from the routes: ``norm_time_s``); ``approx`` by the star and a heuristic minimum-energy
+tour (``large_k_runs.py``). Every route solves the same weighted problem (the equivalent of
+``--weights``), and each row says which normalisation fixed it.
 
 Not a test: ``nice python bench/benchmarks/bpc_figures.py --sizes 25,50 --jsonl bpc.jsonl``.
 Rows go to ``--jsonl`` as each run ends (a killed run keeps what finished; ``--resume`` goes on);
@@ -99,6 +100,7 @@ def main() -> None:
     ap.add_argument("--resume", action="store_true")
     ap.add_argument("--table-only", action="store_true")
     ap.add_argument("--out", default=None)
+    ap.add_argument("--normalisation", choices=("exact", "approx"), default="exact")
     args = ap.parse_args()
     limits = {int(a): float(b) for a, b in (p.split(":") for p in args.limits.split(",") if p)}
     store = Path(args.jsonl)
@@ -114,9 +116,17 @@ def main() -> None:
                     if (k, layout, seed, route) in done:
                         continue
                     if norm is None:
-                        norm = normalisation(instance)
+                        norm = normalisation(instance, exact_at_scale=args.normalisation == "exact")
                     row = run_route(instance, route, norm, limits.get(k, default_limit(k)))
-                    row.update({"k": k, "layout": layout, "seed": seed, "normalisation": norm.method})
+                    row.update(
+                        {
+                            "k": k,
+                            "layout": layout,
+                            "seed": seed,
+                            "normalisation": norm.method,
+                            "norm_time_s": norm.time_s,
+                        }
+                    )
                     rows.append(row)
                     append_row(store, row)
                     print(
@@ -125,7 +135,8 @@ def main() -> None:
                         flush=True,
                     )
     text = (
-        f"lambda = {LAMBDA} (approximate normalisation: fixed weights), 1 thread, HiGHS, {platform.machine()}; "
+        f"lambda = {LAMBDA} ({args.normalisation} normalisation: fixed weights), 1 thread, HiGHS, "
+        f"{platform.machine()}; "
         "times are wall-clock (the time limits count them) and this process's CPU; "
         "root gap = (best - root bound) / best, best = the best solution any route found.\n\n" + table(rows)
     )

@@ -48,10 +48,23 @@ def approximate_normalisation(instance: Instance) -> Normalisation:
     )
 
 
-def normalisation(instance: Instance) -> Normalisation:
-    """Exact up to DP_NORMALISATION_MAX_K sensors, approximate above."""
+def normalisation(instance: Instance, exact_at_scale: bool = False) -> Normalisation:
+    """Exact up to DP_NORMALISATION_MAX_K sensors; above, approximate, or with ``exact_at_scale``
+    the exact lexicographic extremes by ``compute_normalisation`` on HiGHS (closed-form AoI end,
+    energy end by DFJ branch-and-cut; 1 thread, 300 s), falling back to the approximate one when
+    that hits its limit (the row's ``normalisation`` says which)."""
     if instance.num_sensors <= DP_NORMALISATION_MAX_K:
         return compute_normalisation(instance, None, None, SolveOptions())
+    if exact_at_scale:
+        from uavbench.errors import UserError
+        from uavbench.formulations.solvers import get_solver
+
+        try:
+            return compute_normalisation(
+                instance, None, get_solver("highs"), SolveOptions(threads=1, time_limit_s=300.0)
+            )
+        except UserError:
+            pass
     return approximate_normalisation(instance)
 
 
