@@ -235,8 +235,11 @@ class Pricer:
         state: list[int] = []
         parent: list[int] = []
         alive = bytearray()
-        #: per node: (cost, label id), sorted by cost
-        buckets: list[list[tuple[float, int]]] = [[] for _ in range(k + 1)]
+        #: per node: (cost, label id, memory, level, cut parities), sorted by cost (the dominance
+        #: scan reads the tuple, not the label lists); ``fresh`` holds the labels of the level being
+        #: built only, the ones a new label can dominate (labels are created level by level)
+        buckets: list[list[tuple[float, int, int, int, int]]] = [[] for _ in range(k + 1)]
+        fresh: list[list[tuple[float, int, int, int, int]]] = [[] for _ in range(k + 1)]
         exact = True
         use_dominance = bucket_cap is None and not enumerate_sets
         best_of: dict[tuple[int, int], int] = {}
@@ -254,26 +257,25 @@ class Pricer:
         def dominated(j: int, p: int, c: float, mem: int, st: int) -> bool:
             rj = rho[j]
             reach = c + (k if unsafe else p - 1) * rj + 1e-12 * abs(c)
-            for ca, a in buckets[j]:
+            for ca, _a, ma, pa, sa in buckets[j]:
                 if ca > reach:
                     return False
-                if memory[a] & ~mem:
+                if ma & ~mem:
                     continue
-                pa = level[a]
                 if pa > p and not unsafe:
                     continue
-                extra = penalty(state[a] & ~st) if state[a] & ~st else 0.0
+                extra = penalty(sa & ~st) if sa & ~st else 0.0
                 if ca + extra <= c + abs(p - pa) * rj + 1e-12 * abs(c):
                     return True
             return False
 
         def remove_dominated_by(j: int, p: int, c: float, mem: int, st: int) -> None:
-            bucket = buckets[j]
+            bucket = fresh[j]
             for idx in range(bisect.bisect_left(bucket, (c, -1)), len(bucket)):
-                b = bucket[idx][1]
-                if level[b] == p and alive[b] and not (mem & ~memory[b]):
-                    extra = penalty(st & ~state[b]) if st & ~state[b] else 0.0
-                    if c + extra <= cost[b]:
+                cb, b, mb, pb, sb = bucket[idx]
+                if pb == p and alive[b] and not (mem & ~mb):
+                    extra = penalty(st & ~sb) if st & ~sb else 0.0
+                    if c + extra <= cb:
                         alive[b] = 0
 
         def push(j: int, p: int, c: float, mem: int, st: int, par: int) -> int:
@@ -286,7 +288,9 @@ class Pricer:
             alive.append(1)
             lid = len(node) - 1
             if use_dominance:
-                bisect.insort(buckets[j], (c, lid))
+                entry = (c, lid, mem, p, st)
+                bisect.insort(buckets[j], entry)
+                bisect.insort(fresh[j], entry)
             return lid
 
         found: list[tuple[float, int]] = []
@@ -304,6 +308,8 @@ class Pricer:
             arc = np.where(allowed[p], self.costs.arc_cost(p), np.inf)
             step = arc[:, 1:] - u[None, 1:]  # [i, j-1]
             nxt: list[int] = []
+            if use_dominance:
+                fresh = [[] for _ in range(k + 1)]
             if bucket_cap is not None:
                 current = sorted((a for a in current if alive[a]), key=lambda a: cost[a])
                 per: dict[int, int] = {}
