@@ -245,14 +245,17 @@ class Pricer:
         best_of: dict[tuple[int, int], int] = {}
         unsafe = self.unsafe_symmetric
 
-        def penalty(diff: int) -> float:
-            total, r = 0.0, 0
+        def penalty_over(diff: int, slack: float) -> bool:
+            """Whether the penalties of the cuts in ``diff`` (a parity bitmask) sum above
+            ``slack``; set bits only, stopping once above (every penalty is >= 0)."""
+            total = 0.0
             while diff:
-                if diff & 1:
-                    total += pen_list[r]
-                diff >>= 1
-                r += 1
-            return total
+                low = diff & -diff
+                total += pen_list[low.bit_length() - 1]
+                if total > slack:
+                    return True
+                diff ^= low
+            return False
 
         def dominated(j: int, p: int, c: float, mem: int, st: int) -> bool:
             rj = rho[j]
@@ -264,9 +267,12 @@ class Pricer:
                     continue
                 if pa > p and not unsafe:
                     continue
-                extra = penalty(sa & ~st) if sa & ~st else 0.0
-                if ca + extra <= c + abs(p - pa) * rj + 1e-12 * abs(c):
-                    return True
+                slack = c + abs(p - pa) * rj + 1e-12 * abs(c) - ca
+                if slack < 0.0:
+                    continue
+                if sa & ~st and penalty_over(sa & ~st, slack):
+                    continue
+                return True
             return False
 
         def remove_dominated_by(j: int, p: int, c: float, mem: int, st: int) -> None:
@@ -274,8 +280,7 @@ class Pricer:
             for idx in range(bisect.bisect_left(bucket, (c, -1)), len(bucket)):
                 cb, b, mb, pb, sb = bucket[idx]
                 if pb == p and alive[b] and not (mem & ~mb):
-                    extra = penalty(st & ~sb) if st & ~sb else 0.0
-                    if c + extra <= cb:
+                    if not (st & ~sb and penalty_over(st & ~sb, cb - c)):
                         alive[b] = 0
 
         def push(j: int, p: int, c: float, mem: int, st: int, par: int) -> int:
