@@ -24,7 +24,11 @@ the sensors into trips, each priced by its position-weighted (cumulative) route 
    is at most UB - Z, the cheapest order per visited set (capped in labels and time), and the
    set-partition MIP over them by the adapter, which proves the optimum when it finishes (a
    solution cheaper than the incumbent uses only such routes).
-6. **Branching**, best bound first, if the enumeration did not finish: on the number of trips when
+6. **Branching**, best bound first, if the enumeration did not finish. A node whose gap has shrunk to
+   half the smallest gap an enumeration failed at is enumerated the same way under its own duals
+   and arcs (a solution of its subtree cheaper than the incumbent uses only such routes); when the
+   MIP over them finishes, the node is closed without branching.
+   Branching itself: on the number of trips when
    fractional, else on an arc (depot arcs included; x_ij = 0: the arc leaves the graph; x_ij = 1:
    every other arc out of i and into j does), chosen by strong branching among the most fractional
    arcs (each child's restricted LP re-solved over the current columns, product score). Columns
@@ -75,9 +79,15 @@ NG_ROUNDS = 4
 LABEL_LIMIT_PER_SENSOR = 200
 COLUMNS_PER_ROUND = 40
 #: route enumeration at the root: label cap per sensor, share of the remaining time and cap in s
-ENUM_LABELS_PER_SENSOR = 4000
+#: (measured at K = 100: 400 000 labels take about 3.4 s)
+ENUM_LABELS_PER_SENSOR = 20_000
 ENUM_SHARE = 0.3
 ENUM_MAX_S = 120.0
+#: route enumeration at a tree node: tried when the node's gap is at most this share of the
+#: smallest gap an enumeration failed at; its time cap and the cap of its set-partition MIP in s
+NODE_ENUM_RETRY_SHARE = 0.5
+NODE_ENUM_MAX_S = 30.0
+NODE_ENUM_MIP_MAX_S = 120.0
 #: arcs evaluated by strong branching (two restricted LPs each)
 STRONG_CANDIDATES = 8
 #: share of the remaining time for the restricted master MIP at the root, and its cap
@@ -115,6 +125,8 @@ class BranchPriceCut:
         self.best: Trips = []
         self.fixed: list[np.ndarray] = open_arcs(self.k)
         self.master: Master | None = None
+        #: the smallest gap a route enumeration failed at (a node enumerates below a share of it)
+        self.enum_failed_gap = 0.0
         self.verbose = bool(getattr(options, "verbose", False))
         self.stats: dict[str, object] = {
             "pricing_time_s": 0.0,
@@ -128,6 +140,10 @@ class BranchPriceCut:
     # -- helpers --------------------------------------------------------------------------------
     def left(self) -> float | None:
         return None if self.deadline is None else self.deadline - time.perf_counter()
+
+    def bump(self, key: str) -> None:
+        """Count one more of ``key`` in the stats."""
+        self.stats[key] = int(self.stats.get(key, 0)) + 1  # type: ignore[call-overload]
 
     def check_time(self) -> None:
         if self.deadline is not None and time.perf_counter() > self.deadline:
@@ -349,32 +365,38 @@ class BranchPriceCut:
             except ValueError:
                 pass
 
-    def enumerate_and_solve(self, value: float, duals: Duals) -> bool:
-        """Route enumeration at the root: every elementary route whose reduced cost (root duals)
-        is at most UB - Z is listed, the cheapest order per visited set (a solution cheaper than
+    def enumerate_and_solve(self, value: float, duals: Duals, allowed: list[np.ndarray] | None = None) -> bool:
+        """Route enumeration at the root (``allowed`` None: the fixed arcs) or at a node (its arcs
+        and duals): every elementary route whose reduced cost under the duals is at most UB - Z is
+        listed, the cheapest order per visited set (a solution of the node's subtree cheaper than
         the incumbent uses no other route: its cost is at least Z plus its trips' reduced costs,
-        each >= 0), then the set-partition MIP over them by the adapter. True if that proved the
-        optimum."""
+        each >= 0), then the set-partition MIP over them by the adapter (every solution of which
+        is feasible). True if that MIP finished: the node's subtree holds nothing better."""
         from dataclasses import replace
 
         assert self.master is not None
+        at_node = allowed is not None
         gap = self.ub - value + self.tol()
         remaining = self.left()
-        budget = ENUM_MAX_S if remaining is None else min(ENUM_MAX_S, ENUM_SHARE * remaining)
+        cap_s = NODE_ENUM_MAX_S if at_node else ENUM_MAX_S
+        budget = cap_s if remaining is None else min(cap_s, ENUM_SHARE * remaining)
         t0 = time.perf_counter()
         res = self.pricer.price(
             duals,
-            self.fixed,
+            self.fixed if allowed is None else allowed,
             threshold=gap,
             max_columns=10**9,
             label_limit=ENUM_LABELS_PER_SENSOR * self.k,
             deadline=t0 + budget,
             enumerate_sets=True,
         )
-        self.stats["enumeration_time_s"] = time.perf_counter() - t0
-        self.stats["enumeration_labels"] = res.labels
+        key = "node_enumeration" if at_node else "enumeration"
+        self.stats[f"{key}_time_s"] = float(self.stats.get(f"{key}_time_s", 0.0)) + time.perf_counter() - t0  # type: ignore[arg-type]
+        self.stats[f"{key}_labels"] = res.labels
+        if at_node:
+            self.bump("node_enumerations")
         if not res.exact:
-            self.stats["enumeration"] = "stopped (label or time cap)"
+            self.stats[key] = "stopped (label or time cap)"
             return False
         routes = {frozenset(r): (self.costs.cost(r), tuple(r)) for _rc, r in res.columns}
         for trip in self.best:
@@ -382,15 +404,18 @@ class BranchPriceCut:
             if frozenset(trip) not in routes or routes[frozenset(trip)][0] > c:
                 routes[frozenset(trip)] = (c, tuple(trip))
         pool = list(routes.values())
-        self.stats["enumerated_routes"] = len(pool)
+        self.stats["node_enumerated_routes" if at_node else "enumerated_routes"] = len(pool)
         model = restricted_mip([r for _c, r in pool], [c for c, _r in pool], self.k)
         if self.adapter.can_solve(model) is not None:
             return False
         left = self.left()
-        opts = replace(self.options, time_limit_s=None if left is None else 0.5 * left, mip_start=None, verbose=False)
+        mip_s = None if left is None else 0.5 * left
+        if at_node:
+            mip_s = NODE_ENUM_MIP_MAX_S if mip_s is None else min(mip_s, NODE_ENUM_MIP_MAX_S)
+        opts = replace(self.options, time_limit_s=mip_s, mip_start=None, verbose=False)
         sol = self.adapter.solve(model, opts)
         status = getattr(sol.status, "value", str(sol.status))
-        self.stats["enumeration"] = f"MIP {status}"
+        self.stats[key] = f"MIP {status}"
         if sol.x is not None:
             self.offer([list(pool[c][1]) for c in np.nonzero(np.asarray(sol.x) > 0.5)[0]])
         return status in ("optimal", "infeasible")
@@ -504,8 +529,11 @@ class BranchPriceCut:
             if value < self.ub - self.tol():
                 self.fix_arcs(value, duals)
                 self.restricted_master_mip()
-                if self.ub - value > self.tol() and self.enumerate_and_solve(value, duals):
-                    sol = []  # proved by the enumeration: no tree
+                if self.ub - value > self.tol():
+                    if self.enumerate_and_solve(value, duals):
+                        sol = []  # proved by the enumeration: no tree
+                    else:
+                        self.enum_failed_gap = self.ub - value
                 if sol is None:
                     for child in self.branch(root, x, order) or []:
                         child.bound = value
@@ -529,6 +557,11 @@ class BranchPriceCut:
                 if sol is not None:
                     self.offer(sol)
                     continue
+                if self.ub - value <= NODE_ENUM_RETRY_SHARE * self.enum_failed_gap:
+                    if self.enumerate_and_solve(value, duals, self.allowed(node)):
+                        self.bump("nodes_closed_by_enumeration")
+                        continue
+                    self.enum_failed_gap = self.ub - value
                 children = self.branch(node, x, order)
                 order += 2
                 if children is None:

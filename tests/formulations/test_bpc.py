@@ -116,6 +116,38 @@ def test_route_enumeration_proves_the_dp_optimum(monkeypatch):
     assert proved >= 1
 
 
+def test_node_enumeration_closes_subtrees_at_the_dp_optimum(monkeypatch):
+    """With the root's enumeration skipped (so the tree starts), a node whose gap is small enough
+    is closed by enumerating the routes within its gap under its own duals and arcs: the answer
+    must still be dp's optimum, and some node must have been closed that way."""
+    import uavbench.formulations.bpc as bpc
+    from uavbench.formulations.dp import solve_dp
+    from uavbench.instances.evaluation import evaluate
+
+    monkeypatch.setattr(bpc, "ROOT_CUT_ROUNDS", 0)
+    monkeypatch.setattr(bpc, "NODE_ENUM_RETRY_SHARE", 1.0)
+    original = BranchPriceCut.enumerate_and_solve
+
+    def skip_at_root(self, value, duals, allowed=None):
+        return False if allowed is None else original(self, value, duals, allowed)
+
+    monkeypatch.setattr(BranchPriceCut, "enumerate_and_solve", skip_at_root)
+    weights = Weights(1.0, 30.0)
+    closed = 0
+    for seed in (1, 2, 3):
+        inst = generate(10, seed=seed, layout="clustered")
+        opt = evaluate(inst, solve_dp(inst, weights))
+        solver = BranchPriceCut(inst, weights, get_solver("highs"), SolveOptions(time_limit_s=120))
+        solver.offer([[s] for s in inst.sensors])
+        res = solver.run([])
+        assert res.status == "optimal"
+        assert res.objective == pytest.approx(weights.cost(opt.energy_j, opt.aoi_sum_s), rel=1e-7)
+        ev = evaluate(inst, res.trips)
+        assert weights.cost(ev.energy_j, ev.aoi_sum_s) == pytest.approx(res.objective, rel=1e-12)
+        closed += int(res.extra.get("nodes_closed_by_enumeration", 0))
+    assert closed >= 1
+
+
 # -- pricing ---------------------------------------------------------------------------------------
 
 
