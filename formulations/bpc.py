@@ -53,6 +53,7 @@ import numpy as np
 from uavbench.formulations.base import DirectResult, FormulationInfo, MipDecomposition
 from uavbench.formulations.bpc_master import Master, restricted_mip, separate_subset_rows
 from uavbench.formulations.bpc_pricing import Duals, Pricer, TripCosts, grow, ng_neighbourhoods, open_arcs
+from uavbench.formulations.solvers.base import Capability
 from uavbench.instances.evaluation import Trips, Weights, evaluate
 from uavbench.instances.instance import Instance
 
@@ -405,14 +406,19 @@ class BranchPriceCut:
                 routes[frozenset(trip)] = (c, tuple(trip))
         pool = list(routes.values())
         self.stats["node_enumerated_routes" if at_node else "enumerated_routes"] = len(pool)
-        model = restricted_mip([r for _c, r in pool], [c for c, _r in pool], self.k)
+        model = restricted_mip([r for _c, r in pool], [c for c, _r in pool], self.k, self.master.cuts)
         if self.adapter.can_solve(model) is not None:
             return False
         left = self.left()
         mip_s = None if left is None else 0.5 * left
         if at_node:
             mip_s = NODE_ENUM_MIP_MAX_S if mip_s is None else min(mip_s, NODE_ENUM_MIP_MAX_S)
-        opts = replace(self.options, time_limit_s=mip_s, mip_start=None, verbose=False)
+        # the incumbent's visited sets (each in the pool, in its cheapest order) as the MIP start
+        incumbent = {frozenset(t) for t in self.best}
+        start = np.array([1.0 if frozenset(r) in incumbent else 0.0 for _c, r in pool])
+        caps: frozenset[Capability] = getattr(self.adapter, "capabilities", frozenset())
+        usable = Capability.MIP_START in caps and len(incumbent) == int(start.sum())
+        opts = replace(self.options, time_limit_s=mip_s, mip_start=start if usable else None, verbose=False)
         sol = self.adapter.solve(model, opts)
         status = getattr(sol.status, "value", str(sol.status))
         self.stats[key] = f"MIP {status}"

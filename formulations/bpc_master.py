@@ -157,15 +157,31 @@ def separate_subset_rows(
     return [mask for _v, mask in found[:max_cuts]]
 
 
-def restricted_mip(routes: Sequence[Sequence[int]], costs: Sequence[float], k: int) -> LinearModel:
-    """The set-partition MIP over the given elementary routes."""
+def restricted_mip(
+    routes: Sequence[Sequence[int]], costs: Sequence[float], k: int, cuts: Sequence[int] = ()
+) -> LinearModel:
+    """The set-partition MIP over the given elementary routes, with the subset-row cuts ``cuts``
+    (sensor bitmasks) as rows ``sum floor(|w & S| / 2) x_w <= 1``: valid for every integer
+    solution, they give the MIP's LP the strength of the master's."""
     n = len(routes)
-    rows, cols = [], []
+    rows, cols, vals = [], [], []
     for c, route in enumerate(routes):
         for s in route:
             rows.append(s - 1)
             cols.append(c)
-    matrix = sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(k, n))
+            vals.append(1.0)
+    kept = 0
+    for mask in cuts:
+        entries = [(c, sum(1 for s in route if mask >> s & 1) // 2) for c, route in enumerate(routes)]
+        entries = [(c, h) for c, h in entries if h > 0]
+        if not entries:
+            continue
+        for c, h in entries:
+            rows.append(k + kept)
+            cols.append(c)
+            vals.append(float(h))
+        kept += 1
+    matrix = sp.csr_matrix((np.asarray(vals), (rows, cols)), shape=(k + kept, n))
     return LinearModel(
         name="bpc-restricted-master",
         var_names=[f"w{c}" for c in range(n)],
@@ -176,8 +192,8 @@ def restricted_mip(routes: Sequence[Sequence[int]], costs: Sequence[float], k: i
         objective=np.asarray(costs, dtype=float),
         objective_constant=0.0,
         matrix=matrix,
-        row_lower=np.ones(k),
-        row_upper=np.ones(k),
-        row_names=[f"cover_{j}" for j in range(1, k + 1)],
+        row_lower=np.concatenate([np.ones(k), np.full(kept, -np.inf)]),
+        row_upper=np.ones(k + kept),
+        row_names=[f"cover_{j}" for j in range(1, k + 1)] + [f"subset_row_{r}" for r in range(kept)],
         metadata={"formulation": "bpc", "num_sensors": k},
     )

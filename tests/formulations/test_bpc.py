@@ -250,3 +250,31 @@ def test_root_trip_range_keeps_the_optimum():
         assert res.status == "optimal"
         assert res.objective == pytest.approx(weights.cost(opt.energy_j, opt.aoi_sum_s), rel=1e-7)
         assert t <= len(res.trips) <= t + 1
+
+
+def test_restricted_mip_subset_row_rows_keep_the_dp_optimum():
+    """Every subset-row cut is valid for every integer solution: the set partition over all
+    elementary routes (cheapest order per set) with every three-sensor cut as a row still has
+    dp's optimum, and its cut rows are there."""
+    from uavbench.formulations.bpc_master import restricted_mip
+    from uavbench.formulations.dp import solve_dp
+    from uavbench.instances.evaluation import evaluate
+
+    k = 7
+    inst = generate(k, seed=8, layout="clustered")
+    weights = Weights(1.0, 30.0)
+    costs = TripCosts(inst, weights)
+    pool = [
+        min((costs.cost(p), p) for p in itertools.permutations(sub))
+        for n in range(1, k + 1)
+        for sub in itertools.combinations(range(1, k + 1), n)
+    ]
+    cuts = [(1 << a) | (1 << b) | (1 << c) for a, b, c in itertools.combinations(range(1, k + 1), 3)]
+    opt = evaluate(inst, solve_dp(inst, weights))
+    want = weights.cost(opt.energy_j, opt.aoi_sum_s)
+    adapter = get_solver("highs")
+    for rows in ((), cuts):
+        model = restricted_mip([r for _c, r in pool], [c for c, _r in pool], k, rows)
+        assert model.matrix.shape[0] == k + len(rows)
+        res = adapter.solve(model, SolveOptions(time_limit_s=60))
+        assert res.objective == pytest.approx(want, rel=1e-7)
