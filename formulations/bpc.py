@@ -422,6 +422,13 @@ class BranchPriceCut:
         sol = self.adapter.solve(model, opts)
         status = getattr(sol.status, "value", str(sol.status))
         self.stats[key] = f"MIP {status}"
+        if self.verbose:
+            print(
+                f"bpc: {key} of {len(pool)} routes ({res.labels} labels): MIP {status} "
+                f"t {time.perf_counter() - self.start:.1f}",
+                file=sys.stderr,
+                flush=True,
+            )
         if sol.x is not None:
             self.offer([list(pool[c][1]) for c in np.nonzero(np.asarray(sol.x) > 0.5)[0]])
         return status in ("optimal", "infeasible")
