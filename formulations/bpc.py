@@ -89,6 +89,8 @@ ENUM_MAX_S = 120.0
 NODE_ENUM_RETRY_SHARE = 0.5
 NODE_ENUM_MAX_S = 30.0
 NODE_ENUM_MIP_MAX_S = 120.0
+#: an enumeration of more routes than this is not handed to the set-partition MIP
+ENUM_MIP_MAX_ROUTES = 60_000
 #: arcs evaluated by strong branching (two restricted LPs each)
 STRONG_CANDIDATES = 8
 #: share of the remaining time for the restricted master MIP at the root, and its cap
@@ -406,6 +408,11 @@ class BranchPriceCut:
                 routes[frozenset(trip)] = (c, tuple(trip))
         pool = list(routes.values())
         self.stats["node_enumerated_routes" if at_node else "enumerated_routes"] = len(pool)
+        if len(pool) > ENUM_MIP_MAX_ROUTES:
+            # measured: a set partition over hundreds of thousands of routes can outlast its time
+            # limit; the tree (and node enumeration at smaller gaps) goes on instead
+            self.stats[key] = f"too many routes for the MIP ({len(pool)})"
+            return False
         model = restricted_mip([r for _c, r in pool], [c for c, _r in pool], self.k, self.master.cuts)
         if self.adapter.can_solve(model) is not None:
             return False
