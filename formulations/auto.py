@@ -18,6 +18,14 @@ the *equivalent lambda* (:func:`equivalent_lambda`) is at most ``BC_MAX_LAMBDA``
 over to ``bpc`` when its gap after the trip-count scan stays large (clustered layouts at lambda
 0.2-0.5: see its step 5b).
 
+From K = ``BPC_MIN_K`` (25) on, weights with an equivalent lambda of at least ``BPC_MIN_LAMBDA``
+(0.2) go to ``bpc`` (branch-price-and-cut over trips), measured session 6 (1 thread, HiGHS, exact
+normalisation; ``bench/benchmarks/results/bpc-2026-12-17-s6/``): at K = 30 over 5 seeds x uniform
+and clustered, bpc is the faster exact route in 47 of 50 cases at lambda 0.2-0.9 (median CPU 0.5-2.3 s
+against position-bc's 1.5-4.4 s), while at lambda 0.1 position-bc proves more (8 against 6 of 10 within
+60 s); at lambda 0.5 bpc is 2-10x faster than position-rcf at K = 25 and 50, and proves every uniform
+seed at K = 75 and 100 in seconds to minutes where position-rcf proves none at K = 100.
+
 The result says which route answered (``extra['auto_route']``). The adapter must solve MILPs even
 when ``dp`` ends up answering, so that one (auto, solver) cell means the same thing at every K.
 """
@@ -36,6 +44,9 @@ if TYPE_CHECKING:
 DP_MAX_K = 12
 #: above DP_MAX_K, weights whose energy-end share (lambda_eq below) is at most this go to position-bc
 BC_MAX_LAMBDA = 1.0
+#: from this K on, weights with lambda_eq >= BPC_MIN_LAMBDA go to bpc
+BPC_MIN_K = 25
+BPC_MIN_LAMBDA = 0.2
 
 
 def equivalent_lambda(instance: Instance, weights: Weights) -> float:
@@ -69,13 +80,18 @@ def auto_route(num_sensors: int, weights: Weights | None = None, instance: Insta
         return "position-rcf"
     if weights.aoi_sum == 0.0 and weights.energy > 0.0:
         return "energy-bc"
+    if num_sensors >= BPC_MIN_K:
+        lam = equivalent_lambda(instance, weights)
+        if lam >= BPC_MIN_LAMBDA:
+            return "bpc"
+        return "position-bc" if lam <= BC_MAX_LAMBDA else "position-rcf"
     if BC_MAX_LAMBDA >= 1.0:
         return "position-bc"
     return "position-bc" if equivalent_lambda(instance, weights) <= BC_MAX_LAMBDA else "position-rcf"
 
 
 class AutoFormulation(DecompositionFormulation):
-    """Delegates to ``dp`` for K <= DP_MAX_K and to ``position-rcf`` above (module docstring)."""
+    """Delegates to ``dp``, ``energy-bc``, ``bpc`` or ``position-bc`` by K and weights (module docstring)."""
 
     info = FormulationInfo(
         "auto",
@@ -83,7 +99,7 @@ class AutoFormulation(DecompositionFormulation):
         "multi",
         False,
         f"fastest exact route by size and weights: dp for K <= {DP_MAX_K}; above, energy-bc at b = 0, "
-        "position-bc near the energy end, position-rcf elsewhere",
+        f"bpc from K = {BPC_MIN_K} at lambda >= {BPC_MIN_LAMBDA}, position-bc elsewhere",
     )
 
     def can_use(self, adapter: object) -> str | None:
@@ -98,6 +114,10 @@ class AutoFormulation(DecompositionFormulation):
         route = auto_route(instance.num_sensors, weights, instance)
         if route == "dp":
             result = DPFormulation().solve(instance, weights, options.time_limit_s)
+        elif route == "bpc":
+            from uavbench.formulations.bpc import solve_bpc
+
+            result = solve_bpc(instance, weights, adapter, options)
         elif route in ("energy-bc", "position-bc"):
             from uavbench.formulations.position_bc import solve_position_bc
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from uavbench.formulations.auto import DP_MAX_K, auto_route
+from uavbench.formulations.auto import BPC_MIN_K, DP_MAX_K, auto_route
 from uavbench.formulations.dp import solve_dp
 from uavbench.formulations.position_rcf import solve_exact, surviving_arcs
 from uavbench.formulations.solvers import SolveOptions, get_solver
@@ -26,6 +26,20 @@ def test_rule():
     assert auto_route(20, Weights(1.0, 0.0), inst) == "energy-bc"
     assert auto_route(20, Weights(1.0, 1e-4), inst) == "position-bc"
     assert auto_route(20, Weights(1e-6, 1.0), inst) in ("position-bc", "position-rcf")
+    big = generate(BPC_MIN_K, seed=1)
+    assert auto_route(BPC_MIN_K, Weights(1.0, 0.0), big) == "energy-bc"
+    assert auto_route(BPC_MIN_K, Weights(0.0, 1.0), big) == "bpc"
+    assert auto_route(BPC_MIN_K, Weights(1.0, 1e-9), big) == "position-bc"  # lambda_eq near 0
+
+
+def test_auto_above_bpc_min_k_agrees_with_position_rcf():
+    """From BPC_MIN_K on, auto answers mid-range weights by bpc; position-rcf must agree."""
+    inst = generate(BPC_MIN_K, seed=2)
+    auto = run_solve(inst, "auto", "highs", lam=0.5, time_limit_s=120)
+    rcf = run_solve(inst, "position-rcf", "highs", lam=0.5, time_limit_s=120)
+    assert auto.status == "optimal" and rcf.status == "optimal" and auto.checker["agrees"]
+    assert auto.extra["auto_route"] == "bpc"
+    assert auto.objective == pytest.approx(rcf.objective, rel=1e-7)
 
 
 @pytest.mark.parametrize("weights", [(1.0, 0.0), (1.0, 0.02)])
