@@ -264,7 +264,10 @@ class BranchPriceCut:
             if not added:
                 return
 
-    def solve_node(self, node: Node, root: bool) -> tuple[float, np.ndarray, Duals]:
+    def solve_node(self, node: Node, root: bool, cut_rounds: int | None = None) -> tuple[float, np.ndarray, Duals]:
+        """The node's converged LP (value less K times the pricing tolerance), route values and
+        duals; ``cut_rounds`` overrides the subset-row rounds (default: ROOT_CUT_ROUNDS at the
+        root, 3 below)."""
         assert self.master is not None
         allowed = self.allowed(node)
         if root:
@@ -288,7 +291,7 @@ class BranchPriceCut:
                 value, x, duals = self.column_generation(node, allowed)
                 self.stats["root_bound"] = max(value, float(self.stats["root_bound"]))  # type: ignore[arg-type]
         if node.depth <= CUT_DEPTH:
-            rounds = ROOT_CUT_ROUNDS if root else 3
+            rounds = (ROOT_CUT_ROUNDS if root else 3) if cut_rounds is None else cut_rounds
             for _ in range(rounds):
                 if value >= self.ub - self.tol():
                     break

@@ -71,10 +71,18 @@ def enumerate_trips(
     *,
     label_cap: int | None = None,
     deadline: float | None = None,
+    mu: float = 0.0,
+    cuts: Sequence[tuple[int, float]] = (),
 ) -> TripColumns:
-    """Every elementary trip whose reduced cost under ``duals`` (no q-route negative) is <= gap,
-    the non-dominated (E, A) ones per visited set (module docstring). Raises
-    :class:`EnumerationStopped` past ``label_cap`` labels or the deadline."""
+    """Every elementary trip whose reduced cost under ``duals`` is <= gap, the non-dominated
+    (E, A) ones per visited set (module docstring). Raises :class:`EnumerationStopped` past
+    ``label_cap`` labels or the deadline.
+
+    ``mu`` (a dual per trip) and ``cuts`` (subset-row cuts: (bitmask, bit i - 1 for sensor i;
+    penalty -sigma >= 0)) extend the reduced cost to that of branch-price-and-cut's master:
+    c(t) - u(t) - mu + sum_r penalty_r floor(|t & S_r| / 2) (:func:`trip_reduced_costs`). The
+    penalties depend on the visited set only, so the dominance per (set, last) stands, and the
+    completion bounds (no penalties) stay lower bounds."""
     from uavbench.formulations.walk_bound import QRoutePricer
 
     start = time.perf_counter()
@@ -84,7 +92,16 @@ def enumerate_trips(
     t = np.asarray(instance.time_s, dtype=float)
     we, wa = float(weights.energy), float(weights.aoi_sum)
     u = np.asarray(duals, dtype=float)
-    limit = gap + RC_SLACK_RTOL * max(abs(gap), abs(float(u.sum())), 1.0)
+    # the trip's dual mu is paid once, at the end: the paths' own reduced costs must stay within
+    # gap + mu (mu <= 0 tightens)
+    limit = gap + RC_SLACK_RTOL * max(abs(gap), abs(float(u.sum())), 1.0) + float(mu)
+    cut_masks = np.array([int(m) for m, _p in cuts], dtype=np.int64)
+    cut_pen = np.array([float(p) for _m, p in cuts], dtype=float)
+    if np.any(cut_pen < 0):
+        raise ValueError("subset-row penalties must be >= 0 (cut duals <= 0)")
+    bits0 = np.int64(1) << np.arange(k, dtype=np.int64)
+    # pen_by[r, j]: cut r's penalty if it holds sensor j (0-based)
+    pen_by = ((cut_masks[:, None] & bits0[None, :]) != 0) * cut_pen[:, None]
     pricer = QRoutePricer(instance, weights)
     longest, *_ = pricer.arc_reduced_costs(u, limit)
     # least reduced cost of finishing from sensor l as the p-th visit, l's own dual left out
@@ -135,6 +152,10 @@ def enumerate_trips(
             sl = slice(lo, lo + _CHUNK)
             mk, la = lab["mask"][sl], lab["last"][sl]
             nr = lab["r"][sl, None] + arc_c[la] - u[None, :]
+            if len(cut_masks):
+                # visiting j pays cut r's penalty when the path already holds an odd number of r's sensors
+                odd = (np.bitwise_count(mk[:, None] & cut_masks[None, :]) & 1).astype(float)
+                nr = nr + odd @ pen_by
             free = (mk[:, None] & bits[None, :]) == 0
             ok = free & (nr + comp[m][None, :] <= limit)
             ii, jj = np.nonzero(ok)
@@ -173,6 +194,24 @@ def enumerate_trips(
             layer_no -= 1
         trips.append(tuple(reversed(seq)))
     return TripColumns(masks[idx], en[idx], ao[idx], trips, labels, time.perf_counter() - start)
+
+
+def trip_reduced_costs(
+    cols: TripColumns,
+    weights: Weights,
+    u: np.ndarray,
+    k: int,
+    mu: float = 0.0,
+    cuts: Sequence[tuple[int, float]] = (),
+) -> np.ndarray:
+    """Reduced cost of each column: w.(E, A) - sum of its duals - mu + its subset-row penalties
+    (``cuts`` as :func:`enumerate_trips`)."""
+    member = ((cols.masks[:, None] >> np.arange(k, dtype=np.int64)[None, :]) & 1).astype(float)
+    rc = weights.energy * cols.energy + weights.aoi_sum * cols.aoi - member @ u - float(mu)
+    masks = cols.masks.astype(np.int64)
+    for mask, pen in cuts:
+        rc = rc + float(pen) * (np.bitwise_count(masks & np.int64(mask)) // 2)
+    return rc
 
 
 def partition_model(columns: TripColumns, k: int) -> LinearModel:
@@ -244,6 +283,10 @@ class ColumnRegion:
         self.bound = float(bound.value)
         self.bound_converged = bound.converged
         self.u = np.asarray(bound.duals, dtype=float)
+        #: branch-price-and-cut duals (:mod:`uavbench.formulations.pareto_bpc_bound`): a dual per
+        #: trip and subset-row penalties; the q-route bound has neither
+        self.mu = float(getattr(bound, "mu", 0.0))
+        self.cuts = list(getattr(bound, "cuts", ()))
         gap = max(upper - self.bound, 0.0)
         k = instance.num_sensors
         if within is None:
@@ -255,9 +298,11 @@ class ColumnRegion:
                 gap,
                 label_cap=label_cap,
                 deadline=None if left is None else time.perf_counter() + left,
+                mu=self.mu,
+                cuts=self.cuts,
             )
         else:  # a sub-box: the columns of its parent box with reduced cost <= gap at these weights
-            rc = self._reduced(within, weights, self.u, k)
+            rc = trip_reduced_costs(within, weights, self.u, k, self.mu, self.cuts)
             keep = np.nonzero(rc <= gap + RC_SLACK_RTOL * max(abs(upper), 1.0))[0]
             cols = TripColumns(
                 within.masks[keep],
@@ -271,15 +316,10 @@ class ColumnRegion:
         self.model = partition_model(cols, k)
         self.coefs = {"energy": cols.energy, "aoi": cols.aoi}
         self.coefs["weighted"] = weights.energy * cols.energy + weights.aoi_sum * cols.aoi
-        self.rc = self._reduced(cols, weights, self.u, k)
+        self.rc = trip_reduced_costs(cols, weights, self.u, k, self.mu, self.cuts)
         self.index = {tr: c for c, tr in enumerate(cols.trips)}
         self.solves = 0
         self.milp_s = 0.0
-
-    @staticmethod
-    def _reduced(cols: TripColumns, weights: Weights, u: np.ndarray, k: int) -> np.ndarray:
-        member = ((cols.masks[:, None] >> np.arange(k, dtype=np.int64)[None, :]) & 1).astype(float)
-        return weights.energy * cols.energy + weights.aoi_sum * cols.aoi - member @ u
 
     def sub(self, weights: Weights, upper: float, bound: Any) -> ColumnRegion:
         """The region of a box inside this one (w.z <= upper there), over this region's columns."""

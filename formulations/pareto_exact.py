@@ -47,6 +47,7 @@ from typing import Any
 from uavbench.formulations.base import FormulationError
 from uavbench.formulations.pareto_columns import ColumnRegion, EnumerationStopped
 from uavbench.formulations.pareto_errors import ExactSolveError, ExactTimeLimit
+from uavbench.formulations.pareto_pair import _staircase_pair, _weighted_below
 from uavbench.formulations.pareto_region import (  # noqa: F401 (Clock, Region, the extremes: this module's API)
     EPS_STEP_RTOL,
     LEX_CAP_RTOL,
@@ -61,8 +62,8 @@ from uavbench.formulations.pareto_region import (  # noqa: F401 (Clock, Region, 
     same_value,
     surviving_arcs_rc,
 )
-from uavbench.formulations.solvers.base import SolveOptions, SolverAdapter
-from uavbench.instances.evaluation import Trips, Weights
+from uavbench.formulations.solvers.base import SolverAdapter
+from uavbench.instances.evaluation import Weights
 from uavbench.instances.instance import Instance
 
 #: most trips carried as starting columns of the q-route master LP
@@ -123,6 +124,8 @@ def two_phase_front(
     walk: bool = True,
     columns: bool = True,
     staircase: bool = True,
+    box_bound: str = "auto",
+    defer: bool = True,
 ) -> ExactFrontResult:
     """The whole front by the two-phase method (module docstring). On a time limit the points found
     so far (every one non-dominated) come back with ``complete=False``; the proof says what is open.
@@ -130,7 +133,13 @@ def two_phase_front(
     pair's box over its enumerated trips (:mod:`uavbench.formulations.pareto_columns`) where they
     fit, else (or with ``columns=False``) by the reduced position model. ``staircase``: each pair
     first by :func:`_staircase_pair` (phase 1 over the trips below its segment, then the box closed
-    at a gap its own points certify), the routes above only where that stops at its caps."""
+    at a gap its own points certify), the routes above only where that stops at its caps.
+    ``box_bound``: "auto": where a staircase enumeration stops under the q-route duals, try once
+    more under the (tighter) converged root duals of branch-price-and-cut
+    (:mod:`uavbench.formulations.pareto_bpc_bound`); "bpc": those from the start; "qroute": never.
+    ``defer``: a pair whose staircase stops
+    even so waits until every other pair is done (its fallback routes are slow), so that the
+    front is usable anytime and the proof says which boxes are hard."""
     if instance.num_sensors < 1:
         raise FormulationError("an instance without sensors has no front")
     clock = Clock(time_limit_s)
@@ -172,6 +181,8 @@ def two_phase_front(
     #: pairs of neighbouring front points not known to be neighbouring supported points (parts of a
     #: staircase phase 1): a weighted solve over all solutions says nothing of their box
     loose: set[tuple[int, int]] = set()
+    #: pairs whose staircase stopped, put back behind every other pair: their first record
+    deferred: dict[tuple[int, int], dict[str, Any]] = {}
 
     def push(z1: Point, z2: Point, region: Any, parent: ColumnRegion | None = None, supported: bool = True) -> None:
         area = (z2.energy - z1.energy) / scale[0] * (z1.aoi_sum - z2.aoi_sum) / scale[1]
@@ -200,9 +211,23 @@ def two_phase_front(
                 records.append(rec)
                 w = _unit(z1.aoi_sum - z2.aoi_sum, z2.energy - z1.energy)
                 upper = w.energy * z2.energy + w.aoi_sum * z1.aoi_sum
-                if columns and staircase and parent is None:
+                first = deferred.pop((id(z1), id(z2)), None)
+                if first is not None:
+                    rec.region = {"deferred": first}
+                if columns and staircase and parent is None and first is None:
                     kind, got = _staircase_pair(
-                        instance, w, z1, z2, pool, adapter, threads, clock, rec, supported=not is_loose
+                        instance,
+                        w,
+                        z1,
+                        z2,
+                        pool,
+                        adapter,
+                        threads,
+                        clock,
+                        rec,
+                        supported=not is_loose,
+                        box_bound=box_bound,
+                        incumbents=[z1.trips, z2.trips],
                     )
                     solves += 1 if "status" in rec.region.get("phase1", {}) else 0
                     if kind == "split":
@@ -224,6 +249,12 @@ def two_phase_front(
                         for found_point in got:
                             keep(found_point)
                         rec.points, rec.outcome, rec.open_boxes = len(got), "closed", 0
+                        continue
+                    if defer:
+                        # behind every other pair (keys of the others are <= 0)
+                        records.remove(rec)
+                        deferred[id(z1), id(z2)] = rec.region
+                        heapq.heappush(heap, (1.0, next(order), z1, z2, None, None))
                         continue
                 if columns and not is_loose:
                     region = _column_region(instance, w, upper, pool, adapter, threads, clock, rec, parent)
@@ -377,81 +408,6 @@ def _column_region(
     return region
 
 
-def _staircase_pair(
-    instance: Instance,
-    w: Weights,
-    z1: Point,
-    z2: Point,
-    pool: set[tuple[int, ...]],
-    adapter: SolverAdapter,
-    threads: int,
-    clock: Clock,
-    rec: PairRecord,
-    supported: bool = True,
-) -> tuple[str | None, list[Point]]:
-    """A pair of neighbouring front points by enumerated trips at small gaps
-    (:mod:`uavbench.formulations.pareto_staircase`).
-
-    Phase 1: the trips a solution on or below the segment can fly (gap: the duality gap at the
-    segment) and the front of the box over them: every point found is a front point (a point
-    dominating it would be below the segment too, hence over the same trips). Points: ("split",
-    them), the caller pushes the pairs between them (but those whose corner is on or below the
-    segment: every solution there flies phase 1's trips, so the parts are empty). None (a hull edge): the box closed by
-    :func:`~uavbench.formulations.pareto_staircase.close_box`, ("closed", every point strictly
-    inside). Phase 1 too wide to enumerate: the weighted position-rcf solve instead, if the pair is
-    one of neighbouring supported points (``supported``; else its box is left to the caller). (None, [])
-    when the box stops at a cap (the caller falls back to the wide-box routes)."""
-    from uavbench.formulations.pareto_staircase import (
-        PHASE1_LABEL_CAP,
-        Staircase,
-        close_box,
-        least_leaving,
-        staircase_front,
-    )
-    from uavbench.formulations.walk_bound import lower_bound
-
-    t0 = time.process_time()
-    lb = lower_bound(instance, w, time_limit_s=clock.left(), incumbent=[list(t) for t in sorted(pool)])
-    clock.left()
-    if lb.value is None or lb.duals is None:
-        raise ExactTimeLimit
-    level = w.energy * z1.energy + w.aoi_sum * z1.aoi_sum
-    ends = [(z1.energy, z1.aoi_sum), (z2.energy, z2.aoi_sum)]
-    info: dict[str, Any] = {"route": "staircase", "bound_cpu_s": round(time.process_time() - t0, 4)}
-    rec.region = info
-    t0 = time.process_time()
-    try:
-        below = ColumnRegion(instance, w, level, lb, adapter, threads, clock, label_cap=PHASE1_LABEL_CAP)
-        left = clock.left()
-        raw = staircase_front(
-            below,
-            Staircase(ends, w, float(lb.value)),
-            least_leaving(instance),
-            deadline=None if left is None else time.perf_counter() + left,
-        )
-        info["phase1"] = {"trips": below.arcs, "points": len(raw), "cpu_s": round(time.process_time() - t0, 4)}
-        found = _inside(instance, [trips for _e, _a, trips in raw], z1, z2, clock)
-    except EnumerationStopped as exc:
-        clock.left()
-        if not supported:
-            info["phase1"] = {"enumeration": f"stopped: {exc}", "cpu_s": round(time.process_time() - t0, 4)}
-            return None, []
-        p, info["phase1"] = _weighted_below(instance, w, z1, z2, adapter, threads, clock)
-        info["phase1"]["enumeration"] = f"stopped: {exc}"
-        found = [] if p is None else _inside(instance, [p.trips], z1, z2, clock)
-    if found:
-        return "split", found
-    t0 = time.process_time()
-    try:
-        closing = close_box(instance, ends[0], ends[1], w, lb, adapter, threads, clock)
-    except EnumerationStopped as exc:
-        clock.left()
-        info["stopped"] = str(exc)
-        return None, []
-    info.update(closing.record, box_cpu_s=round(time.process_time() - t0, 4))
-    return "closed", _inside(instance, [trips for _e, _a, trips in closing.points], z1, z2, clock)
-
-
 def _hull_ids(points: list[Point]) -> set[int]:
     """Ids of the points (by energy, AoI decreasing) on the lower-left convex hull, collinear ones
     included."""
@@ -468,18 +424,6 @@ def _hull_ids(points: list[Point]) -> set[int]:
                 break
         hull.append(p)
     return {id(p) for p in hull}
-
-
-def _inside(instance: Instance, solutions: list[Trips], z1: Point, z2: Point, clock: Clock) -> list[Point]:
-    """The solutions as checked points, by energy; each must lie strictly inside the box z1, z2."""
-    points = sorted((checked_point(instance, trips, clock.elapsed()) for trips in solutions), key=lambda q: q.energy)
-    for q in points:
-        for z in (z1, z2):
-            if q.energy >= z.energy * (1 - SAME_RTOL) and q.aoi_sum >= z.aoi_sum * (1 - SAME_RTOL):
-                raise ExactSolveError(
-                    f"a staircase box returned a point dominated by ({z.energy:.12g}, {z.aoi_sum:.12g})"
-                )
-    return points
 
 
 def _sub_region(region: ColumnRegion, z1: Point, z2: Point, pool: set[tuple[int, ...]], clock: Clock) -> ColumnRegion:
@@ -540,36 +484,6 @@ def _box(region: Any, z1: Point, z2: Point) -> Point | None:
         if p.energy >= z.energy * (1 - SAME_RTOL) and p.aoi_sum >= z.aoi_sum * (1 - SAME_RTOL):
             raise ExactSolveError(f"a box MILP returned a point dominated by ({z.energy:.12g}, {z.aoi_sum:.12g})")
     return p
-
-
-def _weighted_below(
-    instance: Instance, w: Weights, z1: Point, z2: Point, adapter: SolverAdapter, threads: int, clock: Clock
-) -> tuple[Point | None, dict[str, Any]]:
-    """Phase 1 for a pair: the exact minimum of w.z (w normal to the segment z1-z2; by the
-    dichotomic argument it lies between them) by ``position-rcf`` (its heuristic incumbent, or
-    the pair's end if better). The new supported
-    point, or None when the segment is a hull edge."""
-    from uavbench.formulations.position_rcf import solve_exact
-
-    level = w.energy * z1.energy + w.aoi_sum * z1.aoi_sum
-    # the heuristic's incumbent at w (the pair's end is a poor one: fixing needs a tight UB)
-    res = solve_exact(
-        instance, w, adapter, SolveOptions(time_limit_s=clock.left(), threads=threads), incumbent=z1.trips
-    )
-    info = {
-        "status": res.status,
-        "time_s": round(res.solve_time_s, 4),
-        "arcs_left": res.extra.get("fixed_arcs_left"),
-        "bound": res.bound,
-    }
-    if res.status == "time_limit":
-        raise ExactTimeLimit
-    if res.status != "optimal" or res.trips is None:
-        raise ExactSolveError(f"the weighted solve of a pair ended '{res.status}': {res.message}")
-    p = checked_point(instance, res.trips, clock.elapsed())
-    if w.energy * p.energy + w.aoi_sum * p.aoi_sum < level - SAME_RTOL * max(abs(level), 1.0):
-        return p, info
-    return None, info
 
 
 def _first_below(region: Region | ColumnRegion, z1: Point, z2: Point) -> Point | None:

@@ -1,0 +1,215 @@
+"""One pair of neighbouring front points of the two-phase method (:mod:`uavbench.formulations.pareto_exact`)
+by the staircase route: phase 1 over the trips below its segment, then its box closed by
+:func:`~uavbench.formulations.pareto_staircase.close_box`; the q-route duals first, the bpc root
+duals (:mod:`uavbench.formulations.pareto_bpc_bound`) where an enumeration stops under them; and
+the checks every point of a box passes."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from typing import Any
+
+from uavbench.formulations.pareto_columns import ColumnRegion, EnumerationStopped
+from uavbench.formulations.pareto_errors import ExactSolveError, ExactTimeLimit
+from uavbench.formulations.pareto_region import SAME_RTOL, Clock, Point, checked_point
+from uavbench.formulations.solvers.base import SolveOptions, SolverAdapter
+from uavbench.instances.evaluation import Trips, Weights
+from uavbench.instances.instance import Instance
+
+
+def _staircase_pair(
+    instance: Instance,
+    w: Weights,
+    z1: Point,
+    z2: Point,
+    pool: set[tuple[int, ...]],
+    adapter: SolverAdapter,
+    threads: int,
+    clock: Clock,
+    rec: Any,
+    supported: bool = True,
+    box_bound: str = "qroute",
+    incumbents: Sequence[Trips] = (),
+) -> tuple[str | None, list[Point]]:
+    """A pair of neighbouring front points by enumerated trips at small gaps
+    (:mod:`uavbench.formulations.pareto_staircase`).
+
+    Phase 1: the trips a solution on or below the segment can fly (gap: the duality gap at the
+    segment) and the front of the box over them: every point found is a front point (a point
+    dominating it would be below the segment too, hence over the same trips). Points: ("split",
+    them), the caller pushes the pairs between them (but those whose corner is on or below the
+    segment: every solution there flies phase 1's trips, so the parts are empty). None (a hull
+    edge): the box closed by :func:`~uavbench.formulations.pareto_staircase.close_box`,
+    ("closed", every point strictly inside). An enumeration that stops at its cap under the
+    q-route duals is tried once more under the bpc root duals (``box_bound`` "auto";
+    :func:`_bpc_bound`; "bpc": those duals from the start, "qroute": never).
+    Phase 1 too wide to enumerate even so: the weighted position-rcf solve instead, if the pair
+    is one of neighbouring supported points (``supported``; else its box is left to the caller).
+    (None, []) when the box stops at a cap (the caller falls back to the wide-box routes)."""
+    from uavbench.formulations.pareto_staircase import close_box
+    from uavbench.formulations.walk_bound import lower_bound
+
+    t0 = time.process_time()
+    lb = lower_bound(instance, w, time_limit_s=clock.left(), incumbent=[list(t) for t in sorted(pool)])
+    clock.left()
+    if lb.value is None or lb.duals is None:
+        raise ExactTimeLimit
+    ends = [(z1.energy, z1.aoi_sum), (z2.energy, z2.aoi_sum)]
+    info: dict[str, Any] = {"route": "staircase", "bound_cpu_s": round(time.process_time() - t0, 4)}
+    rec.region = info
+    tight: list[Any] = []  # the bpc bound, once computed
+
+    def tighter() -> Any:
+        if not tight:
+            tight.append(_bpc_bound(instance, w, incumbents, pool, clock, info) if box_bound != "qroute" else None)
+        return tight[0] if tight[0] is not lb else None
+
+    if box_bound == "bpc" and tighter() is not None:
+        lb = tight[0]
+        info["bound"] = "bpc"
+
+    t0 = time.process_time()
+    try:
+        found = _phase1(instance, w, z1, z2, lb, adapter, threads, clock, info, t0)
+    except EnumerationStopped as exc:
+        clock.left()
+        stopped = f"stopped: {exc}"
+        found = None
+        if tighter() is not None:
+            t0 = time.process_time()
+            try:
+                found = _phase1(instance, w, z1, z2, tight[0], adapter, threads, clock, info, t0)
+                info["phase1"]["bound"] = "bpc"
+                info["phase1"]["qroute_enumeration"] = stopped
+            except EnumerationStopped as exc2:
+                clock.left()
+                stopped = f"stopped: {exc}; under bpc duals: {exc2}"
+        if found is None:
+            if not supported:
+                info["phase1"] = {"enumeration": stopped, "cpu_s": round(time.process_time() - t0, 4)}
+                return None, []
+            p, info["phase1"] = _weighted_below(instance, w, z1, z2, adapter, threads, clock)
+            info["phase1"]["enumeration"] = stopped
+            found = [] if p is None else _inside(instance, [p.trips], z1, z2, clock)
+    if found:
+        return "split", found
+    t0 = time.process_time()
+    try:
+        closing = close_box(instance, ends[0], ends[1], w, lb, adapter, threads, clock)
+    except EnumerationStopped as exc:
+        clock.left()
+        info["stopped"] = str(exc)
+        if tighter() is None:
+            return None, []
+        try:
+            closing = close_box(instance, ends[0], ends[1], w, tight[0], adapter, threads, clock)
+        except EnumerationStopped as exc2:
+            clock.left()
+            info["stopped"] = f"{exc}; under bpc duals: {exc2}"
+            return None, []
+        info["box_bound"] = "bpc"
+    info.update(closing.record, box_cpu_s=round(time.process_time() - t0, 4))
+    return "closed", _inside(instance, [trips for _e, _a, trips in closing.points], z1, z2, clock)
+
+
+def _phase1(
+    instance: Instance,
+    w: Weights,
+    z1: Point,
+    z2: Point,
+    lb: Any,
+    adapter: SolverAdapter,
+    threads: int,
+    clock: Clock,
+    info: dict[str, Any],
+    t0: float,
+) -> list[Point]:
+    """The front points strictly inside the box among the solutions on or below the segment (the
+    trips of reduced cost <= level - LB); raises :class:`EnumerationStopped` at the caps."""
+    from uavbench.formulations.pareto_staircase import PHASE1_LABEL_CAP, Staircase, least_leaving, staircase_front
+
+    level = w.energy * z1.energy + w.aoi_sum * z1.aoi_sum
+    ends = [(z1.energy, z1.aoi_sum), (z2.energy, z2.aoi_sum)]
+    below = ColumnRegion(instance, w, level, lb, adapter, threads, clock, label_cap=PHASE1_LABEL_CAP)
+    left = clock.left()
+    raw = staircase_front(
+        below,
+        Staircase(ends, w, float(lb.value)),
+        least_leaving(instance),
+        deadline=None if left is None else time.perf_counter() + left,
+    )
+    info["phase1"] = {"trips": below.arcs, "points": len(raw), "cpu_s": round(time.process_time() - t0, 4)}
+    return _inside(instance, [trips for _e, _a, trips in raw], z1, z2, clock)
+
+
+#: the bpc root of one pair: at most this share of the time left, and this many seconds
+BPC_BOUND_SHARE = 0.2
+BPC_BOUND_MAX_S = 60.0
+
+
+def _bpc_bound(
+    instance: Instance,
+    w: Weights,
+    incumbents: Sequence[Trips],
+    pool: set[tuple[int, ...]],
+    clock: Clock,
+    info: dict[str, Any],
+) -> Any:
+    """The converged bpc root at w as a box bound, or None if it does not converge in its share
+    of the time (:func:`uavbench.formulations.pareto_bpc_bound.bpc_box_bound`)."""
+    from uavbench.formulations.pareto_bpc_bound import bpc_box_bound
+
+    left = clock.left()
+    budget = BPC_BOUND_MAX_S if left is None else min(BPC_BOUND_MAX_S, BPC_BOUND_SHARE * left)
+    t0 = time.process_time()
+    got = bpc_box_bound(instance, w, list(incumbents), sorted(pool), time_limit_s=budget)
+    clock.left()
+    info["bpc_bound"] = {
+        "value": None if got is None else got.value,
+        "cpu_s": round(time.process_time() - t0, 4),
+        **({} if got is None else got.stats),
+    }
+    return got
+
+
+def _inside(instance: Instance, solutions: list[Trips], z1: Point, z2: Point, clock: Clock) -> list[Point]:
+    """The solutions as checked points, by energy; each must lie strictly inside the box z1, z2."""
+    points = sorted((checked_point(instance, trips, clock.elapsed()) for trips in solutions), key=lambda q: q.energy)
+    for q in points:
+        for z in (z1, z2):
+            if q.energy >= z.energy * (1 - SAME_RTOL) and q.aoi_sum >= z.aoi_sum * (1 - SAME_RTOL):
+                raise ExactSolveError(
+                    f"a staircase box returned a point dominated by ({z.energy:.12g}, {z.aoi_sum:.12g})"
+                )
+    return points
+
+
+def _weighted_below(
+    instance: Instance, w: Weights, z1: Point, z2: Point, adapter: SolverAdapter, threads: int, clock: Clock
+) -> tuple[Point | None, dict[str, Any]]:
+    """Phase 1 for a pair: the exact minimum of w.z (w normal to the segment z1-z2; by the
+    dichotomic argument it lies between them) by ``position-rcf`` (its heuristic incumbent, or
+    the pair's end if better). The new supported
+    point, or None when the segment is a hull edge."""
+    from uavbench.formulations.position_rcf import solve_exact
+
+    level = w.energy * z1.energy + w.aoi_sum * z1.aoi_sum
+    # the heuristic's incumbent at w (the pair's end is a poor one: fixing needs a tight UB)
+    res = solve_exact(
+        instance, w, adapter, SolveOptions(time_limit_s=clock.left(), threads=threads), incumbent=z1.trips
+    )
+    info = {
+        "status": res.status,
+        "time_s": round(res.solve_time_s, 4),
+        "arcs_left": res.extra.get("fixed_arcs_left"),
+        "bound": res.bound,
+    }
+    if res.status == "time_limit":
+        raise ExactTimeLimit
+    if res.status != "optimal" or res.trips is None:
+        raise ExactSolveError(f"the weighted solve of a pair ended '{res.status}': {res.message}")
+    p = checked_point(instance, res.trips, clock.elapsed())
+    if w.energy * p.energy + w.aoi_sum * p.aoi_sum < level - SAME_RTOL * max(abs(level), 1.0):
+        return p, info
+    return None, info
