@@ -62,7 +62,14 @@ def _staircase_pair(
 
     def tighter() -> Any:
         if not tight:
-            tight.append(_bpc_bound(instance, w, incumbents, pool, clock, info) if box_bound != "qroute" else None)
+            got = _bpc_bound(instance, w, incumbents, pool, clock, info) if box_bound != "qroute" else None
+            if got is not None and box_bound == "auto":
+                # a retry under a bound that hardly narrows the gap at the segment would stop again
+                level = w.energy * z1.energy + w.aoi_sum * z1.aoi_sum
+                if got.value < lb.value + BPC_MIN_GAIN * max(level - lb.value, 0.0):
+                    info["bpc_bound"]["used"] = "no: hardly above the q-route bound"
+                    got = None
+            tight.append(got)
         return tight[0] if tight[0] is not lb else None
 
     if box_bound == "bpc" and tighter() is not None:
@@ -143,6 +150,8 @@ def _phase1(
     return _inside(instance, [trips for _e, _a, trips in raw], z1, z2, clock)
 
 
+#: a bpc bound is tried ("auto") only if it closes this share of the q-route gap at the segment
+BPC_MIN_GAIN = 0.1
 #: the bpc root of one pair: at most this share of the time left, and this many seconds
 BPC_BOUND_SHARE = 0.2
 BPC_BOUND_MAX_S = 60.0
