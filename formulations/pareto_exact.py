@@ -126,6 +126,7 @@ def two_phase_front(
     staircase: bool = True,
     box_bound: str = "auto",
     defer: bool = True,
+    box_weights: bool = True,
 ) -> ExactFrontResult:
     """The whole front by the two-phase method (module docstring). On a time limit the points found
     so far (every one non-dominated) come back with ``complete=False``; the proof says what is open.
@@ -139,7 +140,9 @@ def two_phase_front(
     (:mod:`uavbench.formulations.pareto_bpc_bound`); "bpc": those from the start; "qroute": never.
     ``defer``: a pair whose staircase stops
     even so waits until every other pair is done (its fallback routes are slow), so that the
-    front is usable anytime and the proof says which boxes are hard."""
+    front is usable anytime and the proof says which boxes are hard. ``box_weights``: close each
+    staircase box at its own best weights, pairs off the hull without phase 1
+    (:func:`uavbench.formulations.pareto_pair._box_weights`)."""
     if instance.num_sensors < 1:
         raise FormulationError("an instance without sensors has no front")
     clock = Clock(time_limit_s)
@@ -228,6 +231,7 @@ def two_phase_front(
                         supported=not is_loose,
                         box_bound=box_bound,
                         incumbents=[z1.trips, z2.trips],
+                        scale=(scale[0], scale[1]) if box_weights else None,
                     )
                     solves += 1 if "status" in rec.region.get("phase1", {}) else 0
                     if kind == "split":

@@ -10,6 +10,8 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
+
 from uavbench.formulations.pareto_columns import ColumnRegion, EnumerationStopped
 from uavbench.formulations.pareto_errors import ExactSolveError, ExactTimeLimit
 from uavbench.formulations.pareto_region import SAME_RTOL, Clock, Point, checked_point
@@ -31,6 +33,7 @@ def _staircase_pair(
     supported: bool = True,
     box_bound: str = "qroute",
     incumbents: Sequence[Trips] = (),
+    scale: tuple[float, float] | None = None,
 ) -> tuple[str | None, list[Point]]:
     """A pair of neighbouring front points by enumerated trips at small gaps
     (:mod:`uavbench.formulations.pareto_staircase`).
@@ -46,7 +49,12 @@ def _staircase_pair(
     :func:`_bpc_bound`; "bpc": those duals from the start, "qroute": never).
     Phase 1 too wide to enumerate even so: the weighted position-rcf solve instead, if the pair
     is one of neighbouring supported points (``supported``; else its box is left to the caller).
-    (None, []) when the box stops at a cap (the caller falls back to the wide-box routes)."""
+    (None, []) when the box stops at a cap (the caller falls back to the wide-box routes).
+
+    ``scale`` (the front's extents in E and A) turns on the box's own weights
+    (:func:`_box_weights`): the box is closed at the direction that brings its corner closest
+    to the bound, and a pair that is not one of neighbouring supported points (no phase 1 is
+    needed to split the hull there) is closed directly, without phase 1."""
     from uavbench.formulations.pareto_staircase import close_box
     from uavbench.formulations.walk_bound import lower_bound
 
@@ -59,18 +67,21 @@ def _staircase_pair(
     info: dict[str, Any] = {"route": "staircase", "bound_cpu_s": round(time.process_time() - t0, 4)}
     rec.region = info
     tight: list[Any] = []  # the bpc bound, once computed
+    wb = w  # the weights the box is closed at
 
     def tighter() -> Any:
         if not tight:
             got = _bpc_bound(instance, w, incumbents, pool, clock, info) if box_bound != "qroute" else None
-            if got is not None and box_bound == "auto":
-                # a retry under a bound that hardly narrows the gap at the segment would stop again
-                level = w.energy * z1.energy + w.aoi_sum * z1.aoi_sum
-                if got.value < lb.value + BPC_MIN_GAIN * max(level - lb.value, 0.0):
-                    info["bpc_bound"]["used"] = "no: hardly above the q-route bound"
-                    got = None
             tight.append(got)
-        return tight[0] if tight[0] is not lb else None
+        got = tight[0]
+        if got is not None and box_bound == "auto":
+            # a retry under a bound that hardly narrows the gap at the segment would stop again
+            wt = wb if wb is not w else w
+            level = wt.energy * z1.energy + wt.aoi_sum * z1.aoi_sum
+            if got.value < lb.value + BPC_MIN_GAIN * max(level - lb.value, 0.0):
+                info["bpc_bound"]["used"] = "no: hardly above the q-route bound"
+                return None
+        return got if got is not lb else None
 
     if box_bound == "bpc" and tighter() is not None:
         lb = tight[0]
@@ -78,7 +89,11 @@ def _staircase_pair(
 
     t0 = time.process_time()
     try:
-        found = _phase1(instance, w, z1, z2, lb, adapter, threads, clock, info, t0)
+        if scale is not None and not supported:
+            found = []
+            info["phase1"] = {"skipped": "not a hull pair: the box is closed directly"}
+        else:
+            found = _phase1(instance, w, z1, z2, lb, adapter, threads, clock, info, t0)
     except EnumerationStopped as exc:
         clock.left()
         stopped = f"stopped: {exc}"
@@ -102,15 +117,21 @@ def _staircase_pair(
     if found:
         return "split", found
     t0 = time.process_time()
+    wb, lbb = w, lb
+    if scale is not None:
+        wb, lbb = _box_weights(instance, w, lb, z1, z2, pool, clock, scale, info)
     try:
-        closing = close_box(instance, ends[0], ends[1], w, lb, adapter, threads, clock)
+        closing = close_box(instance, ends[0], ends[1], wb, lbb, adapter, threads, clock)
     except EnumerationStopped as exc:
         clock.left()
         info["stopped"] = str(exc)
+        if wb is not w:
+            tight[:] = [_bpc_bound(instance, wb, incumbents, pool, clock, info) if box_bound != "qroute" else None]
+            lb = lbb
         if tighter() is None:
             return None, []
         try:
-            closing = close_box(instance, ends[0], ends[1], w, tight[0], adapter, threads, clock)
+            closing = close_box(instance, ends[0], ends[1], wb, tight[0], adapter, threads, clock)
         except EnumerationStopped as exc2:
             clock.left()
             info["stopped"] = f"{exc}; under bpc duals: {exc2}"
@@ -148,6 +169,64 @@ def _phase1(
     )
     info["phase1"] = {"trips": below.arcs, "points": len(raw), "cpu_s": round(time.process_time() - t0, 4)}
     return _inside(instance, [trips for _e, _a, trips in raw], z1, z2, clock)
+
+
+#: the box's own weights: slopes w_E / w_A tried, as factors of the segment's
+BOX_SLOPE_FACTORS = (1.0, 0.5, 0.25, 0.125, 0.0625, 2.0, 4.0)
+#: ... tried only when the bound's gap at the segment exceeds this share of the box's height
+BOX_WEIGHTS_MIN_GAP_SHARE = 0.25
+
+
+def _box_weights(
+    instance: Instance,
+    w: Weights,
+    lb: Any,
+    z1: Point,
+    z2: Point,
+    pool: set[tuple[int, ...]],
+    clock: Clock,
+    scale: tuple[float, float],
+    info: dict[str, Any],
+) -> tuple[Weights, Any]:
+    """The weights to close the box z1, z2 at, and their q-route bound. Every w >= 0 is valid (a
+    point of the box has w.z <= w.(E2, A1), the staircase argument holds at any w); the
+    enumeration is smallest where the corner lies closest above the bound's line. The segment's
+    normal w is a poor choice when the weighted optimum lies far outside the box (a pair inside a
+    non-convex stretch of the front): then slopes around it are tried and the one whose corner
+    is nearest its bound's line (distance in the front's normalised units) is taken."""
+    from uavbench.formulations.walk_bound import lower_bound
+
+    level = w.energy * z1.energy + w.aoi_sum * z1.aoi_sum
+    corner = w.energy * z2.energy + w.aoi_sum * z1.aoi_sum
+    if level - float(lb.value) <= BOX_WEIGHTS_MIN_GAP_SHARE * max(corner - level, 0.0) or w.aoi_sum <= 0:
+        return w, lb
+    t0 = time.process_time()
+    slope = w.energy / w.aoi_sum
+
+    def dist(wt: Weights, value: float) -> float:
+        c = wt.energy * z2.energy + wt.aoi_sum * z1.aoi_sum
+        return (c - value) / float(np.hypot(wt.energy * scale[0], wt.aoi_sum * scale[1]))
+
+    best = (dist(w, float(lb.value)), 1.0, w, lb)
+    incumbent = [list(t) for t in sorted(pool)]
+    for f in BOX_SLOPE_FACTORS[1:]:
+        a = slope * f
+        wt = Weights(a / max(a, 1.0), 1.0 / max(a, 1.0))
+        got = lower_bound(instance, wt, time_limit_s=clock.left(), incumbent=incumbent)
+        clock.left()
+        if got.value is None or got.duals is None:
+            continue
+        d = dist(wt, float(got.value))
+        if d < best[0]:
+            best = (d, f, wt, got)
+    info["box_weights"] = {
+        "slope_factor": best[1],
+        "weights": [best[2].energy, best[2].aoi_sum],
+        "distance": best[0],
+        "distance_at_segment": dist(w, float(lb.value)),
+        "cpu_s": round(time.process_time() - t0, 4),
+    }
+    return best[2], best[3]
 
 
 #: a bpc bound is tried ("auto") only if it closes this share of the q-route gap at the segment
