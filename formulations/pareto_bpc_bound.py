@@ -96,7 +96,7 @@ def bpc_box_bound(
     value = lb0 + min(mu, k * mu)
     # cut masks: bpc's bit s for sensor s -> bit s - 1
     cuts = [(int(m) >> 1, -s) for (m, _s), s in zip(duals.cuts, sigma, strict=True) if s < 0]
-    stats = {
+    stats: dict[str, object] = {
         k_: bpc.stats[k_]
         for k_ in ("pricing_rounds", "cuts", "cut_rounds", "ng_grown", "qroute_rounds", "root_bound")
         if k_ in bpc.stats

@@ -63,6 +63,7 @@ def _staircase_pair(
     clock.left()
     if lb.value is None or lb.duals is None:
         raise ExactTimeLimit
+    lb_value: float = lb.value
     ends = [(z1.energy, z1.aoi_sum), (z2.energy, z2.aoi_sum)]
     info: dict[str, Any] = {"route": "staircase", "bound_cpu_s": round(time.process_time() - t0, 4)}
     rec.region = info
@@ -78,7 +79,7 @@ def _staircase_pair(
             # a retry under a bound that hardly narrows the gap at the segment would stop again
             wt = wb if wb is not w else w
             level = wt.energy * z1.energy + wt.aoi_sum * z1.aoi_sum
-            if got.value < lb.value + BPC_MIN_GAIN * max(level - lb.value, 0.0):
+            if got.value < lb_value + BPC_MIN_GAIN * max(level - lb_value, 0.0):
                 info["bpc_bound"]["used"] = "no: hardly above the q-route bound"
                 return None
         return got if got is not lb else None
