@@ -21,8 +21,8 @@ over to ``bpc`` when its gap after the trip-count scan stays large (clustered la
 From K = ``BPC_MIN_K`` (25) on, weights with an equivalent lambda of at least ``BPC_MIN_LAMBDA``
 (0.2) go to ``bpc`` (branch-price-and-cut over trips), measured session 6 (1 thread, HiGHS, exact
 normalisation; ``bench/benchmarks/results/bpc-2026-12-17-s6/``): at K = 30 over 5 seeds x uniform
-and clustered, bpc is the faster exact route in 47 of 50 cases at lambda 0.2-0.9 (median CPU 0.5-2.3 s
-against position-bc's 1.5-4.4 s), while at lambda 0.1 position-bc proves more (8 against 6 of 10 within
+and clustered, bpc is the faster exact route in 85 of 90 cases at lambda 0.2-1.0 (median CPU 0.3-2.3 s
+against position-bc's 0.9-4.4 s), while at lambda 0.1 position-bc proves more (8 against 6 of 10 within
 60 s); at lambda 0.5 bpc is 2-10x faster than position-rcf at K = 25 and 50, and proves every uniform
 seed at K = 75 and 100 in seconds to minutes where position-rcf proves none at K = 100.
 
