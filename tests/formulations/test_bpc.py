@@ -92,17 +92,14 @@ def test_branching_reaches_dp_optimum_without_cuts_or_fixing(monkeypatch):
     assert nodes > 3  # the tree was used
 
 
-def test_route_enumeration_proves_the_dp_optimum(monkeypatch):
-    """Without cuts and from the star, the root gap is open; enumerating every route within it and
-    solving the set partition over them must give dp's optimum without branching."""
-    import uavbench.formulations.bpc as bpc
+def _runs_from_the_star_against_dp(seeds=(1, 2, 3)):
+    """bpc from the star (a poor incumbent) at K = 10, clustered: each result, checked against
+    dp's optimum and re-evaluated from its trips."""
     from uavbench.formulations.dp import solve_dp
     from uavbench.instances.evaluation import evaluate
 
-    monkeypatch.setattr(bpc, "ROOT_CUT_ROUNDS", 0)
     weights = Weights(1.0, 30.0)
-    proved = 0
-    for seed in (1, 2, 3):
+    for seed in seeds:
         inst = generate(10, seed=seed, layout="clustered")
         opt = evaluate(inst, solve_dp(inst, weights))
         solver = BranchPriceCut(inst, weights, get_solver("highs"), SolveOptions(time_limit_s=120))
@@ -110,6 +107,19 @@ def test_route_enumeration_proves_the_dp_optimum(monkeypatch):
         res = solver.run([])
         assert res.status == "optimal"
         assert res.objective == pytest.approx(weights.cost(opt.energy_j, opt.aoi_sum_s), rel=1e-7)
+        ev = evaluate(inst, res.trips)
+        assert weights.cost(ev.energy_j, ev.aoi_sum_s) == pytest.approx(res.objective, rel=1e-12)
+        yield res
+
+
+def test_route_enumeration_proves_the_dp_optimum(monkeypatch):
+    """Without cuts and from the star, the root gap is open; enumerating every route within it and
+    solving the set partition over them must give dp's optimum without branching."""
+    import uavbench.formulations.bpc as bpc
+
+    monkeypatch.setattr(bpc, "ROOT_CUT_ROUNDS", 0)
+    proved = 0
+    for res in _runs_from_the_star_against_dp():
         if res.extra.get("enumeration") == "MIP optimal":
             proved += 1
             assert res.extra["nodes"] == 1 and res.extra["enumerated_routes"] >= len(res.trips)
@@ -121,8 +131,6 @@ def test_node_enumeration_closes_subtrees_at_the_dp_optimum(monkeypatch):
     is closed by enumerating the routes within its gap under its own duals and arcs: the answer
     must still be dp's optimum, and some node must have been closed that way."""
     import uavbench.formulations.bpc as bpc
-    from uavbench.formulations.dp import solve_dp
-    from uavbench.instances.evaluation import evaluate
 
     monkeypatch.setattr(bpc, "ROOT_CUT_ROUNDS", 0)
     monkeypatch.setattr(bpc, "NODE_ENUM_RETRY_SHARE", 1.0)
@@ -132,18 +140,8 @@ def test_node_enumeration_closes_subtrees_at_the_dp_optimum(monkeypatch):
         return False if allowed is None else original(self, value, duals, allowed)
 
     monkeypatch.setattr(BranchPriceCut, "enumerate_and_solve", skip_at_root)
-    weights = Weights(1.0, 30.0)
     closed = 0
-    for seed in (1, 2, 3):
-        inst = generate(10, seed=seed, layout="clustered")
-        opt = evaluate(inst, solve_dp(inst, weights))
-        solver = BranchPriceCut(inst, weights, get_solver("highs"), SolveOptions(time_limit_s=120))
-        solver.offer([[s] for s in inst.sensors])
-        res = solver.run([])
-        assert res.status == "optimal"
-        assert res.objective == pytest.approx(weights.cost(opt.energy_j, opt.aoi_sum_s), rel=1e-7)
-        ev = evaluate(inst, res.trips)
-        assert weights.cost(ev.energy_j, ev.aoi_sum_s) == pytest.approx(res.objective, rel=1e-12)
+    for res in _runs_from_the_star_against_dp():
         closed += int(res.extra.get("nodes_closed_by_enumeration", 0))
     assert closed >= 1
 
