@@ -5,10 +5,10 @@ settings."""
 from __future__ import annotations
 
 import subprocess
-import sys
 
 import pytest
 
+from tests.bench.cli_argv import run_argv
 from tests.bench.tls_certificates import make_certificates
 from uavbench.matrix.config import parse_config
 from uavbench.matrix.runner import RunOptions, run_matrix
@@ -75,14 +75,9 @@ def test_tls_scheduler_with_dask_security_settings(tmp_path, loopback_cluster):
     assert address.startswith("tls://127.0.0.1:")
     db = tmp_path / "tls.sqlite"
     proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "uavbench",
-            "run",
-            str(config),
-            "--db",
-            str(db),
+        run_argv(
+            config,
+            db,
             "--scheduler",
             address,
             "--tls-ca-file",
@@ -92,7 +87,7 @@ def test_tls_scheduler_with_dask_security_settings(tmp_path, loopback_cluster):
             "--tls-key",
             str(key),
             "-q",
-        ],
+        ),
         capture_output=True,
         text=True,
         timeout=180,
@@ -101,19 +96,14 @@ def test_tls_scheduler_with_dask_security_settings(tmp_path, loopback_cluster):
     assert "5 cells stored this run" in proc.stdout and f"dask scheduler {address}" in proc.stdout
     # TLS files with a plain tcp:// address are refused in one line
     bad = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "uavbench",
-            "run",
-            str(config),
-            "--db",
-            str(db),
+        run_argv(
+            config,
+            db,
             "--scheduler",
             "tcp://127.0.0.1:1",
             "--tls-ca-file",
             str(ca),
-        ],
+        ),
         capture_output=True,
         text=True,
         timeout=60,

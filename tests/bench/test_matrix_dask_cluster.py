@@ -17,6 +17,7 @@ from pathlib import Path
 
 import pytest
 
+from tests.bench.cli_argv import run_argv
 from tests.bench.tls_certificates import make_certificates
 
 pytest.importorskip("distributed")
@@ -170,19 +171,7 @@ def test_real_tls_cluster_survives_a_killed_worker_and_stores_every_cell_once(tm
         db = tmp_path / "cluster.db"
         run_started = time.monotonic()
         runner = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "uavbench",
-                "run",
-                str(config),
-                "--db",
-                str(db),
-                "--scheduler",
-                address,
-                *_tls(paths, "client"),
-                "-q",
-            ],
+            run_argv(config, db, "--scheduler", address, *_tls(paths, "client"), "-q"),
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             text=True,

@@ -9,11 +9,12 @@ import os
 import signal
 import sqlite3
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
+
+from tests.bench.cli_argv import run_argv
 
 FAULTY = Path(__file__).with_name("faulty_solvers.py")
 STOP_CONFIG = f"""
@@ -51,21 +52,7 @@ def _query(db: Path, sql: str) -> list[tuple]:
 def _start(config: Path, db: Path, mark: Path, *extra: str) -> subprocess.Popen[str]:
     env = dict(os.environ, UAVBENCH_TEST_SLOW_MARK=str(mark))
     return subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "uavbench",
-            "run",
-            str(config),
-            "--db",
-            str(db),
-            "--jobs",
-            "2",
-            "-q",
-            "--revision",
-            "stop-test",
-            *extra,
-        ],
+        run_argv(config, db, "--jobs", "2", "-q", "--revision", "stop-test", *extra),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
