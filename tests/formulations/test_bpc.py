@@ -224,8 +224,10 @@ def test_ng_growth_and_subset_rows():
 
 
 def test_time_limit_is_honoured_with_a_checked_answer():
-    inst = generate(60, seed=2, layout="clustered")
-    r = run_solve(inst, "bpc", "highs", weights=(1.0, 30.0), time_limit_s=1.0, threads=1)
+    # K = 100 near lambda 0.5: the root alone takes 17-36 s on one core (session 6), far beyond the
+    # 1 s limit (K = 60 clustered at weights 1, 30 was proven within 1 s on an idle machine)
+    inst = generate(100, seed=2)
+    r = run_solve(inst, "bpc", "highs", weights=(1.0, 4.5), time_limit_s=1.0, threads=1)
     assert r.status == "time_limit"  # the checker agreed with the incumbent (else "mismatch")
     assert r.solve_time_s < 5.0  # the heuristic's first descent does not look at the clock
     assert r.trips and sorted(s for t in r.trips for s in t) == list(inst.sensors)
