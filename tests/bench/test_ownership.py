@@ -59,6 +59,25 @@ def _until(proc: subprocess.Popen[str], ready, timeout: float = 120) -> None:  #
         time.sleep(0.05)
 
 
+def _stop_outside_a_transaction(proc: subprocess.Popen[str], db: Path, tries: int = 200) -> None:
+    """SIGSTOP ``proc`` at a moment it holds no write lock on ``db``. A runner stopped inside one of
+    its (millisecond) write transactions keeps SQLite's lock, which no lease can take back; that is
+    not what the lease test is about, so such a stop is undone and tried again."""
+    for _ in range(tries):
+        proc.send_signal(signal.SIGSTOP)
+        probe = sqlite3.connect(db, timeout=0.2, isolation_level=None)
+        try:
+            probe.execute("BEGIN IMMEDIATE")
+            probe.execute("ROLLBACK")
+            return
+        except sqlite3.OperationalError:
+            proc.send_signal(signal.SIGCONT)
+            time.sleep(0.05)
+        finally:
+            probe.close()
+    raise AssertionError(f"the runner held the store's write lock at each of {tries} stops")
+
+
 def _stored_once(db: Path, cells: int = CELLS) -> None:
     final = _query(db, "SELECT cell_key, status FROM cells")
     assert len(final) == cells and len({k for k, _ in final}) == cells
@@ -117,7 +136,7 @@ def test_a_silent_runner_loses_its_leases_when_they_expire(tmp_path):
     _until(stuck, lambda: any(marks.iterdir()))
     held = _query(db, "SELECT cell_key FROM leases")
     assert held
-    stuck.send_signal(signal.SIGSTOP)  # alive, but no heartbeat: like a hung runner or a lost machine
+    _stop_outside_a_transaction(stuck, db)  # alive, but no heartbeat: like a hung runner or a lost machine
     try:
         taker = _run(config, db, env)
         out, err = taker.communicate(timeout=240)
