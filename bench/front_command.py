@@ -11,7 +11,9 @@
 the dynamic program; ``pareto-dp`` is the exact bi-objective dynamic program (fastest for
 K <= 16); ``exact`` picks the fastest exact method for K (the dynamic program up to K = 15, the
 two-phase method over reduced position MILPs above, with ``--solver``, default HiGHS) and says
-``complete: true`` only with its proof; ``certified --time-limit SEC`` returns a heuristic upper
+``complete: true`` only with its proof (the two-phase method also gives ``lower_bound_set`` and
+``hv_gap``: exact where its proof closed, bounded where a time limit left boxes open; 0 when
+complete); ``certified --time-limit SEC`` returns a heuristic upper
 set (with exact points where a weighted branch-price-and-cut on ``--solver``, default HiGHS,
 finishes) with a lower bound set (``lower_bound_set``, [energy_j, avg_aoi_s] vertices) and the relative
 hypervolume gap ``hv_gap`` between them, within the time given. Without ``--formulation`` the

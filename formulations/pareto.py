@@ -622,9 +622,12 @@ def exact_front(
         threads=threads,
         energy_extreme=energy_extreme or BranchAndCutEnergyExtreme(adapter, threads),
     )
+    from uavbench.formulations.pareto_exact_bound import partial_front_bound
+
     pts = sorted(result.points, key=lambda p: (p.energy, p.aoi_sum))
     points = [FrontPoint(p.energy, p.aoi_sum / k, p.aoi_sum, p.trips, found_s=p.found_s) for p in pts]
-    return Front(
+    bound = partial_front_bound([(p.energy, p.aoi_sum) for p in pts], result.proof, k)
+    front = Front(
         method="exact",
         formulation="position-rcf",
         solver=adapter.name,
@@ -639,6 +642,11 @@ def exact_front(
         message="" if result.complete else "time limit reached: the points found so far (each non-dominated)",
         extra={"exact_route": "two-phase", "proof": result.proof},
     )
+    if bound is not None:  # exact where the proof closed, bounded where it is open
+        front.lower_bound_set = [[e, a] for e, a in bound.vertices]
+        front.hv_gap = bound.hv_gap
+        front.extra["open_stretches"] = bound.open_stretches
+    return front
 
 
 def certified(

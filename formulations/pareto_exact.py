@@ -370,7 +370,15 @@ def two_phase_front(
         complete = False
     for _, _, z1, z2, region, _parent in heap:
         if region is None:
-            records.append(PairRecord((z1.energy, z1.aoi_sum), (z2.energy, z2.aoi_sum), open_boxes=1))
+            first = deferred.get((id(z1), id(z2)))
+            records.append(
+                PairRecord(
+                    (z1.energy, z1.aoi_sum),
+                    (z2.energy, z2.aoi_sum),
+                    open_boxes=1,
+                    region={} if first is None else {"deferred": first},
+                )
+            )
     proof["pairs"] = [r.to_dict() for r in records]
     proof["all_closed"] = complete and all(r.outcome in ("closed", "split") for r in records)
     proof["time_s"] = clock.elapsed()

@@ -66,6 +66,7 @@ def _staircase_pair(
     lb_value: float = lb.value
     ends = [(z1.energy, z1.aoi_sum), (z2.energy, z2.aoi_sum)]
     info: dict[str, Any] = {"route": "staircase", "bound_cpu_s": round(time.process_time() - t0, 4)}
+    add_bound(info, w, lb_value)
     rec.region = info
     tight: list[Any] = []  # the bpc bound, once computed
     wb = w  # the weights the box is closed at
@@ -95,6 +96,8 @@ def _staircase_pair(
             info["phase1"] = {"skipped": "not a hull pair: the box is closed directly"}
         else:
             found = _phase1(instance, w, z1, z2, lb, adapter, threads, clock, info, t0)
+            if supported:
+                _weighted_optimum(info, w, z1, found)
     except EnumerationStopped as exc:
         clock.left()
         stopped = f"stopped: {exc}"
@@ -103,6 +106,8 @@ def _staircase_pair(
             t0 = time.process_time()
             try:
                 found = _phase1(instance, w, z1, z2, tight[0], adapter, threads, clock, info, t0)
+                if supported:
+                    _weighted_optimum(info, w, z1, found)
                 info["phase1"]["bound"] = "bpc"
                 info["phase1"]["qroute_enumeration"] = stopped
             except EnumerationStopped as exc2:
@@ -113,6 +118,8 @@ def _staircase_pair(
                 info["phase1"] = {"enumeration": stopped, "cpu_s": round(time.process_time() - t0, 4)}
                 return None, []
             p, info["phase1"] = _weighted_below(instance, w, z1, z2, adapter, threads, clock)
+            if info["phase1"].get("bound") is not None:
+                add_bound(info, w, float(info["phase1"]["bound"]))
             info["phase1"]["enumeration"] = stopped
             found = [] if p is None else _inside(instance, [p.trips], z1, z2, clock)
     if found:
@@ -217,6 +224,7 @@ def _box_weights(
         clock.left()
         if got.value is None or got.duals is None:
             continue
+        add_bound(info, wt, float(got.value))
         d = dist(wt, float(got.value))
         if d < best[0]:
             best = (d, f, wt, got)
@@ -254,12 +262,31 @@ def _bpc_bound(
     t0 = time.process_time()
     got = bpc_box_bound(instance, w, list(incumbents), sorted(pool), time_limit_s=budget)
     clock.left()
+    if got is not None and got.value is not None:
+        add_bound(info, w, float(got.value))
     info["bpc_bound"] = {
         "value": None if got is None else got.value,
         "cpu_s": round(time.process_time() - t0, 4),
         **({} if got is None else got.stats),
     }
     return got
+
+
+def add_bound(info: dict[str, Any], w: Weights, value: float) -> None:
+    """Record ``w.z >= value`` for every solution z (z = (E, AoI sum)) in the pair's record, under
+    "bounds": the half-planes of the lower bound set of a front cut short
+    (:mod:`uavbench.formulations.pareto_exact_bound`)."""
+    if np.isfinite(value):
+        info.setdefault("bounds", []).append([float(w.energy), float(w.aoi_sum), float(value)])
+
+
+def _weighted_optimum(info: dict[str, Any], w: Weights, z1: Point, found: Sequence[Point]) -> None:
+    """A completed phase 1 of neighbouring supported points holds every solution below their
+    segment (all lie inside the box, by the dichotomic argument): the least w.z among its points
+    and the segment's level is the weighted optimum, a bound for every solution."""
+    level = w.energy * z1.energy + w.aoi_sum * z1.aoi_sum
+    best = min([level, *(w.energy * p.energy + w.aoi_sum * p.aoi_sum for p in found)])
+    add_bound(info, w, best - SAME_RTOL * max(abs(best), 1.0))
 
 
 def _inside(instance: Instance, solutions: list[Trips], z1: Point, z2: Point, clock: Clock) -> list[Point]:

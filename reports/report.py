@@ -411,8 +411,8 @@ def _stored_fronts(b: _Builder, fronts: list) -> Section:
             "Read from the store, nothing recomputed. Reference per instance: a complete (proven exact) "
             "stored front, else the union of the stored fronts (column reference). share_of_exact, "
             "hypervolume_ratio, IGD+ and additive epsilon (moocore) in objectives normalised by the "
-            "reference's extremes; hv_gap: a certified front's relative hypervolume gap to its lower "
-            "bound set.",
+            "reference's extremes; hv_gap: the relative hypervolume gap of a certified front, or of an exact "
+            "front cut short by its time limit, to its lower bound set (0: a complete exact front).",
         )
     )
     s.add(
