@@ -86,6 +86,13 @@ def run_one(part: str, k: int, seed: int, limit: float) -> dict[str, Any]:
             time_s=front.time_s,
             solves=front.solves,
         )
+        # exact where the proof closed, bounded where it is open (pareto_exact_bound)
+        rec.update(
+            hv_gap=front.hv_gap,
+            open_stretches=front.extra.get("open_stretches"),
+            lower_vertices=len(front.lower_bound_set or []),
+        )
+        rec["lower_bound_set"] = front.lower_bound_set
         proof = front.extra.get("proof")
         if proof:
             rec["pairs"] = len(proof["pairs"])
