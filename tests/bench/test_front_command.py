@@ -114,6 +114,25 @@ def test_method_exact_keeps_the_contract_and_claims_completeness(k6: Path) -> No
     assert "lower_bound_set" not in data and "hv_gap" not in data
 
 
+def test_method_exact_cut_short_above_the_dp_says_how_far_it_is(tmp_path: Path) -> None:
+    path = tmp_path / "k16.json"
+    run("generate", "-K", "16", "--seed", "1", "--preset", "paper", "-o", str(path))
+    proc = run("front", str(path), "--method", "exact", "--time-limit", "8", "--json", code=3)
+    data = json.loads(proc.stdout)
+    check_contract(data, path)
+    assert data["complete"] is False and data["extra"]["exact_route"] == "two-phase"
+    assert "time limit" in error_line(proc)
+    if len(data["points"]) >= 2:  # both extremes found: exact where closed, bounded where open
+        assert 0.0 < data["hv_gap"] < 1.0 and data["extra"]["open_stretches"] >= 1
+        verts = data["lower_bound_set"]
+        assert [v[0] for v in verts] == sorted(v[0] for v in verts)
+        ends = data["points"][0], data["points"][-1]
+        assert verts[0] == pytest.approx([ends[0]["energy_j"], ends[0]["avg_aoi_s"]])
+        assert verts[-1] == pytest.approx([ends[1]["energy_j"], ends[1]["avg_aoi_s"]])
+    else:
+        assert "hv_gap" not in data
+
+
 def test_method_certified_adds_the_lower_bound_set_and_gap(k6: Path) -> None:
     data = json.loads(run("front", str(k6), "--method", "certified", "--time-limit", "3", "--json").stdout)
     check_contract(data, k6)
