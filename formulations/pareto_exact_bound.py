@@ -43,6 +43,8 @@ class PartialFrontBound:
     hv_upper: float
     hv_lower: float
     open_stretches: int
+    #: the normalisation (exact extremes: e_min, e_max, a_min, a_max in average AoI)
+    norm: dict[str, float]
 
 
 def _bounds(node: Any) -> Iterator[tuple[float, float, float]]:
@@ -127,4 +129,4 @@ def partial_front_bound(
     gap = (hv_l - hv_u) / hv_l if hv_l > 0 else 0.0
     if -GAP_NOISE < gap < 0:
         gap = 0.0  # float noise of a closed front (its lower set is its own staircase)
-    return PartialFrontBound(avg, gap, hv_u, hv_l, stretches)
+    return PartialFrontBound(avg, gap, hv_u, hv_l, stretches, norm)

@@ -9,8 +9,11 @@
     ``hv_gap`` (:mod:`uavbench.formulations.pareto_exact_bound`): 0 when complete, else how far a
     time limit left it from the exact front.
 ``certified``
-    Heuristic upper set, q-route lower bound set and their hypervolume gap within the time given
-    (:mod:`uavbench.formulations.pareto_certified`); never ``complete``, status ``certified``.
+    Upper set, lower bound set and their hypervolume gap within the time given, status
+    ``certified``. Up to :data:`EXACT_FILL_MAX_K` (with a MILP adapter): the two-phase exact method
+    for most of the budget, then a Pareto local search inside the boxes it left open
+    (:func:`_exact_then_fill`; ``complete`` if its proof closed). Above: heuristic upper set and
+    q-route/bpc lower bound set (:mod:`uavbench.formulations.pareto_certified`), never ``complete``.
 
 Both return a :class:`uavbench.formulations.pareto.Front`; every point comes from the checker,
 with the time it was found (``found_s``).
@@ -20,6 +23,8 @@ from __future__ import annotations
 
 import time
 from typing import Any
+
+import numpy as np
 
 from uavbench.formulations import FormulationError
 from uavbench.formulations.pareto import build_front
@@ -105,15 +110,27 @@ def certified(
     seed: int = 0,
     extremes: dict[str, float] | None = None,
     adapter: SolverAdapter | None = None,
+    route: str = "auto",
 ) -> Front:
     """Upper set, lower bound set and hypervolume gap within the time given; ``adapter`` (a MILP
-    solver) runs the exact energy end and the weighted branch-price-and-cut solves."""
+    solver) runs the exact stage, or the exact energy end and the weighted branch-price-and-cut
+    solves. ``route``: "auto" (module docstring), "exact-fill" or "heuristic" (to compare them)."""
     from uavbench.formulations.pareto_certified import certified_front, to_dict
 
     if time_limit_s is None:
         raise FormulationError("method 'certified' needs --time-limit SEC (its budget)")
     k = instance.num_sensors
-    cf = certified_front(instance, time_limit_s, seed=seed, extremes=extremes, adapter=adapter)
+    budget = time_limit_s
+    if route not in ("auto", "exact-fill", "heuristic"):
+        raise FormulationError(f"unknown certified route {route!r}: auto, exact-fill or heuristic")
+    small = k <= EXACT_FILL_MAX_K if route == "auto" else route == "exact-fill"
+    if adapter is not None and small and extremes is None:
+        start = time.perf_counter()
+        front = _exact_then_fill(instance, time_limit_s, adapter)
+        if front is not None:
+            return front
+        budget = max(time_limit_s - (time.perf_counter() - start), 0.1)  # the heuristic route, in the time left
+    cf = certified_front(instance, budget, seed=seed, extremes=extremes, adapter=adapter)
     points = [FrontPoint(p.energy, p.aoi_sum / k, p.aoi_sum, p.trips, found_s=p.found_s) for p in cf.points]
     details = to_dict(cf)
     front = Front(
@@ -133,4 +150,74 @@ def certified(
     )
     front.lower_bound_set = details["lower_bound_set"]
     front.hv_gap = cf.hv_gap
+    return front
+
+
+#: ``certified`` up to this K runs the two-phase exact method first and fills the boxes it left
+#: open by the Pareto local search (:func:`_exact_then_fill`)
+EXACT_FILL_MAX_K = 25
+#: ... with this share of the budget for the fill
+EXACT_FILL_SHARE = 0.15
+
+
+def _exact_then_fill(instance: Instance, time_limit_s: float, adapter: SolverAdapter) -> Front | None:
+    """A certified front for small K: the two-phase method for most of the budget (exact where its
+    proof closed), then the Pareto local search of :mod:`uavbench.formulations.pareto_fill` from its
+    points for the rest; its solutions add to the upper set inside the boxes left open. The lower
+    bound set is the exact front's (:mod:`uavbench.formulations.pareto_exact_bound`). None if the
+    two-phase method did not reach both extremes (the caller then runs the heuristic route)."""
+    from uavbench.formulations.pareto_certified import hv_upper
+    from uavbench.formulations.pareto_dp import nondominated_indices
+    from uavbench.formulations.pareto_exact import BranchAndCutEnergyExtreme, two_phase_front
+    from uavbench.formulations.pareto_exact_bound import partial_front_bound
+    from uavbench.formulations.pareto_fill import fill_front
+    from uavbench.instances.evaluation import evaluate
+
+    start = time.perf_counter()
+    k = instance.num_sensors
+    result = two_phase_front(
+        instance,
+        adapter,
+        time_limit_s=(1 - EXACT_FILL_SHARE) * time_limit_s,
+        energy_extreme=BranchAndCutEnergyExtreme(adapter, 1),
+    )
+    proven = sorted((p.energy, p.aoi_sum, p.trips, p.found_s) for p in result.points)
+    bound = partial_front_bound([(e, a) for e, a, _t, _s in proven], result.proof, k)
+    if bound is None:
+        return None
+    found = list(proven)
+    if not result.complete:
+        for trips in fill_front(instance, [t for _e, _a, t, _s in proven], start + time_limit_s):
+            ev = evaluate(instance, trips)  # the checker, as for every reported point
+            found.append((ev.energy_j, ev.aoi_sum_s, ev.trips, time.perf_counter() - start))
+    e = [f[0] for f in found]
+    a = [f[1] for f in found]
+    keep = sorted(nondominated_indices(np.array(e), np.array(a), 1e-9 * max(e), 1e-9 * max(a)), key=lambda i: e[i])
+    upper = [found[i] for i in keep]
+    hv_u = hv_upper(np.array([(f[0], f[1] / k) for f in upper]), bound.norm)
+    gap = (bound.hv_lower - hv_u) / bound.hv_lower if bound.hv_lower > 0 else 0.0
+    front = Front(
+        method="certified",
+        formulation="two-phase + fill",
+        solver=adapter.name,
+        instance=instance.name,
+        num_sensors=k,
+        mode="multi",
+        complete=result.complete,
+        status="certified",
+        time_s=time.perf_counter() - start,
+        points=[FrontPoint(e_, a_ / k, a_, t_, found_s=s_) for e_, a_, t_, s_ in upper],
+        solves=result.solves,
+        extra={
+            "route": "two-phase exact method, then the Pareto local search in the boxes it left open",
+            "proven_points": len(proven),
+            "open_stretches": bound.open_stretches,
+            "hv_upper": hv_u,
+            "hv_lower": bound.hv_lower,
+            "extremes": bound.norm,
+            "proof": result.proof,
+        },
+    )
+    front.lower_bound_set = [[e_, a_] for e_, a_ in bound.vertices]
+    front.hv_gap = max(gap, 0.0) if gap > -1e-9 else gap
     return front

@@ -103,12 +103,15 @@ def run_one(part: str, k: int, seed: int, limit: float) -> dict[str, Any]:
             dp, dp_s = _dp_front(inst)
             rec["dp_points"], rec["dp_time_s"] = len(dp), dp_s
             rec["same_as_dp"] = _same(front.objective_array(), dp)
-    elif part == "certified":
-        from uavbench.formulations.solvers import get_solver
+    elif part in ("certified", "certified-heuristic"):
+        from uavbench.formulations.pareto_methods import certified
 
-        front = build_front(inst, "certified", "dp", get_solver("highs"), time_limit_s=limit)
+        route = "heuristic" if part == "certified-heuristic" else "auto"
+        front = certified(inst, limit, adapter=highs, route=route)
         rec.update(
             method="certified",
+            route=front.formulation,
+            proven_points=front.extra.get("proven_points"),
             points=len(front.points),
             time_s=front.time_s,
             hv_gap=front.hv_gap,
@@ -167,7 +170,7 @@ def table(path: Path) -> str:
     for r in sorted(rows, key=lambda r: (r["part"], r["K"], r["seed"])):
         extra = r.get("same_as_dp", r.get("share_of_exact", ""))
         gap = "" if r.get("hv_gap") is None else f"{100 * r['hv_gap']:.2f}%"
-        floor = hull_floor(r["front"]) if r["part"] == "certified" and r.get("front") else None
+        floor = hull_floor(r["front"]) if r["part"].startswith("certified") and r.get("front") else None
         floor_s = "" if floor is None else f"{100 * floor:.2f}%"
         out.append(
             f"| {r['part']} | {r['K']} | {r['seed']} | {r.get('method')} | {r.get('complete', '')} | "
@@ -178,7 +181,8 @@ def table(path: Path) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--part", choices=["exact", "small", "certified", "weighted-sum"], default="exact")
+    parts = ["exact", "small", "certified", "certified-heuristic", "weighted-sum"]
+    ap.add_argument("--part", choices=parts, default="exact")
     ap.add_argument("--sizes", default="20")
     ap.add_argument("--seeds", default="0-4")
     ap.add_argument("--limit", type=float, default=600.0)

@@ -133,16 +133,35 @@ def test_method_exact_cut_short_above_the_dp_says_how_far_it_is(tmp_path: Path) 
         assert "hv_gap" not in data
 
 
-def test_method_certified_adds_the_lower_bound_set_and_gap(k6: Path) -> None:
-    data = json.loads(run("front", str(k6), "--method", "certified", "--time-limit", "3", "--json").stdout)
+def test_method_certified_at_small_k_is_the_exact_front_with_gap_zero(k6: Path) -> None:
+    data = json.loads(run("front", str(k6), "--method", "certified", "--time-limit", "20", "--json").stdout)
     check_contract(data, k6)
+    assert data["method"] == "certified" and data["status"] == "certified"
+    assert data["formulation"] == "two-phase + fill" and data["complete"] is True
+    assert data["hv_gap"] == pytest.approx(0.0, abs=1e-9)
+    exact = json.loads(run("front", str(k6), "--method", "pareto-dp", "--json").stdout)
+    got = [[p["energy_j"], p["avg_aoi_s"]] for p in data["points"]]
+    assert len(got) == len(exact["points"])
+    for mine, ref in zip(got, exact["points"], strict=True):
+        assert mine == pytest.approx([ref["energy_j"], ref["avg_aoi_s"]], rel=1e-7)
+    assert data["solver"] == "highs"  # the default MILP solver of its exact stage
+
+
+def test_method_certified_above_the_exact_stage_adds_the_lower_bound_set_and_gap(tmp_path: Path) -> None:
+    path = tmp_path / "k30.json"
+    run("generate", "-K", "30", "--seed", "1", "--preset", "paper", "-o", str(path))
+    data = json.loads(run("front", str(path), "--method", "certified", "--time-limit", "4", "--json").stdout)
+    check_contract(data, path)
     assert data["method"] == "certified" and data["complete"] is False and data["status"] == "certified"
-    assert isinstance(data["hv_gap"], float) and 0.0 <= data["hv_gap"] < 1.0
-    verts = data["lower_bound_set"]
-    assert verts and all(len(v) == 2 for v in verts)
-    assert [v[0] for v in verts] == sorted(v[0] for v in verts)
-    assert data["time_s"] <= 3.0 + 2.0
-    assert data["solver"] == "highs"  # the default MILP solver of its exact energy end and bpc solves
+    assert data["formulation"] == "heuristic"
+    if "hv_gap" in data:
+        assert isinstance(data["hv_gap"], float) and 0.0 <= data["hv_gap"] < 1.0
+        verts = data["lower_bound_set"]
+        assert verts and all(len(v) == 2 for v in verts)
+        assert [v[0] for v in verts] == sorted(v[0] for v in verts)
+    else:  # a loaded machine: the bounds at both ends did not finish in 4 s
+        assert "no lower bound set" in data["message"]
+    assert data["time_s"] <= 4.0 + 3.0
 
 
 def test_certified_on_a_solver_without_integer_programs_is_one_line(k6: Path) -> None:

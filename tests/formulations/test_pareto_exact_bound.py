@@ -9,6 +9,7 @@ must cover them.
 from __future__ import annotations
 
 import copy
+from collections.abc import Sequence
 
 import numpy as np
 import pytest
@@ -44,9 +45,10 @@ def _lower_at(vertices: np.ndarray, e: float) -> float:
     return min(ys) if ys else (float(vertices[-1, 1]) if e > vertices[-1, 0] else np.inf)
 
 
-def _below(vertices: list[tuple[float, float]], points: np.ndarray) -> list[tuple[float, float]]:
+def _below(vertices: Sequence[Sequence[float]] | None, points: np.ndarray) -> list[tuple[float, float]]:
     """Points (E, average AoI) strictly below the polyline (E read a hair to the right: a point and
     the same vertex differ in the last digits)."""
+    assert vertices is not None
     v = np.asarray(vertices, dtype=float)
     return [(e, a) for e, a in points if a < _lower_at(v, e * (1 + 1e-9)) * (1 - 1e-9)]
 
@@ -115,3 +117,38 @@ def test_a_time_limit_reports_a_valid_lower_set_or_no_claim(case) -> None:
             continue
         assert _below(front.lower_bound_set, exact / [1, K]) == []
         assert (front.hv_gap > 0) or front.complete
+
+
+@pytest.mark.parametrize("limit", [3.0, 120.0])
+def test_certified_at_small_k_is_exact_where_proven_and_filled_where_open(limit: float) -> None:
+    """Whichever way the budget falls (the two-phase method closes, is cut short and filled, or
+    does not reach its extremes and hands over to the heuristic route), the answer is certified:
+    checked points, a lower set below the exact front, and hv_upper <= hv(exact) <= hv_lower."""
+    from uavbench.formulations.pareto_methods import certified
+    from uavbench.instances.evaluation import evaluate
+
+    k = 13
+    inst = paper_instance(k, seed=0)
+    exact = np.array([(p.energy_j, p.aoi_sum_s) for p in build_front(inst, "pareto-dp", "dp").points])
+    front = certified(inst, limit, adapter=HIGHS)
+    assert front.status == "certified"
+    for p in front.points:  # every point from the checker
+        ev = evaluate(inst, p.trips)
+        assert ev.energy_j == pytest.approx(p.energy_j, rel=1e-9)
+        assert ev.avg_aoi_s == pytest.approx(p.avg_aoi_s, rel=1e-9)
+    if front.hv_gap is None:  # the heuristic route found no lower set in the time left
+        assert front.formulation == "heuristic" and limit < 60
+        return
+    assert _below(front.lower_bound_set, exact / [1, k]) == []
+    ext = front.extra["extremes"]
+    if front.formulation == "heuristic":  # its extremes are the upper set's own: check the order only
+        assert front.hv_gap >= 0 and limit < 60
+        return
+    hv_exact = hv_upper(exact / [1, k], ext)
+    assert front.extra["hv_upper"] <= hv_exact * (1 + 1e-9) <= front.extra["hv_lower"] * (1 + 1e-9)
+    if front.complete:
+        assert abs(front.hv_gap) < 1e-9 and len(front.points) == len(exact)
+    else:
+        assert front.hv_gap > 0 and front.extra["proven_points"] <= len(front.points)
+    if limit >= 60:
+        assert front.complete  # K = 13 closes in about 5 CPU s
