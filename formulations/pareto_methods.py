@@ -154,8 +154,10 @@ def certified(
 
 
 #: ``certified`` up to this K runs the two-phase exact method first and fills the boxes it left
-#: open by the Pareto local search (:func:`_exact_then_fill`)
-EXACT_FILL_MAX_K = 25
+#: open by the Pareto local search (:func:`_exact_then_fill`). Measured: at K = 20 the two-phase
+#: method leaves 2-4 of 24-37 pairs open in 600 s; at K = 25 it has 6 points and 5 of 9 pairs
+#: open after 1800 s, so the heuristic route serves above
+EXACT_FILL_MAX_K = 20
 #: ... with this share of the budget for the fill
 EXACT_FILL_SHARE = 0.15
 
