@@ -529,7 +529,7 @@ def build_front(
     if time_limit_s is not None and not time_limit_s > 0:
         raise FormulationError(f"the time limit must be positive, got {time_limit_s}")
     if method in ("exact", "certified"):
-        from uavbench.formulations.pareto_methods import certified, exact_front
+        from uavbench.formulations.pareto_large import certified
 
         if method == "certified":
             return certified(instance, time_limit_s, adapter=adapter)
@@ -577,4 +577,45 @@ def build_front(
         solves=oracle.solves,
         message="" if finished else "time limit reached: the points found so far",
         extra=log,
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# the methods past the dynamic program (``exact``, ``certified``; re-exported by pareto_methods)
+
+#: the dynamic program answers ``exact`` up to this K (measured: K = 15 in about 16-110 s, the
+#: two-phase MILP method is slower there); above, the two-phase method
+EXACT_DP_MAX_K = 15
+LARGE_METHODS = ("exact", "certified")
+
+
+def exact_route(num_sensors: int) -> str:
+    return "pareto-dp" if num_sensors <= EXACT_DP_MAX_K else "two-phase"
+
+
+def exact_front(
+    instance: Instance,
+    adapter: SolverAdapter | None,
+    *,
+    time_limit_s: float | None = None,
+    threads: int = 1,
+    energy_extreme: Any = None,
+    force_route: str | None = None,
+) -> Front:
+    """The exact front by the fastest exact route for K (module docstring)."""
+    k = instance.num_sensors
+    route = force_route or exact_route(k)
+    if route == "pareto-dp":
+        front = build_front(instance, "pareto-dp", "dp", None, time_limit_s=time_limit_s)
+        front.method = "exact"
+        front.extra["exact_route"] = "pareto-dp"
+        for p in front.points:
+            p.found_s = front.time_s
+        return front
+    if adapter is None:
+        raise FormulationError(f"method 'exact' at K = {k} solves MILPs: it needs a --solver")
+    from uavbench.formulations.pareto_large import two_phase_exact_front
+
+    return two_phase_exact_front(
+        instance, adapter, time_limit_s=time_limit_s, threads=threads, energy_extreme=energy_extreme
     )
