@@ -126,7 +126,11 @@ def partial_front_bound(
     avg = [(e, a / k) for e, a in verts]
     hv_u = hv_upper(np.array([(e, a / k) for e, a in pts]), norm)
     hv_l = hv_lower(avg, norm)
-    gap = (hv_l - hv_u) / hv_l if hv_l > 0 else 0.0
-    if -GAP_NOISE < gap < 0:
-        gap = 0.0  # float noise of a closed front (its lower set is its own staircase)
-    return PartialFrontBound(avg, gap, hv_u, hv_l, stretches, norm)
+    return PartialFrontBound(avg, relative_gap(hv_l, hv_u), hv_u, hv_l, stretches, norm)
+
+
+def relative_gap(hv_lower: float, hv_upper: float) -> float:
+    """(HV_L - HV_U) / HV_L, 0 for an empty lower set; float noise just below 0 (a closed front,
+    whose lower set is its own staircase) reads 0."""
+    gap = (hv_lower - hv_upper) / hv_lower if hv_lower > 0 else 0.0
+    return 0.0 if -GAP_NOISE < gap < 0 else gap

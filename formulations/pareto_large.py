@@ -132,7 +132,7 @@ def _exact_then_fill(instance: Instance, time_limit_s: float, adapter: SolverAda
     from uavbench.formulations.pareto_certified import hv_upper
     from uavbench.formulations.pareto_dp import nondominated_indices
     from uavbench.formulations.pareto_exact import BranchAndCutEnergyExtreme, two_phase_front
-    from uavbench.formulations.pareto_exact_bound import partial_front_bound
+    from uavbench.formulations.pareto_exact_bound import partial_front_bound, relative_gap
     from uavbench.formulations.pareto_fill import fill_front
     from uavbench.instances.evaluation import evaluate
 
@@ -158,7 +158,6 @@ def _exact_then_fill(instance: Instance, time_limit_s: float, adapter: SolverAda
     keep = sorted(nondominated_indices(np.array(e), np.array(a), 1e-9 * max(e), 1e-9 * max(a)), key=lambda i: e[i])
     upper = [found[i] for i in keep]
     hv_u = hv_upper(np.array([(f[0], f[1] / k) for f in upper]), bound.norm)
-    gap = (bound.hv_lower - hv_u) / bound.hv_lower if bound.hv_lower > 0 else 0.0
     front = Front(
         method="certified",
         formulation="two-phase + fill",
@@ -182,5 +181,5 @@ def _exact_then_fill(instance: Instance, time_limit_s: float, adapter: SolverAda
         },
     )
     front.lower_bound_set = [[e_, a_] for e_, a_ in bound.vertices]
-    front.hv_gap = max(gap, 0.0) if gap > -1e-9 else gap
+    front.hv_gap = relative_gap(bound.hv_lower, hv_u)
     return front
