@@ -47,6 +47,7 @@ from typing import Any
 from uavbench.formulations.base import FormulationError
 from uavbench.formulations.pareto_columns import ColumnRegion, EnumerationStopped
 from uavbench.formulations.pareto_errors import ExactSolveError, ExactTimeLimit
+from uavbench.formulations.pareto_labels import MAX_SENSORS as LABELS_MAX_SENSORS
 from uavbench.formulations.pareto_pair import _staircase_pair, _weighted_below
 from uavbench.formulations.pareto_region import (  # noqa: F401 (Clock, Region, the extremes: this module's API)
     EPS_STEP_RTOL,
@@ -73,6 +74,12 @@ POOL_CAP = 4000
 DP_TRIPS_MAX = 25_000
 #: a box of more trips than this is split by a position-rcf weighted solve, not over its trips
 SPLIT_OVER_TRIPS_MAX = 20_000
+#: the label program (:mod:`uavbench.formulations.pareto_labels`) takes a pair's box first where the
+#: box's right end has at most this much more energy than the energy end, relative (K = 20,
+#: uniform: boxes of 6.5 % in 0.3 s, 10 % in about 1 CPU minute; 19 % passed 40 M labels)
+LABEL_BOX_SLACK = 0.12
+#: seconds one box may take in the label program at most
+LABEL_BOX_MAX_S = 150.0
 
 
 def _unit(w_e: float, w_a: float) -> Weights:
@@ -127,6 +134,7 @@ def two_phase_front(
     box_bound: str = "auto",
     defer: bool = True,
     box_weights: bool = True,
+    labels: bool = True,
 ) -> ExactFrontResult:
     """The whole front by the two-phase method (module docstring). On a time limit the points found
     so far (every one non-dominated) come back with ``complete=False``; the proof says what is open.
@@ -142,7 +150,10 @@ def two_phase_front(
     even so waits until every other pair is done (its fallback routes are slow), so that the
     front is usable anytime and the proof says which boxes are hard. ``box_weights``: close each
     staircase box at its own best weights, pairs off the hull without phase 1
-    (:func:`uavbench.formulations.pareto_pair._box_weights`)."""
+    (:func:`uavbench.formulations.pareto_pair._box_weights`). ``labels``: a pair at the energy end
+    (:data:`LABEL_BOX_SLACK`) is closed first by the label program over routes
+    (:mod:`uavbench.formulations.pareto_labels`, K <= its ``MAX_SENSORS``), every point of its box
+    at once; the routes above only where it stops at its caps."""
     if instance.num_sensors < 1:
         raise FormulationError("an instance without sensors has no front")
     clock = Clock(time_limit_s)
@@ -180,6 +191,7 @@ def two_phase_front(
     owner: dict[int, PairRecord] = {}
     scale = [1.0, 1.0]
     order = itertools.count()
+    tables: dict[str, Any] = {}  # the label program's completion tables, built at its first box
 
     #: pairs of neighbouring front points not known to be neighbouring supported points (parts of a
     #: staircase phase 1): a weighted solve over all solutions says nothing of their box
@@ -217,6 +229,19 @@ def two_phase_front(
                 first = deferred.pop((id(z1), id(z2)), None)
                 if first is not None:
                     rec.region = {"deferred": first}
+                if (
+                    labels
+                    and parent is None
+                    and first is None
+                    and instance.num_sensors <= LABELS_MAX_SENSORS
+                    and z2.energy <= lo.energy * (1 + LABEL_BOX_SLACK)
+                ):
+                    got = _box_by_labels(instance, tables, z1, z2, found, clock, rec)
+                    if got is not None:
+                        for found_point in got:
+                            keep(found_point)
+                        rec.points, rec.outcome, rec.open_boxes = len(got), "closed", 0
+                        continue
                 if columns and staircase and parent is None and first is None:
                     kind, got = _staircase_pair(
                         instance,
@@ -473,6 +498,58 @@ def _box_by_dp(region: ColumnRegion, z1: Point, z2: Point, clock: Clock, rec: Pa
                     f"the box dynamic program returned a point dominated by ({z.energy:.12g}, {z.aoi_sum:.12g})"
                 )
     rec.region = {**rec.region, **region.record(), "box_dp_s": round(time.perf_counter() - t0, 4)}
+    return points
+
+
+def _box_by_labels(
+    instance: Instance,
+    tables: dict[str, Any],
+    z1: Point,
+    z2: Point,
+    found: list[Point],
+    clock: Clock,
+    rec: PairRecord,
+) -> list[Point] | None:
+    """Every non-dominated point strictly inside the box z1, z2 by the label program over routes
+    (:mod:`uavbench.formulations.pareto_labels`), the front's points so far pruning; None if it
+    stopped at its caps or its share of the time (the pair then goes the other routes)."""
+    from uavbench.formulations.pareto_labels import CompletionTables, LabelsStopped, box_front_by_labels
+
+    t0 = time.perf_counter()
+    left = clock.left()
+    limit = LABEL_BOX_MAX_S if left is None else min(left, LABEL_BOX_MAX_S)
+    try:
+        if "completion" not in tables:
+            tables["completion"] = CompletionTables(instance, deadline=time.perf_counter() + limit)
+        res = box_front_by_labels(
+            instance,
+            ((z1.energy, z1.aoi_sum), (z2.energy, z2.aoi_sum)),
+            [(p.energy, p.aoi_sum, p.trips) for p in found],
+            tables["completion"],
+            deadline=t0 + limit,
+        )
+    except LabelsStopped as exc:
+        clock.left()
+        rec.region = {**rec.region, "labels": f"stopped: {exc}", "labels_s": round(time.perf_counter() - t0, 4)}
+        return None
+    points = []
+    for _e, _a, trips in res.points:
+        p = checked_point(instance, trips, clock.elapsed())
+        if any(same_value(p.energy, q.energy) and same_value(p.aoi_sum, q.aoi_sum) for q in found):
+            continue  # a known point (it pruned, and the program hands it back)
+        for z in (z1, z2):
+            if p.energy >= z.energy * (1 - SAME_RTOL) and p.aoi_sum >= z.aoi_sum * (1 - SAME_RTOL):
+                raise ExactSolveError(
+                    f"the label program returned a point dominated by ({z.energy:.12g}, {z.aoi_sum:.12g})"
+                )
+        points.append(p)
+    rec.region = {
+        **rec.region,
+        "route": "labels",
+        "labels": res.labels,
+        "labels_peak_layer": res.peak_layer,
+        "labels_s": round(time.perf_counter() - t0, 4),
+    }
     return points
 
 

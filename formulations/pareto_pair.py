@@ -67,6 +67,7 @@ def _staircase_pair(
     ends = [(z1.energy, z1.aoi_sum), (z2.energy, z2.aoi_sum)]
     info: dict[str, Any] = {"route": "staircase", "bound_cpu_s": round(time.process_time() - t0, 4)}
     add_bound(info, w, lb_value)
+    info.update((key, v) for key, v in rec.region.items() if key.startswith("labels"))  # a stopped label program
     rec.region = info
     tight: list[Any] = []  # the bpc bound, once computed
     wb = w  # the weights the box is closed at

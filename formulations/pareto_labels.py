@@ -1,0 +1,299 @@
+"""The exact front inside one box of the energy end, by a bounded label-setting program.
+
+At the energy end of the front (one to three long trips, the first fifth of the energy range at
+K = 20) every bound the two-phase method has is weak: the set-partition LP mixes long trips, the
+position LP mixes a tour with a few short trips, and the trips below a box's corner number in the
+millions. What is strong there is the energy itself: a box ``(E1, A1)``-``(E2, A2)`` admits only
+solutions with energy below ``E2``, a few per cent above the travelling-salesman tour, and the least
+energy that completes a partial route is an exact table.
+
+The program walks the solutions sensor by sensor, as the checker flies them. A label is a partial
+route: the set ``V`` of sensors collected, the last sensor ``l`` (or the depot), the number ``p`` of
+sensors collected on the current trip, and the energy and AoI sum so far. An arc ``l -> j`` adds
+``E_lj`` and ``p * T_lj`` (eq. (7): the arc leaving the p-th sensor of a trip carries p times its
+time), and what can follow depends only on ``(V, l, p)``, so a label dominated in both objectives
+within its state is never needed. Labels are dropped when their *ideal completion* ``(E + hE, A + hA)``
+leaves the box or is weakly dominated by a known solution ``u`` (every completion is then no better
+than ``u``, which is known):
+
+* ``hE(R, l)``: the least energy of a path from ``l`` over the unvisited sensors ``R`` to the depot,
+  each step ``min(E_ab, E_a0 + E_0b)`` (returns to the depot in between), by a backward Held-Karp
+  table over all ``2^K`` sets;
+* ``hA(R, l, p) = p * tback(l) + sum_{j in R} tback(j)``: a sensor's age is the flight time from
+  it back to the depot, so the p sensors of the current trip each age by at least the shortest time
+  ``tback(l)`` from ``l`` back, and every sensor still to come by at least its own.
+
+The result is the whole front inside the box, every point with its trips. The known solutions only
+prune; the better they are, the fewer labels. Where the labels would pass ``label_cap`` the program
+stops and says so (no claim). The Held-Karp table limits it to ``K <= MAX_SENSORS``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from uavbench.instances.evaluation import Trips
+from uavbench.instances.instance import Instance
+
+#: the largest K whose completion table (2^K x K floats) is built (K = 22: 740 MB)
+MAX_SENSORS = 21
+#: labels per layer, and in all layers, at most (memory: about 40 bytes a label)
+LABEL_CAP = 4_000_000
+TOTAL_CAP = 40_000_000
+#: two objective values within this (relative to the box's extent) are one value
+REL_TOL = 1e-9
+_CHUNK = 1 << 16
+
+
+class LabelsStopped(Exception):
+    """The program passed its label cap or its deadline: no claim about the box."""
+
+
+@dataclass
+class LabelledBox:
+    """The front strictly inside a box: (energy, AoI sum, trips), by energy."""
+
+    points: list[tuple[float, float, Trips]]
+    labels: int
+    table_s: float
+    search_s: float
+    peak_layer: int
+    stats: dict[str, object] = field(default_factory=dict)
+
+
+def _bit_positions(masks: np.ndarray, k: int) -> np.ndarray:
+    bits = (masks[:, None] >> np.arange(k)) & 1
+    p = int(bits[0].sum())
+    return np.nonzero(bits)[1].reshape(len(masks), p)
+
+
+class CompletionTables:
+    """The completion bounds of one instance (module docstring), built once per instance."""
+
+    def __init__(self, instance: Instance, deadline: float | None = None) -> None:
+        k = instance.num_sensors
+        if k > MAX_SENSORS:
+            raise ValueError(f"the box program's completion table is limited to K <= {MAX_SENSORS}; K = {k}")
+        t0 = time.perf_counter()
+        e = np.asarray(instance.energy_j, dtype=float)
+        t = np.asarray(instance.time_s, dtype=float)
+        self.k, self.full = k, (1 << k) - 1
+        self.e, self.t = e, t
+        step = np.minimum(e[1:, 1:], e[1:, :1] + e[:1, 1:])  # l -> j, directly or through the depot
+        h = np.full((1 << k, k), np.inf)
+        h[0] = e[1:, 0]
+        popcount = np.zeros(1, dtype=np.int64)
+        for _ in range(k):
+            popcount = np.concatenate([popcount, popcount + 1])
+        for n in range(1, k + 1):
+            if deadline is not None and time.perf_counter() > deadline:
+                raise LabelsStopped("time limit while building the completion table")
+            masks = np.nonzero(popcount == n)[0]
+            pos = _bit_positions(masks, k)
+            for lo in range(0, len(masks), _CHUNK):
+                m, ps = masks[lo : lo + _CHUNK], pos[lo : lo + _CHUNK]
+                best = np.full((len(m), k), np.inf)
+                for c in range(n):
+                    j = ps[:, c]
+                    best = np.minimum(best, step[:, j].T + h[m ^ (1 << j), j][:, None])
+                h[m] = best
+        self.h_energy = h
+        # from the depot over R: the first trip leaves for some j in R
+        h0 = np.full(1 << k, np.inf)
+        h0[0] = 0.0
+        every = np.arange(1 << k)
+        for j in range(k):
+            has = every[(every >> j) & 1 == 1]
+            h0[has] = np.minimum(h0[has], e[0, j + 1] + h[has ^ (1 << j), j])
+        self.h_depot = h0
+        # shortest times back to the depot, and their sums over sets
+        dist = t.copy()
+        for via in range(k + 1):
+            dist = np.minimum(dist, dist[:, via : via + 1] + dist[via : via + 1, :])
+        self.t_back = dist[1:, 0]
+        s = np.zeros(1 << k)
+        for j in range(k):
+            s[(every >> j) & 1 == 1] += self.t_back[j]
+        self.t_back_sum = s
+        self.build_s = time.perf_counter() - t0
+
+
+class _Staircase:
+    """Known non-dominated points, for the vectorised weak-dominance test."""
+
+    def __init__(self, points: Sequence[tuple[float, float]]) -> None:
+        pts = sorted(points)
+        es: list[float] = []
+        as_: list[float] = []
+        for e, a in pts:
+            if not as_ or a < as_[-1]:
+                es.append(e)
+                as_.append(a)
+        self.e, self.a = np.array(es), np.array(as_)
+
+    def dominated(self, e: np.ndarray, a: np.ndarray, tol_e: float, tol_a: float) -> np.ndarray:
+        i = np.searchsorted(self.e, e + tol_e, side="right") - 1
+        ok = i >= 0
+        out = np.zeros(len(e), dtype=bool)
+        out[ok] = self.a[i[ok]] <= a[ok] + tol_a
+        return out
+
+
+def _nondominated_in_groups(key: np.ndarray, e: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """Indices of the labels no other label of the same key weakly dominates (one of equal ones)."""
+    if len(key) == 0:
+        return np.zeros(0, dtype=np.int64)
+    order = np.lexsort((a, e, key))
+    ks = key[order]
+    start = np.ones(len(order), dtype=bool)
+    start[1:] = ks[1:] != ks[:-1]
+    # a running minimum of the AoI ranks within each key (energy ascending): every later key is
+    # shifted below every earlier one, so one cumulative minimum never mixes two keys
+    _, rank = np.unique(a[order], return_inverse=True)
+    run = np.cumsum(start) - 1
+    shifted = rank.astype(np.int64) - run * (len(order) + 1)
+    prefix = np.minimum.accumulate(shifted)
+    keep = start.copy()
+    keep[1:] |= shifted[1:] < prefix[:-1]
+    return order[keep]
+
+
+def box_front_by_labels(
+    instance: Instance,
+    box: tuple[tuple[float, float], tuple[float, float]],
+    known: Sequence[tuple[float, float, Trips]],
+    tables: CompletionTables | None = None,
+    label_cap: int = LABEL_CAP,
+    deadline: float | None = None,
+    total_cap: int = TOTAL_CAP,
+) -> LabelledBox:
+    """Every non-dominated solution strictly inside ``box`` ((E1, A1), (E2, A2)), E1 < E2, A1 > A2.
+
+    ``known``: feasible solutions (energy, AoI sum, trips), at least the box's corners; they prune,
+    and those strictly inside the box are part of the answer (the caller may know them already). Raises :class:`LabelsStopped` past ``label_cap`` labels in one layer (four times that many
+    candidates), ``total_cap`` in all, or past ``deadline``."""
+    (e1, a1), (e2, a2) = box
+    t0 = time.perf_counter()
+    tables = tables or CompletionTables(instance, deadline)
+    table_s = time.perf_counter() - t0
+    k, full = tables.k, tables.full
+    e, t = tables.e, tables.t
+    tol_e = REL_TOL * max(abs(e2), 1.0)
+    tol_a = REL_TOL * max(abs(a1), 1.0)
+    stair = _Staircase([(ke, ka) for ke, ka, _ in known])
+    # layer arrays: sensor labels (mask, last 0-based, p, E, A, parent) and depot labels (mask, E, A, parent)
+    layers_s: list[tuple[np.ndarray, ...]] = []
+    layers_d: list[tuple[np.ndarray, ...]] = []
+    empty_i = np.zeros(0, dtype=np.int64)
+    empty_f = np.zeros(0)
+    d_mask, d_e, d_a, d_par = np.zeros(1, dtype=np.int64), np.zeros(1), np.zeros(1), np.full(1, -1)
+    s_mask, s_last, s_p, s_e, s_a = empty_i, empty_i, empty_i, empty_f, empty_f
+    layers_s.append((s_mask, s_last, s_p, s_e, s_a, empty_i))
+    layers_d.append((d_mask, d_e, d_a, d_par))
+    total = 1
+    peak = 0
+    layer_log: list[tuple[int, int, int]] = []
+
+    def alive(ie: np.ndarray, ia: np.ndarray) -> np.ndarray:
+        inside = (ie < e2 - tol_e) & (ia < a1 - tol_a)
+        return inside & ~stair.dominated(ie, ia, tol_e, tol_a)
+
+    for n in range(k):
+        if deadline is not None and time.perf_counter() > deadline:
+            raise LabelsStopped("time limit")
+        # sources: the sensor labels of layer n, then its depot labels (last = depot, p = 0)
+        src_mask = np.concatenate([s_mask, d_mask])
+        src_from = np.concatenate([s_last + 1, np.zeros(len(d_mask), dtype=np.int64)])
+        src_p = np.concatenate([s_p, np.zeros(len(d_mask), dtype=np.int64)])
+        src_e = np.concatenate([s_e, d_e])
+        src_a = np.concatenate([s_a, d_a])
+        parts: list[tuple[np.ndarray, ...]] = []
+        candidates = 0
+        for j in range(k):
+            free = np.nonzero((src_mask >> j) & 1 == 0)[0]
+            if not len(free):
+                continue
+            fr = src_from[free]
+            ne = src_e[free] + e[fr, j + 1]
+            na = src_a[free] + src_p[free] * t[fr, j + 1]
+            nm = src_mask[free] | (1 << j)
+            npos = src_p[free] + 1
+            rest = full ^ nm
+            ie = ne + tables.h_energy[rest, j]
+            ia = na + npos * tables.t_back[j] + tables.t_back_sum[rest]
+            ok = alive(ie, ia)
+            if ok.any():
+                sel = free[ok]
+                parts.append((nm[ok], np.full(len(sel), j), npos[ok], ne[ok], na[ok], sel))
+                candidates += len(sel)
+                if candidates > 4 * label_cap:
+                    raise LabelsStopped(f"more than {4 * label_cap} candidate labels in layer {n + 1}")
+        if parts:
+            nm, nl, npos, ne, na, par = (np.concatenate([p[c] for p in parts]) for c in range(6))
+            key = (nm * k + nl) * (k + 1) + npos
+            keep = _nondominated_in_groups(key, ne, na)
+            s_mask, s_last, s_p, s_e, s_a, s_par = nm[keep], nl[keep], npos[keep], ne[keep], na[keep], par[keep]
+        else:
+            s_mask, s_last, s_p, s_e, s_a, s_par = empty_i, empty_i, empty_i, empty_f, empty_f, empty_i
+        if len(s_mask) > label_cap:
+            raise LabelsStopped(f"more than {label_cap} labels in layer {n + 1}")
+        # returns to the depot
+        de = s_e + e[s_last + 1, 0]
+        da = s_a + s_p * t[s_last + 1, 0]
+        rest = full ^ s_mask
+        ok = alive(de + tables.h_depot[rest], da + tables.t_back_sum[rest])
+        idx = np.nonzero(ok)[0]
+        keep = _nondominated_in_groups(s_mask[idx], de[idx], da[idx])
+        d_mask, d_e, d_a, d_par = s_mask[idx][keep], de[idx][keep], da[idx][keep], idx[keep]
+        layers_s.append((s_mask, s_last, s_p, s_e, s_a, s_par))
+        layers_d.append((d_mask, d_e, d_a, d_par))
+        total += len(s_mask) + len(d_mask)
+        layer_log.append((len(s_mask), len(np.unique(s_mask * k + s_last)) if len(s_mask) else 0, len(d_mask)))
+        if total > total_cap:
+            raise LabelsStopped(f"more than {total_cap} labels")
+        peak = max(peak, len(s_mask))
+
+    points = [(float(d_e[i]), float(d_a[i]), _trips(layers_s, layers_d, k, int(i))) for i in range(len(d_mask))]
+    points += [(ke, ka, kt) for ke, ka, kt in known if e1 + tol_e < ke < e2 - tol_e and a2 + tol_a < ka < a1 - tol_a]
+    points.sort(key=lambda q: (q[0], q[1]))
+    front: list[tuple[float, float, Trips]] = []
+    for q in points:
+        if not (e1 + tol_e < q[0] < e2 - tol_e and a2 + tol_a < q[1] < a1 - tol_a):
+            continue
+        if front and (front[-1][1] <= q[1] + tol_a):
+            continue
+        if front and q[0] <= front[-1][0] + tol_e:
+            front.pop()
+        front.append(q)
+    return LabelledBox(front, total, table_s, time.perf_counter() - t0 - table_s, peak, {"layers": layer_log})
+
+
+def _trips(layers_s: list[tuple[np.ndarray, ...]], layers_d: list[tuple[np.ndarray, ...]], k: int, index: int) -> Trips:
+    """The trips of depot label ``index`` of the last layer, read back through the parents: a depot
+    label returned from a sensor label of its layer; a sensor label came from a sensor label or a
+    depot label (indices past the sensor labels) of the layer before."""
+    trips: list[list[int]] = []
+    current: list[int] = []
+    n, at_depot, i = k, True, index
+    while True:
+        if at_depot:
+            if current:
+                trips.append(current[::-1])
+                current = []
+            if n == 0:
+                break
+            i, at_depot = int(layers_d[n][3][i]), False
+            continue
+        current.append(int(layers_s[n][1][i]) + 1)
+        parent = int(layers_s[n][5][i])
+        before = len(layers_s[n - 1][0])
+        n -= 1
+        if parent >= before:
+            i, at_depot = parent - before, True
+        else:
+            i = parent
+    return trips[::-1]
