@@ -106,9 +106,9 @@ class CompletionTables:
         h0 = np.full(1 << k, np.inf)
         h0[0] = 0.0
         every = np.arange(1 << k)
-        for j in range(k):
-            has = every[(every >> j) & 1 == 1]
-            h0[has] = np.minimum(h0[has], e[0, j + 1] + h[has ^ (1 << j), j])
+        for first in range(k):
+            has = every[(every >> first) & 1 == 1]
+            h0[has] = np.minimum(h0[has], e[0, first + 1] + h[has ^ (1 << first), first])
         self.h_depot = h0
         # shortest times back to the depot, and their sums over sets
         dist = t.copy()
@@ -116,8 +116,8 @@ class CompletionTables:
             dist = np.minimum(dist, dist[:, via : via + 1] + dist[via : via + 1, :])
         self.t_back = dist[1:, 0]
         s = np.zeros(1 << k)
-        for j in range(k):
-            s[(every >> j) & 1 == 1] += self.t_back[j]
+        for sensor in range(k):
+            s[(every >> sensor) & 1 == 1] += self.t_back[sensor]
         self.t_back_sum = s
         self.build_s = time.perf_counter() - t0
 
@@ -174,7 +174,8 @@ def box_front_by_labels(
     """Every non-dominated solution strictly inside ``box`` ((E1, A1), (E2, A2)), E1 < E2, A1 > A2.
 
     ``known``: feasible solutions (energy, AoI sum, trips), at least the box's corners; they prune,
-    and those strictly inside the box are part of the answer (the caller may know them already). Raises :class:`LabelsStopped` past ``label_cap`` labels in one layer (four times that many
+    and those strictly inside the box are part of the answer (the caller may know them already).
+    Raises :class:`LabelsStopped` past ``label_cap`` labels in one layer (four times that many
     candidates), ``total_cap`` in all, or past ``deadline``."""
     (e1, a1), (e2, a2) = box
     t0 = time.perf_counter()

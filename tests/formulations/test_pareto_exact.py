@@ -112,3 +112,18 @@ def test_method_exact_picks_the_dp_where_it_fits_and_two_phase_above() -> None:
     assert "branch-and-cut" in forced.extra["proof"]["extremes"]["energy"]["route"]
     np.testing.assert_allclose(forced.objective_array(), front.objective_array(), rtol=1e-7)
     assert all(p.found_s is not None and p.found_s >= 0 for p in forced.points)
+
+
+def test_the_label_program_closes_energy_end_pairs_with_the_dps_points() -> None:
+    from uavbench.instances.generate import paper_instance
+
+    inst = paper_instance(12, seed=0)
+    dp = build_front(inst, "pareto-dp", "dp").objective_array()
+    k = inst.num_sensors
+    for labels in (True, False):
+        result = two_phase_front(inst, HIGHS, labels=labels)
+        assert result.complete
+        got = np.array(sorted((p.energy, p.aoi_sum / k) for p in result.points))
+        np.testing.assert_allclose(got, dp, rtol=1e-7)
+        routes = [r.get("route") for r in result.proof["pairs"]]
+        assert ("labels" in routes) == labels

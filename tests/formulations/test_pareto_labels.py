@@ -1,0 +1,103 @@
+"""The label program over routes against exhaustive enumeration and the bi-objective DP.
+
+References: every solution enumerated (tests/enumeration.py, filtered as in test_pareto.py) and
+``pareto-dp``; nothing of the program is shared with them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tests.formulations.test_pareto import CASES, reference_front
+from uavbench.formulations.pareto import build_front
+from uavbench.formulations.pareto_labels import (
+    MAX_SENSORS,
+    CompletionTables,
+    LabelsStopped,
+    box_front_by_labels,
+)
+from uavbench.instances.evaluation import evaluate
+from uavbench.instances.generate import generate, paper_instance
+
+
+def _dp_points(inst):  # (E, AoI sum, trips) of pareto-dp, by energy
+    f = build_front(inst, "pareto-dp", "dp")
+    return sorted((p.energy_j, p.aoi_sum_s, p.trips) for p in f.points)
+
+
+def _checked(inst, points) -> None:
+    for e, a, trips in points:  # every point passes the checker with the values reported
+        ev = evaluate(inst, trips)
+        assert ev.energy_j == pytest.approx(e, rel=1e-12)
+        assert ev.aoi_sum_s == pytest.approx(a, rel=1e-12)
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_the_box_of_the_two_extremes_holds_the_enumerated_front(name: str) -> None:
+    inst = CASES[name]
+    k = inst.num_sensors
+    ref = reference_front(name, "multi")  # (E, average AoI)
+    ends = _dp_points(inst)
+    lo, hi = ends[0], ends[-1]
+    assert (lo[0], lo[1] / k) == pytest.approx(tuple(ref[0]), rel=1e-9)
+    res = box_front_by_labels(inst, ((lo[0], lo[1]), (hi[0], hi[1])), [lo, hi])
+    got = np.array([(lo[0], lo[1] / k), *((e, a / k) for e, a, _ in res.points), (hi[0], hi[1] / k)])
+    assert got.shape == ref.shape, (len(got), len(ref))
+    np.testing.assert_allclose(got, ref, rtol=1e-7)
+    _checked(inst, res.points)
+
+
+@pytest.mark.parametrize(("k", "seed"), [(9, 0), (11, 2)])
+def test_every_box_between_two_front_points_agrees_with_the_dp(k: int, seed: int) -> None:
+    inst = paper_instance(k, seed=seed)
+    dp = _dp_points(inst)
+    tables = CompletionTables(inst)
+    n = len(dp)
+    for i, j in [(0, n // 4), (0, 2), (n // 4, n // 2), (n // 3, n - 1), (0, n - 1)]:
+        if j <= i + 1:
+            continue
+        z1, z2 = dp[i], dp[j]
+        # the neighbours of the box's corners only (no point inside is known)
+        known = [dp[max(i - 1, 0)], z1, z2, dp[min(j + 1, n - 1)]]
+        res = box_front_by_labels(inst, ((z1[0], z1[1]), (z2[0], z2[1])), known, tables)
+        want = [(e, a) for e, a, _ in dp[i + 1 : j]]
+        got = [(e, a) for e, a, _ in res.points]
+        assert len(got) == len(want), (i, j, len(got), len(want))
+        np.testing.assert_allclose(got, want, rtol=1e-9)
+        _checked(inst, res.points)
+
+
+def test_known_points_inside_prune_and_come_back() -> None:
+    inst = paper_instance(10, seed=3)
+    dp = _dp_points(inst)
+    z1, z2 = dp[0], dp[-1]
+    box = ((z1[0], z1[1]), (z2[0], z2[1]))
+    bare = box_front_by_labels(inst, box, [z1, z2])
+    helped = box_front_by_labels(inst, box, dp[::3])  # every third front point known
+    got = np.array([(e, a) for e, a, _ in helped.points])
+    np.testing.assert_allclose(got, np.array([(e, a) for e, a, _ in bare.points]), rtol=1e-12)
+    assert len(got) == len(dp) - 2
+    assert helped.labels < bare.labels
+
+
+def test_the_caps_stop_it_without_a_claim() -> None:
+    inst = paper_instance(10, seed=3)
+    dp = _dp_points(inst)
+    box = ((dp[0][0], dp[0][1]), (dp[-1][0], dp[-1][1]))
+    with pytest.raises(LabelsStopped, match="labels"):
+        box_front_by_labels(inst, box, [dp[0], dp[-1]], label_cap=100)
+    with pytest.raises(LabelsStopped, match="labels"):
+        box_front_by_labels(inst, box, [dp[0], dp[-1]], total_cap=1000)
+
+
+def test_the_completion_table_is_exact_for_a_path_and_refuses_large_k() -> None:
+    inst = generate(7, seed=5)
+    tables = CompletionTables(inst)
+    e = np.asarray(inst.energy_j)
+    # from sensor 1 over {2, 3}: the best of the orders, each step direct or through the depot
+    step = np.minimum(e[1:, 1:], e[1:, :1] + e[:1, 1:])
+    best = min(step[0, 1] + step[1, 2] + e[3, 0], step[0, 2] + step[2, 1] + e[2, 0])
+    assert tables.h_energy[0b110, 0] == pytest.approx(best, rel=1e-12)
+    with pytest.raises(ValueError, match=f"K <= {MAX_SENSORS}"):
+        CompletionTables(generate(MAX_SENSORS + 1, seed=0))
