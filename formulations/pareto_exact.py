@@ -77,7 +77,7 @@ SPLIT_OVER_TRIPS_MAX = 20_000
 #: the label program (:mod:`uavbench.formulations.pareto_labels`) takes a pair's box first where the
 #: box's right end has at most this much more energy than the energy end, relative (K = 20,
 #: uniform: boxes of 6.5 % in 0.3 s, 10 % in about 1 CPU minute; 19 % passed 40 M labels)
-LABEL_BOX_SLACK = 0.12
+LABEL_BOX_SLACK = 0.15
 #: seconds one box may take in the label program at most
 LABEL_BOX_MAX_S = 150.0
 
