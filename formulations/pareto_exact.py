@@ -26,6 +26,12 @@ over its trips), its parts reusing its trips; a hull edge still too wide falls b
 walk over its trips; a box whose enumeration exceeds its cap to the reduced position model below.
 Boxes are taken widest first (normalised area), so the front is usable anytime.
 
+Energy-end boxes by labels (``labels=True``, K <= :data:`LABELS_MAX_SENSORS`). Next to the energy
+end (one to three long trips) every bound above is weak and the trips below a corner number in the
+millions; a pair whose right end lies within :data:`LABEL_BOX_SLACK` of the energy end goes first to
+the label program over routes of :mod:`uavbench.formulations.pareto_labels`, which prunes by the
+exact least energy of a completion and returns every point of the box at once.
+
 Proof record (``Front.extra['proof']``): the extremes (how they were obtained), and per pair its
 weights, bound, U, the size of its reduced model, the points it produced, and whether it was closed.
 A front is ``complete`` only when every pair is closed.
