@@ -70,7 +70,7 @@ from uavbench.formulations.pareto_region import (  # noqa: F401 (Clock, Region, 
     surviving_arcs_rc,
 )
 from uavbench.formulations.solvers.base import SolverAdapter
-from uavbench.instances.evaluation import Weights
+from uavbench.instances.evaluation import Weights, evaluate
 from uavbench.instances.instance import Instance
 
 #: most trips carried as starting columns of the q-route master LP
@@ -81,11 +81,19 @@ DP_TRIPS_MAX = 25_000
 #: a box of more trips than this is split by a position-rcf weighted solve, not over its trips
 SPLIT_OVER_TRIPS_MAX = 20_000
 #: the label program (:mod:`uavbench.formulations.pareto_labels`) takes a pair's box first where the
-#: box's right end has at most this much more energy than the energy end, relative (K = 20,
-#: uniform: boxes of 6.5 % in 0.3 s, 10 % in about 1 CPU minute; 19 % passed 40 M labels)
-LABEL_BOX_SLACK = 0.15
+#: box's right end has at most this much more energy than the energy end, relative (K = 20, uniform,
+#: the boxes the MILP routes left open: 3-42 %, each closed in 0.1-50 s after its 11 s table)
+LABEL_BOX_SLACK = 0.5
+#: up to this slack the first try bounds energy only (6.5 %: 0.3 s); past it, or where the first
+#: try passes :data:`LABEL_FIRST_CAP` labels, the weighted table at the box's slope is built
+LABEL_ENERGY_ONLY_SLACK = 0.08
 #: seconds one box may take in the label program at most
 LABEL_BOX_MAX_S = 150.0
+#: the label program's first try (energy bound only) stops past this many labels; the second adds
+#: the weighted completion table at the box's slope and the points of a local search
+LABEL_FIRST_CAP = 3_000_000
+#: seconds of Pareto local search for the second try's known points
+LABEL_FILL_S = 5.0
 
 
 def _unit(w_e: float, w_a: float) -> Weights:
@@ -242,7 +250,7 @@ def two_phase_front(
                     and instance.num_sensors <= LABELS_MAX_SENSORS
                     and z2.energy <= lo.energy * (1 + LABEL_BOX_SLACK)
                 ):
-                    got = _box_by_labels(instance, tables, z1, z2, found, clock, rec)
+                    got = _box_by_labels(instance, tables, z1, z2, found, lo.energy, clock, rec)
                     if got is not None:
                         for found_point in got:
                             keep(found_point)
@@ -513,30 +521,54 @@ def _box_by_labels(
     z1: Point,
     z2: Point,
     found: list[Point],
+    lowest: float,
     clock: Clock,
     rec: PairRecord,
 ) -> list[Point] | None:
     """Every non-dominated point strictly inside the box z1, z2 by the label program over routes
     (:mod:`uavbench.formulations.pareto_labels`), the front's points so far pruning; None if it
     stopped at its caps or its share of the time (the pair then goes the other routes)."""
-    from uavbench.formulations.pareto_labels import CompletionTables, LabelsStopped, box_front_by_labels
+    from uavbench.formulations.pareto_fill import fill_front
+    from uavbench.formulations.pareto_labels import (
+        CompletionTables,
+        LabelsStopped,
+        WeightedCompletion,
+        box_front_by_labels,
+    )
 
     t0 = time.perf_counter()
     left = clock.left()
     limit = LABEL_BOX_MAX_S if left is None else min(left, LABEL_BOX_MAX_S)
+    box = ((z1.energy, z1.aoi_sum), (z2.energy, z2.aoi_sum))
+    known = [(p.energy, p.aoi_sum, p.trips) for p in found]
+    tries: list[str] = []
     try:
         if "completion" not in tables:
-            tables["completion"] = CompletionTables(instance, deadline=time.perf_counter() + limit)
-        res = box_front_by_labels(
-            instance,
-            ((z1.energy, z1.aoi_sum), (z2.energy, z2.aoi_sum)),
-            [(p.energy, p.aoi_sum, p.trips) for p in found],
-            tables["completion"],
-            deadline=t0 + limit,
-        )
+            tables["completion"] = CompletionTables(instance, deadline=t0 + limit)
+        try:
+            if z2.energy > lowest * (1 + LABEL_ENERGY_ONLY_SLACK):
+                raise LabelsStopped(f"more than {LABEL_ENERGY_ONLY_SLACK:.0%} above the energy end")
+            res = box_front_by_labels(
+                instance, box, known, tables["completion"], deadline=t0 + limit, total_cap=LABEL_FIRST_CAP
+            )
+        except LabelsStopped as exc:
+            tries.append(f"energy bound: skipped or stopped: {exc}")
+            # the second try: the points of a local search prune, and the half-plane at the box's slope
+            starts = [p.trips for p in found] + tables.get("fill", [])
+            sols = fill_front(instance, starts, min(time.perf_counter() + LABEL_FILL_S, t0 + limit))
+            tables["fill"] = sols
+            known += [(ev.energy_j, ev.aoi_sum_s, ev.trips) for ev in (evaluate(instance, sol) for sol in sols)]
+            mu = (z1.aoi_sum - z2.aoi_sum) / (z2.energy - z1.energy)
+            held = tables.get("weighted")
+            if held is None or not 0.5 < held.mu / mu < 2.0:
+                tables.pop("weighted", None)  # one table at a time (about 1 GB at K = 20)
+                held = tables["weighted"] = WeightedCompletion(instance, mu, deadline=t0 + limit)
+            res = box_front_by_labels(instance, box, known, tables["completion"], deadline=t0 + limit, weighted=held)
+            tries.append(f"weighted at mu {held.mu:.6g}, {len(sols)} local-search points")
     except LabelsStopped as exc:
         clock.left()
-        rec.region = {**rec.region, "labels": f"stopped: {exc}", "labels_s": round(time.perf_counter() - t0, 4)}
+        tries.append(f"stopped: {exc}")
+        rec.region = {**rec.region, "labels": "; ".join(tries), "labels_s": round(time.perf_counter() - t0, 4)}
         return None
     points = []
     for _e, _a, trips in res.points:
@@ -553,6 +585,7 @@ def _box_by_labels(
         **rec.region,
         "route": "labels",
         "labels": res.labels,
+        "labels_tries": tries,
         "labels_peak_layer": res.peak_layer,
         "labels_s": round(time.perf_counter() - t0, 4),
     }

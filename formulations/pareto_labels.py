@@ -122,6 +122,71 @@ class CompletionTables:
         self.build_s = time.perf_counter() - t0
 
 
+class WeightedCompletion:
+    """``G[n][rank(R), l, p]``: the least ``mu * E + A`` over every completion of a route at sensor
+    ``l`` with ``p`` sensors on its current trip and the set ``R`` (``|R| = n``) still to collect, and
+    ``H[R]`` the same from the depot: the scalar program over (R, l, p), exact (float32, read with a
+    relative slack). With the energy table it turns a label's completions into the ideal point cut
+    by one half-plane, which prunes the long-trip prefixes whose every completion ages too much."""
+
+    SLACK = 1e-5
+
+    def __init__(self, instance: Instance, mu: float, deadline: float | None = None) -> None:
+        k = instance.num_sensors
+        if k > MAX_SENSORS:
+            raise ValueError(f"the box program's completion table is limited to K <= {MAX_SENSORS}; K = {k}")
+        t0 = time.perf_counter()
+        e = np.asarray(instance.energy_j, dtype=float)
+        t = np.asarray(instance.time_s, dtype=float)
+        self.mu = mu
+        popcount = np.zeros(1, dtype=np.int64)
+        for _ in range(k):
+            popcount = np.concatenate([popcount, popcount + 1])
+        by_size = [np.nonzero(popcount == n)[0] for n in range(k + 1)]
+        rank = np.zeros(1 << k, dtype=np.int64)
+        for masks in by_size:
+            rank[masks] = np.arange(len(masks))
+        self.rank = rank
+        back_e, back_t = e[1:, 0].astype(np.float32), t[1:, 0].astype(np.float32)
+        es, ts = (mu * e[1:, 1:]).astype(np.float32), t[1:, 1:].astype(np.float32)
+        out_e = mu * e[0, 1:]
+        h = np.zeros(1 << k)
+        table: list[np.ndarray] = []
+        ps = np.arange(k + 1, dtype=np.float32)
+        mu32 = np.float32(mu)
+        table.append(mu32 * back_e[None, :, None] + ps[None, None, :] * back_t[None, :, None])
+        for n in range(1, k + 1):
+            if deadline is not None and time.perf_counter() > deadline:
+                raise LabelsStopped("time limit while building the weighted completion table")
+            masks = by_size[n]
+            pos = _bit_positions(masks, k)
+            prev = table[n - 1]
+            width = k - n + 1  # p = 0 .. k - n
+            layer = np.empty((len(masks), k, width), dtype=np.float32)
+            step = max(1, (1 << 22) // (k * width))
+            pw = ps[:width]
+            for lo in range(0, len(masks), step):
+                m, bits = masks[lo : lo + step], pos[lo : lo + step]
+                hm = np.full(len(m), np.inf)
+                for c in range(n):
+                    j = bits[:, c]
+                    hm = np.minimum(hm, out_e[j] + prev[rank[m ^ (1 << j)], j, 1])
+                h[m] = hm
+                best = (mu32 * back_e[None, :, None] + pw[None, None, :] * back_t[None, :, None]) + hm.astype(
+                    np.float32
+                )[:, None, None]
+                for c in range(n):
+                    j = bits[:, c]
+                    nxt = prev[rank[m ^ (1 << j)], j, 1 : width + 1]  # (m, width): p + 1
+                    cand = es[:, j].T[:, :, None] + pw[None, None, :] * ts[:, j].T[:, :, None]
+                    cand += nxt[:, None, :]
+                    np.minimum(best, cand, out=best)
+                layer[lo : lo + step] = best
+            table.append(layer)
+        self.table, self.h_depot = table, h
+        self.build_s = time.perf_counter() - t0
+
+
 class _Staircase:
     """Known non-dominated points, for the vectorised weak-dominance test."""
 
@@ -170,13 +235,14 @@ def box_front_by_labels(
     label_cap: int = LABEL_CAP,
     deadline: float | None = None,
     total_cap: int = TOTAL_CAP,
+    weighted: WeightedCompletion | None = None,
 ) -> LabelledBox:
     """Every non-dominated solution strictly inside ``box`` ((E1, A1), (E2, A2)), E1 < E2, A1 > A2.
 
     ``known``: feasible solutions (energy, AoI sum, trips), at least the box's corners; they prune,
     and those strictly inside the box are part of the answer (the caller may know them already).
     Raises :class:`LabelsStopped` past ``label_cap`` labels in one layer (four times that many
-    candidates), ``total_cap`` in all, or past ``deadline``."""
+    candidates), ``total_cap`` in all, or past ``deadline``. ``weighted``: its half-plane prunes too."""
     (e1, a1), (e2, a2) = box
     t0 = time.perf_counter()
     tables = tables or CompletionTables(instance, deadline)
@@ -199,9 +265,36 @@ def box_front_by_labels(
     peak = 0
     layer_log: list[tuple[int, int, int]] = []
 
-    def alive(ie: np.ndarray, ia: np.ndarray) -> np.ndarray:
-        inside = (ie < e2 - tol_e) & (ia < a1 - tol_a)
-        return inside & ~stair.dominated(ie, ia, tol_e, tol_a)
+    # the local upper bounds of the box: corners (E of a known point, A of its left neighbour) of
+    # the staircase of the known points inside it, between the box's own corners
+    inner = [(ke, ka) for ke, ka, _ in known if e1 + tol_e < ke < e2 - tol_e and a2 + tol_a < ka < a1 - tol_a]
+    steps = _Staircase([(e1, a1), *inner, (e2, a2)])
+    nadir_e, nadir_a = steps.e[1:], steps.a[:-1]
+    mu = weighted.mu if weighted is not None else 0.0
+    # range maxima of mu * E + A over the corners (a sparse table: level q holds windows of 2^q)
+    sparse = [mu * nadir_e + nadir_a]
+    while 2 ** len(sparse) <= len(nadir_e):
+        half = 2 ** (len(sparse) - 1)
+        sparse.append(np.maximum(sparse[-1][:-half], sparse[-1][half:]))
+
+    def alive(ie: np.ndarray, ia: np.ndarray, b: np.ndarray | None = None) -> np.ndarray:
+        """Some completion may lie below a local upper bound (and above the half-plane w.z >= b):
+        the corners right of the ideal point in E and above it in A are a run (the staircase), and
+        one of them must lie above the half-plane."""
+        first = np.searchsorted(nadir_e, ie + tol_e, side="right")  # corners with E > ie
+        last = np.searchsorted(-nadir_a, -(ia + tol_a), side="left") - 1  # corners with A > ia
+        ok = first <= last
+        if b is not None and ok.any():
+            i = np.nonzero(ok)[0]
+            lo, hi = first[i], last[i]
+            q = np.floor(np.log2(hi - lo + 1)).astype(np.int64)
+            best = np.empty(len(i))
+            for level in np.unique(q):
+                at = q == level
+                table = sparse[level]
+                best[at] = np.maximum(table[lo[at]], table[hi[at] - 2**level + 1])
+            ok[i] = b[i] * (1 - WeightedCompletion.SLACK) < best
+        return ok & ~stair.dominated(ie, ia, tol_e, tol_a)
 
     for n in range(k):
         if deadline is not None and time.perf_counter() > deadline:
@@ -226,7 +319,11 @@ def box_front_by_labels(
             rest = full ^ nm
             ie = ne + tables.h_energy[rest, j]
             ia = na + npos * tables.t_back[j] + tables.t_back_sum[rest]
-            ok = alive(ie, ia)
+            if weighted is None:
+                ok = alive(ie, ia)
+            else:
+                rest_table = weighted.table[k - n - 1]
+                ok = alive(ie, ia, mu * ne + na + rest_table[weighted.rank[rest], j, npos])
             if ok.any():
                 sel = free[ok]
                 parts.append((nm[ok], np.full(len(sel), j), npos[ok], ne[ok], na[ok], sel))
@@ -246,7 +343,11 @@ def box_front_by_labels(
         de = s_e + e[s_last + 1, 0]
         da = s_a + s_p * t[s_last + 1, 0]
         rest = full ^ s_mask
-        ok = alive(de + tables.h_depot[rest], da + tables.t_back_sum[rest])
+        ok = alive(
+            de + tables.h_depot[rest],
+            da + tables.t_back_sum[rest],
+            None if weighted is None else mu * de + da + weighted.h_depot[rest],
+        )
         idx = np.nonzero(ok)[0]
         keep = _nondominated_in_groups(s_mask[idx], de[idx], da[idx])
         d_mask, d_e, d_a, d_par = s_mask[idx][keep], de[idx][keep], da[idx][keep], idx[keep]

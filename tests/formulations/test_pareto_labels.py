@@ -15,6 +15,7 @@ from uavbench.formulations.pareto_labels import (
     MAX_SENSORS,
     CompletionTables,
     LabelsStopped,
+    WeightedCompletion,
     box_front_by_labels,
 )
 from uavbench.instances.evaluation import evaluate
@@ -101,3 +102,35 @@ def test_the_completion_table_is_exact_for_a_path_and_refuses_large_k() -> None:
     assert tables.h_energy[0b110, 0] == pytest.approx(best, rel=1e-12)
     with pytest.raises(ValueError, match=f"K <= {MAX_SENSORS}"):
         CompletionTables(generate(MAX_SENSORS + 1, seed=0))
+
+
+@pytest.mark.parametrize("name", ["random-matrices", "uniform-k7-me-data", "clustered-k6-corner"])
+def test_the_weighted_table_from_the_depot_is_the_weighted_optimum(name: str) -> None:
+    inst = CASES[name]
+    k = inst.num_sensors
+    ref = reference_front(name, "multi")  # (E, average AoI) of every non-dominated solution
+    for mu in (0.0, 0.01, 0.3, 5.0):
+        table = WeightedCompletion(inst, mu)
+        best = min(mu * e + a * k for e, a in ref)  # the weighted optimum lies on the front
+        assert table.h_depot[(1 << k) - 1] == pytest.approx(best, rel=1e-5)
+
+
+@pytest.mark.parametrize(("k", "seed"), [(10, 3), (12, 0)])
+def test_the_half_plane_prunes_and_keeps_every_point(k: int, seed: int) -> None:
+    inst = paper_instance(k, seed=seed)
+    dp = _dp_points(inst)
+    tables = CompletionTables(inst)
+    n = len(dp)
+    for i, j in [(0, n // 4), (n // 4, n // 2), (0, n - 1)]:
+        z1, z2 = dp[i], dp[j]
+        weighted = WeightedCompletion(inst, (z1[1] - z2[1]) / (z2[0] - z1[0]))
+        box = ((z1[0], z1[1]), (z2[0], z2[1]))
+        # every third point inside known, as a local search would give them
+        known = [z1, z2, *dp[i + 1 : j : 3]]
+        plain = box_front_by_labels(inst, box, known, tables)
+        cut = box_front_by_labels(inst, box, known, tables, weighted=weighted)
+        want = np.array([(e, a) for e, a, _ in dp[i + 1 : j]])
+        for res in (plain, cut):
+            np.testing.assert_allclose(np.array([(e, a) for e, a, _ in res.points]), want, rtol=1e-9)
+            _checked(inst, res.points)
+        assert cut.labels < plain.labels
