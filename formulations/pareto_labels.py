@@ -23,9 +23,20 @@ than ``u``, which is known):
   it back to the depot, so the p sensors of the current trip each age by at least the shortest time
   ``tback(l)`` from ``l`` back, and every sensor still to come by at least its own.
 
-The result is the whole front inside the box, every point with its trips. The known solutions only
-prune; the better they are, the fewer labels. Where the labels would pass ``label_cap`` the program
-stops and says so (no claim). The Held-Karp table limits it to ``K <= MAX_SENSORS``.
+With a :class:`WeightedCompletion` at weights ``(mu, 1)`` a third bound joins them: the least
+``mu * E + A`` of any completion, ``G(R, l, p)``, by the exact scalar program over (R, l, p) (the
+weights of the current trip's arcs grow with p, so p is part of its state: about 1 GB and 11 s at
+K = 20). A label survives only if some *local upper bound* of the known points (the corners of
+their staircase inside the box) lies right of and above its ideal point and above its half-plane
+``mu * E + A >= mu * E_label + A_label + G``. The ideal point alone barely feels a known point
+inside the box; the half-plane does: with every third front point known, 10-30 times fewer labels
+at K = 10-12, and at K = 20 every box next to the energy end the MILP routes had left open (3-42 %
+above the TSP's energy) closed in 0.1-50 s once the table was built.
+
+The result is the whole front inside the box, every point with its trips (known points strictly
+inside it included). The known solutions only prune; the better they are, the fewer labels. Where
+the labels would pass a cap the program stops and says so (no claim). The tables (``2^K`` sets)
+limit it to ``K <= MAX_SENSORS``.
 """
 
 from __future__ import annotations
@@ -39,7 +50,8 @@ import numpy as np
 from uavbench.instances.evaluation import Trips
 from uavbench.instances.instance import Instance
 
-#: the largest K whose completion table (2^K x K floats) is built (K = 22: 740 MB)
+#: the largest K whose tables are built (2^K x K float64 for energy; the weighted table about
+#: 2^(K-1) x K x K float32: K = 20 about 1.1 GB in all, K = 21 about 2.3 GB)
 MAX_SENSORS = 21
 #: labels per layer, and in all layers, at most (memory: about 40 bytes a label)
 LABEL_CAP = 4_000_000
@@ -263,7 +275,7 @@ def box_front_by_labels(
     layers_d.append((d_mask, d_e, d_a, d_par))
     total = 1
     peak = 0
-    layer_log: list[tuple[int, int, int]] = []
+    layer_log: list[tuple[int, int]] = []  # (route labels, depot labels) per layer
 
     # the local upper bounds of the box: corners (E of a known point, A of its left neighbour) of
     # the staircase of the known points inside it, between the box's own corners
@@ -354,7 +366,7 @@ def box_front_by_labels(
         layers_s.append((s_mask, s_last, s_p, s_e, s_a, s_par))
         layers_d.append((d_mask, d_e, d_a, d_par))
         total += len(s_mask) + len(d_mask)
-        layer_log.append((len(s_mask), len(np.unique(s_mask * k + s_last)) if len(s_mask) else 0, len(d_mask)))
+        layer_log.append((len(s_mask), len(d_mask)))
         if total > total_cap:
             raise LabelsStopped(f"more than {total_cap} labels")
         peak = max(peak, len(s_mask))
