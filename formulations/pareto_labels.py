@@ -83,24 +83,34 @@ def _bit_positions(masks: np.ndarray, k: int) -> np.ndarray:
     return np.nonzero(bits)[1].reshape(len(masks), p)
 
 
+def _arc_matrices(instance: Instance) -> tuple[int, np.ndarray, np.ndarray]:
+    """K and the energy and time matrices; ValueError past :data:`MAX_SENSORS` (the tables' size)."""
+    k = instance.num_sensors
+    if k > MAX_SENSORS:
+        raise ValueError(f"the box program's completion table is limited to K <= {MAX_SENSORS}; K = {k}")
+    return k, np.asarray(instance.energy_j, dtype=float), np.asarray(instance.time_s, dtype=float)
+
+
+def _popcounts(k: int) -> np.ndarray:
+    """The number of set bits of every mask below 2^k."""
+    counts = np.zeros(1, dtype=np.int64)
+    for _ in range(k):
+        counts = np.concatenate([counts, counts + 1])
+    return counts
+
+
 class CompletionTables:
     """The completion bounds of one instance (module docstring), built once per instance."""
 
     def __init__(self, instance: Instance, deadline: float | None = None) -> None:
-        k = instance.num_sensors
-        if k > MAX_SENSORS:
-            raise ValueError(f"the box program's completion table is limited to K <= {MAX_SENSORS}; K = {k}")
         t0 = time.perf_counter()
-        e = np.asarray(instance.energy_j, dtype=float)
-        t = np.asarray(instance.time_s, dtype=float)
+        k, e, t = _arc_matrices(instance)
         self.k, self.full = k, (1 << k) - 1
         self.e, self.t = e, t
         step = np.minimum(e[1:, 1:], e[1:, :1] + e[:1, 1:])  # l -> j, directly or through the depot
         h = np.full((1 << k, k), np.inf)
         h[0] = e[1:, 0]
-        popcount = np.zeros(1, dtype=np.int64)
-        for _ in range(k):
-            popcount = np.concatenate([popcount, popcount + 1])
+        popcount = _popcounts(k)
         for n in range(1, k + 1):
             if deadline is not None and time.perf_counter() > deadline:
                 raise LabelsStopped("time limit while building the completion table")
@@ -144,16 +154,10 @@ class WeightedCompletion:
     SLACK = 1e-5
 
     def __init__(self, instance: Instance, mu: float, deadline: float | None = None) -> None:
-        k = instance.num_sensors
-        if k > MAX_SENSORS:
-            raise ValueError(f"the box program's completion table is limited to K <= {MAX_SENSORS}; K = {k}")
         t0 = time.perf_counter()
-        e = np.asarray(instance.energy_j, dtype=float)
-        t = np.asarray(instance.time_s, dtype=float)
+        k, e, t = _arc_matrices(instance)
         self.mu = mu
-        popcount = np.zeros(1, dtype=np.int64)
-        for _ in range(k):
-            popcount = np.concatenate([popcount, popcount + 1])
+        popcount = _popcounts(k)
         by_size = [np.nonzero(popcount == n)[0] for n in range(k + 1)]
         rank = np.zeros(1 << k, dtype=np.int64)
         for masks in by_size:
