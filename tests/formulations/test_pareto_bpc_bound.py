@@ -22,6 +22,8 @@ from uavbench.instances.evaluation import Weights, evaluate
 from uavbench.instances.generate import generate
 
 HIGHS = get_solver("highs")
+# labels=False below: these tests are of the MILP and trip-enumeration routes, which the label
+# program (pareto_labels, on by default) would otherwise pre-empt at the energy end
 #: (K, seed, weights): the first two have subset-row cuts with nonzero duals after 3 rounds
 CASES = [(8, 1, Weights(0.3, 1.0)), (8, 2, Weights(0.02, 1.0)), (7, 0, Weights(1.0, 0.05))]
 
@@ -111,7 +113,7 @@ def _exhaustive_front(inst) -> np.ndarray:
 @pytest.mark.parametrize(("k", "seed"), [(6, 2), (8, 1)])
 def test_two_phase_over_bpc_box_bounds_agrees_with_the_dp(k: int, seed: int) -> None:
     inst = generate(k, seed=seed)
-    result = two_phase_front(inst, HIGHS, box_bound="bpc")
+    result = two_phase_front(inst, HIGHS, box_bound="bpc", labels=False)
     assert result.complete and result.proof["all_closed"]
     assert any(r.get("bound") == "bpc" for r in result.proof["pairs"])
     got = np.array(sorted((p.energy, p.aoi_sum / k) for p in result.points))
@@ -134,7 +136,7 @@ def test_a_box_whose_staircase_stops_is_deferred_and_still_closed(monkeypatch) -
         return real(*args, **{**kwargs, "label_cap": 5})  # every box closing stops at its cap
 
     monkeypatch.setattr(ps, "close_box", capped)
-    result = two_phase_front(inst, HIGHS)
+    result = two_phase_front(inst, HIGHS, labels=False)
     assert result.complete and result.proof["all_closed"]
     deferred = [r for r in result.proof["pairs"] if "deferred" in r]
     assert deferred and all(r["outcome"] in ("closed", "split") for r in deferred)

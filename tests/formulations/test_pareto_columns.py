@@ -21,6 +21,8 @@ from uavbench.instances.evaluation import Weights, evaluate
 from uavbench.instances.generate import generate
 
 HIGHS = get_solver("highs")
+# labels=False below: these tests are of the MILP and trip-enumeration routes, which the label
+# program (pareto_labels, on by default) would otherwise pre-empt at the energy end
 
 
 def _all_trips(inst, w: Weights, u: np.ndarray) -> dict[frozenset, list[tuple[float, float, float]]]:
@@ -95,10 +97,10 @@ def test_the_box_dp_and_its_milp_fallback_agree_with_enumeration(seed: int, monk
                 ref.append((en, ao))
     dp = build_front(inst, "pareto-dp", "dp").objective_array()
     np.testing.assert_allclose(np.array(ref), dp, rtol=1e-7)
-    by_dp = two_phase_front(inst, HIGHS, staircase=False)  # the wide-box routes (staircase fallbacks)
+    by_dp = two_phase_front(inst, HIGHS, staircase=False, labels=False)  # the wide-box routes (staircase fallbacks)
     assert by_dp.complete and by_dp.solves == 0  # every box closed by its dynamic program
     monkeypatch.setattr(pc, "DP_LABEL_CAP", 0)  # the box DP gives up: MILPs over the same trips
-    by_milp = two_phase_front(inst, HIGHS, staircase=False)
+    by_milp = two_phase_front(inst, HIGHS, staircase=False, labels=False)
     assert by_milp.complete and by_milp.solves > 0
     assert any("box_dp" in r for r in by_milp.proof["pairs"])
     for result in (by_dp, by_milp):
@@ -113,7 +115,7 @@ def test_a_box_too_wide_to_enumerate_is_split_by_weighted_solves(monkeypatch) ->
     inst = generate(6, seed=1)
     k = inst.num_sensors
     monkeypatch.setattr(pc, "LABEL_CAP", 40)
-    result = two_phase_front(inst, HIGHS, staircase=False)
+    result = two_phase_front(inst, HIGHS, staircase=False, labels=False)
     assert result.complete
     pairs = result.proof["pairs"]
     assert any(str(r.get("enumeration", "")).startswith("stopped") for r in pairs)

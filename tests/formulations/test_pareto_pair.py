@@ -12,12 +12,14 @@ from uavbench.instances.evaluation import evaluate
 from uavbench.instances.generate import generate
 
 HIGHS = get_solver("highs")
+# labels=False below: these tests are of the MILP and trip-enumeration routes, which the label
+# program (pareto_labels, on by default) would otherwise pre-empt at the energy end
 
 
 def test_boxes_closed_at_their_own_weights_agree_with_the_dp() -> None:
     inst = generate(10, seed=0)
     k = inst.num_sensors
-    result = two_phase_front(inst, HIGHS)
+    result = two_phase_front(inst, HIGHS, labels=False)
     assert result.complete and result.proof["all_closed"]
     moved = [r for r in result.proof["pairs"] if r.get("box_weights", {}).get("slope_factor", 1.0) != 1.0]
     assert moved  # some box was closed at weights other than its segment's normal

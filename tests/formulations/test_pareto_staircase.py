@@ -21,6 +21,8 @@ from uavbench.instances.evaluation import Weights, evaluate
 from uavbench.instances.generate import generate
 
 HIGHS = get_solver("highs")
+# labels=False below: these tests are of the MILP and trip-enumeration routes, which the label
+# program (pareto_labels, on by default) would otherwise pre-empt at the energy end
 
 
 def _front(inst) -> list[tuple[float, float]]:
@@ -84,7 +86,7 @@ def test_close_box_finds_every_point_between_the_extremes(seed: int, share: floa
 def test_two_phase_by_staircase_agrees_with_the_dp(seed: int) -> None:
     inst = generate(8, seed=seed)
     k = inst.num_sensors
-    result = two_phase_front(inst, HIGHS)
+    result = two_phase_front(inst, HIGHS, labels=False)
     assert result.complete
     assert any(r.get("route") == "staircase" and r["outcome"] == "closed" for r in result.proof["pairs"])
     got = np.array(sorted((p.energy, p.aoi_sum / k) for p in result.points))
@@ -97,7 +99,7 @@ def test_phase1_too_wide_falls_back_to_exact_routes(monkeypatch) -> None:
     inst = generate(6, seed=2)
     k = inst.num_sensors
     monkeypatch.setattr(ps, "PHASE1_LABEL_CAP", 20)  # every phase-1 enumeration stops
-    result = two_phase_front(inst, HIGHS)
+    result = two_phase_front(inst, HIGHS, labels=False)
     assert result.complete
     assert any("stopped" in str(r.get("phase1", {}).get("enumeration", "")) for r in result.proof["pairs"])
     got = np.array(sorted((p.energy, p.aoi_sum / k) for p in result.points))
