@@ -8,8 +8,8 @@
 
 ``weighted-sum`` is the paper's lambda sweep (supported points only, never ``complete``);
 ``epsilon`` is the exact epsilon-constraint method over any MILP formulation and solver, or over
-the dynamic program; ``pareto-dp`` is the exact bi-objective dynamic program (fastest for
-K <= 16); ``exact`` picks the fastest exact method for K (the dynamic program up to K = 15, the
+the dynamic program; ``pareto-dp`` is the exact bi-objective dynamic program (no MILP solver,
+K <= 16); ``exact`` picks the fastest exact method for K (the dynamic program up to K = 12, the
 two-phase method over reduced position MILPs above, with ``--solver``, default HiGHS) and says
 ``complete: true`` only with its proof (the two-phase method also gives ``lower_bound_set`` and
 ``hv_gap``: exact where its proof closed, bounded where a time limit left boxes open; 0 when

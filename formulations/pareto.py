@@ -583,9 +583,11 @@ def build_front(
 # --------------------------------------------------------------------------------------------
 # the methods past the dynamic program (``exact``, ``certified``; re-exported by pareto_methods)
 
-#: the dynamic program answers ``exact`` up to this K (measured: K = 15 in about 16-110 s, the
-#: two-phase MILP method is slower there); above, the two-phase method
-EXACT_DP_MAX_K = 15
+#: the dynamic program answers ``exact`` up to this K; above, the two-phase method (with the label
+#: program at the energy end it is the faster from K = 13: paper preset, seeds 0-2, 1.9-3.0 s
+#: against 4.4-5.0 s at K = 13, 5.8-7.7 against 11.1-13.5 at K = 14, 10.9-15.9 against 33-45 at
+#: K = 15, the same fronts point for point; fronts-2026-12-17-s8)
+EXACT_DP_MAX_K = 12
 LARGE_METHODS = ("exact", "certified")
 
 
