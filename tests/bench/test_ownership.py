@@ -59,23 +59,28 @@ def _until(proc: subprocess.Popen[str], ready, timeout: float = 120) -> None:  #
         time.sleep(0.05)
 
 
-def _stop_outside_a_transaction(proc: subprocess.Popen[str], db: Path, tries: int = 200) -> None:
-    """SIGSTOP ``proc`` at a moment it holds no write lock on ``db``. A runner stopped inside one of
-    its (millisecond) write transactions keeps SQLite's lock, which no lease can take back; that is
-    not what the lease test is about, so such a stop is undone and tried again."""
+def _stop_outside_a_transaction(proc: subprocess.Popen[str], db: Path, tries: int = 200) -> set[str]:
+    """SIGSTOP ``proc`` at a moment it holds no write lock on ``db`` and holds some lease; the cells
+    it holds then. A runner stopped inside one of its (millisecond) write transactions keeps
+    SQLite's lock, which no lease can take back, and one stopped between two cells holds nothing
+    to take over; neither is what the lease test is about, so such a stop is undone and tried
+    again. (The leases are read at the stop: those read before it may have been stored since.)"""
     for _ in range(tries):
         proc.send_signal(signal.SIGSTOP)
         probe = sqlite3.connect(db, timeout=0.2, isolation_level=None)
         try:
             probe.execute("BEGIN IMMEDIATE")
+            held = {k for (k,) in probe.execute("SELECT cell_key FROM leases")}
             probe.execute("ROLLBACK")
-            return
+            if held:
+                return held
         except sqlite3.OperationalError:
-            proc.send_signal(signal.SIGCONT)
-            time.sleep(0.05)
+            pass
         finally:
             probe.close()
-    raise AssertionError(f"the runner held the store's write lock at each of {tries} stops")
+        proc.send_signal(signal.SIGCONT)
+        time.sleep(0.05)
+    raise AssertionError(f"the runner held the store's write lock, or no lease, at each of {tries} stops")
 
 
 def _stored_once(db: Path, cells: int = CELLS) -> None:
@@ -134,9 +139,8 @@ def test_a_silent_runner_loses_its_leases_when_they_expire(tmp_path):
     config, db, marks, env = _setup(tmp_path, UAVBENCH_LEASE_S="3")
     stuck = _run(config, db, env)
     _until(stuck, lambda: any(marks.iterdir()))
-    held = _query(db, "SELECT cell_key FROM leases")
-    assert held
-    _stop_outside_a_transaction(stuck, db)  # alive, but no heartbeat: like a hung runner or a lost machine
+    assert _query(db, "SELECT cell_key FROM leases")
+    held = _stop_outside_a_transaction(stuck, db)  # alive, but no heartbeat: like a hung runner or a lost machine
     try:
         taker = _run(config, db, env)
         out, err = taker.communicate(timeout=240)
@@ -149,7 +153,7 @@ def test_a_silent_runner_loses_its_leases_when_they_expire(tmp_path):
         took = _query(
             db, "SELECT cell_key FROM cells WHERE run_id = (SELECT run_id FROM runs ORDER BY started_at DESC LIMIT 1)"
         )
-        assert {k for (k,) in held} <= {k for (k,) in took}  # the stuck runner's cells were taken over
+        assert held <= {k for (k,) in took}  # the cells the stuck runner held were taken over
     finally:
         stuck.send_signal(signal.SIGKILL)
         stuck.wait(10)
