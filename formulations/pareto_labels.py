@@ -47,6 +47,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from uavbench.formulations.pareto_dp import nondominated_indices
 from uavbench.instances.evaluation import Trips
 from uavbench.instances.instance import Instance
 
@@ -204,7 +205,7 @@ class WeightedCompletion:
 
 
 class _Staircase:
-    """Known non-dominated points, for the vectorised weak-dominance test."""
+    """The non-dominated points of a set, by energy (the local upper bounds are their corners)."""
 
     def __init__(self, points: Sequence[tuple[float, float]]) -> None:
         pts = sorted(points)
@@ -215,32 +216,6 @@ class _Staircase:
                 es.append(e)
                 as_.append(a)
         self.e, self.a = np.array(es), np.array(as_)
-
-    def dominated(self, e: np.ndarray, a: np.ndarray, tol_e: float, tol_a: float) -> np.ndarray:
-        i = np.searchsorted(self.e, e + tol_e, side="right") - 1
-        ok = i >= 0
-        out = np.zeros(len(e), dtype=bool)
-        out[ok] = self.a[i[ok]] <= a[ok] + tol_a
-        return out
-
-
-def _nondominated_in_groups(key: np.ndarray, e: np.ndarray, a: np.ndarray) -> np.ndarray:
-    """Indices of the labels no other label of the same key weakly dominates (one of equal ones)."""
-    if len(key) == 0:
-        return np.zeros(0, dtype=np.int64)
-    order = np.lexsort((a, e, key))
-    ks = key[order]
-    start = np.ones(len(order), dtype=bool)
-    start[1:] = ks[1:] != ks[:-1]
-    # a running minimum of the AoI ranks within each key (energy ascending): every later key is
-    # shifted below every earlier one, so one cumulative minimum never mixes two keys
-    _, rank = np.unique(a[order], return_inverse=True)
-    run = np.cumsum(start) - 1
-    shifted = rank.astype(np.int64) - run * (len(order) + 1)
-    prefix = np.minimum.accumulate(shifted)
-    keep = start.copy()
-    keep[1:] |= shifted[1:] < prefix[:-1]
-    return order[keep]
 
 
 def box_front_by_labels(
@@ -267,7 +242,6 @@ def box_front_by_labels(
     e, t = tables.e, tables.t
     tol_e = REL_TOL * max(abs(e2), 1.0)
     tol_a = REL_TOL * max(abs(a1), 1.0)
-    stair = _Staircase([(ke, ka) for ke, ka, _ in known])
     # layer arrays: sensor labels (mask, last 0-based, p, E, A, parent) and depot labels (mask, E, A, parent)
     layers_s: list[tuple[np.ndarray, ...]] = []
     layers_d: list[tuple[np.ndarray, ...]] = []
@@ -310,7 +284,7 @@ def box_front_by_labels(
                 table = sparse[level]
                 best[at] = np.maximum(table[lo[at]], table[hi[at] - 2**level + 1])
             ok[i] = b[i] * (1 - WeightedCompletion.SLACK) < best
-        return ok & ~stair.dominated(ie, ia, tol_e, tol_a)
+        return ok
 
     for n in range(k):
         if deadline is not None and time.perf_counter() > deadline:
@@ -349,7 +323,7 @@ def box_front_by_labels(
         if parts:
             nm, nl, npos, ne, na, par = (np.concatenate([p[c] for p in parts]) for c in range(6))
             key = (nm * k + nl) * (k + 1) + npos
-            keep = _nondominated_in_groups(key, ne, na)
+            keep = nondominated_indices(ne, na, group=key)
             s_mask, s_last, s_p, s_e, s_a, s_par = nm[keep], nl[keep], npos[keep], ne[keep], na[keep], par[keep]
         else:
             s_mask, s_last, s_p, s_e, s_a, s_par = empty_i, empty_i, empty_i, empty_f, empty_f, empty_i
@@ -365,7 +339,7 @@ def box_front_by_labels(
             None if weighted is None else mu * de + da + weighted.h_depot[rest],
         )
         idx = np.nonzero(ok)[0]
-        keep = _nondominated_in_groups(s_mask[idx], de[idx], da[idx])
+        keep = nondominated_indices(de[idx], da[idx], group=s_mask[idx])
         d_mask, d_e, d_a, d_par = s_mask[idx][keep], de[idx][keep], da[idx][keep], idx[keep]
         layers_s.append((s_mask, s_last, s_p, s_e, s_a, s_par))
         layers_d.append((d_mask, d_e, d_a, d_par))
