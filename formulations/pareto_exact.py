@@ -54,6 +54,7 @@ from uavbench.formulations.base import FormulationError
 from uavbench.formulations.pareto_columns import ColumnRegion, EnumerationStopped
 from uavbench.formulations.pareto_errors import ExactSolveError, ExactTimeLimit
 from uavbench.formulations.pareto_labels import MAX_SENSORS as LABELS_MAX_SENSORS
+from uavbench.formulations.pareto_labels import WEIGHTED_MAX_SENSORS
 from uavbench.formulations.pareto_pair import _staircase_pair, _weighted_below
 from uavbench.formulations.pareto_region import (  # noqa: F401 (Clock, Region, the extremes: this module's API)
     EPS_STEP_RTOL,
@@ -94,6 +95,18 @@ LABEL_BOX_MAX_S = 150.0
 LABEL_FIRST_CAP = 3_000_000
 #: seconds of Pareto local search for the second try's known points
 LABEL_FILL_S = 5.0
+#: past :data:`~uavbench.formulations.pareto_labels.WEIGHTED_MAX_SENSORS` (no weighted table) the
+#: energy bound alone is tried, on pairs up to this much above the energy end, with the caps of
+#: :func:`~uavbench.formulations.pareto_labels.box_front_by_labels` (K = 25, uniform: a box 7 %
+#: above the energy end closed with 31 M labels in 76 s, one 3 % above with 0.1 M in 0.2 s)
+LABEL_ENERGY_ONLY_MAX_SLACK = 0.08
+
+
+def _label_slack(num_sensors: int) -> float:
+    """How far above the energy end (relative) a pair's right end may lie for the label program."""
+    if num_sensors > LABELS_MAX_SENSORS:
+        return -1.0
+    return LABEL_BOX_SLACK if num_sensors <= WEIGHTED_MAX_SENSORS else LABEL_ENERGY_ONLY_MAX_SLACK
 
 
 def _unit(w_e: float, w_a: float) -> Weights:
@@ -161,8 +174,10 @@ def two_phase_front(
     more under the (tighter) converged root duals of branch-price-and-cut
     (:mod:`uavbench.formulations.pareto_bpc_bound`); "bpc": those from the start; "qroute": never.
     ``defer``: a pair whose staircase stops
-    even so waits until every other pair is done (its fallback routes are slow), so that the
-    front is usable anytime and the proof says which boxes are hard. ``box_weights``: close each
+    even so waits until every other pair is done (its fallback routes are slow), and so does the
+    weighted solve of a hull pair whose phase 1 is too wide to enumerate (at K = 25 one such
+    solve next to the energy end had held up the whole front), so that the front is usable
+    anytime and the proof says which boxes are hard. ``box_weights``: close each
     staircase box at its own best weights, pairs off the hull without phase 1
     (:func:`uavbench.formulations.pareto_pair._box_weights`). ``labels``: a pair at the energy end
     (:data:`LABEL_BOX_SLACK`) is closed first by the label program over routes
@@ -247,8 +262,7 @@ def two_phase_front(
                     labels
                     and parent is None
                     and first is None
-                    and instance.num_sensors <= LABELS_MAX_SENSORS
-                    and z2.energy <= lo.energy * (1 + LABEL_BOX_SLACK)
+                    and z2.energy <= lo.energy * (1 + _label_slack(instance.num_sensors))
                 ):
                     got = _box_by_labels(instance, tables, z1, z2, found, lo.energy, clock, rec)
                     if got is not None:
@@ -271,6 +285,7 @@ def two_phase_front(
                         box_bound=box_bound,
                         incumbents=[z1.trips, z2.trips],
                         scale=(scale[0], scale[1]) if box_weights else None,
+                        weighted_fallback=not defer,
                     )
                     solves += 1 if "status" in rec.region.get("phase1", {}) else 0
                     if kind == "split":
@@ -299,7 +314,9 @@ def two_phase_front(
                         deferred[id(z1), id(z2)] = rec.region
                         heapq.heappush(heap, (1.0, next(order), z1, z2, None, None))
                         continue
-                if columns and not is_loose:
+                # a pair deferred before its weighted solve: its triangle holds more trips still
+                weighted_next = first is not None and "deferred" in first.get("phase1", {})
+                if columns and not is_loose and not weighted_next:
                     region = _column_region(instance, w, upper, pool, adapter, threads, clock, rec, parent)
                     if region is not None:
                         owner[id(region)] = rec
@@ -530,6 +547,7 @@ def _box_by_labels(
     stopped at its caps or its share of the time (the pair then goes the other routes)."""
     from uavbench.formulations.pareto_fill import fill_front
     from uavbench.formulations.pareto_labels import (
+        TOTAL_CAP,
         CompletionTables,
         LabelsStopped,
         WeightedCompletion,
@@ -537,33 +555,45 @@ def _box_by_labels(
     )
 
     t0 = time.perf_counter()
-    left = clock.left()
-    limit = LABEL_BOX_MAX_S if left is None else min(left, LABEL_BOX_MAX_S)
     box = ((z1.energy, z1.aoi_sum), (z2.energy, z2.aoi_sum))
     known = [(p.energy, p.aoi_sum, p.trips) for p in found]
     tries: list[str] = []
+    weighted_fits = instance.num_sensors <= WEIGHTED_MAX_SENSORS
     try:
         if "completion" not in tables:
-            tables["completion"] = CompletionTables(instance, deadline=t0 + limit)
+            # built once per front (K = 25: about 100 s), outside the boxes' own time
+            left = clock.left()
+            tables["completion"] = CompletionTables(instance, deadline=None if left is None else t0 + left)
+            tries.append(f"energy table built in {tables['completion'].build_s:.1f} s")
+        t1 = time.perf_counter()
+        left = clock.left()
+        limit = LABEL_BOX_MAX_S if left is None else min(left, LABEL_BOX_MAX_S)
         try:
-            if z2.energy > lowest * (1 + LABEL_ENERGY_ONLY_SLACK):
+            if weighted_fits and z2.energy > lowest * (1 + LABEL_ENERGY_ONLY_SLACK):
                 raise LabelsStopped(f"more than {LABEL_ENERGY_ONLY_SLACK:.0%} above the energy end")
             res = box_front_by_labels(
-                instance, box, known, tables["completion"], deadline=t0 + limit, total_cap=LABEL_FIRST_CAP
+                instance,
+                box,
+                known,
+                tables["completion"],
+                deadline=t1 + limit,
+                total_cap=LABEL_FIRST_CAP if weighted_fits else TOTAL_CAP,
             )
         except LabelsStopped as exc:
             tries.append(f"energy bound: skipped or stopped: {exc}")
+            if not weighted_fits:
+                raise LabelsStopped(f"no weighted table past K = {WEIGHTED_MAX_SENSORS}") from exc
             # the second try: the points of a local search prune, and the half-plane at the box's slope
             starts = [p.trips for p in found] + tables.get("fill", [])
-            sols = fill_front(instance, starts, min(time.perf_counter() + LABEL_FILL_S, t0 + limit))
+            sols = fill_front(instance, starts, min(time.perf_counter() + LABEL_FILL_S, t1 + limit))
             tables["fill"] = sols
             known += [(ev.energy_j, ev.aoi_sum_s, ev.trips) for ev in (evaluate(instance, sol) for sol in sols)]
             mu = (z1.aoi_sum - z2.aoi_sum) / (z2.energy - z1.energy)
             held = tables.get("weighted")
             if held is None or not 0.5 < held.mu / mu < 2.0:
                 tables.pop("weighted", None)  # one table at a time (about 1 GB at K = 20)
-                held = tables["weighted"] = WeightedCompletion(instance, mu, deadline=t0 + limit)
-            res = box_front_by_labels(instance, box, known, tables["completion"], deadline=t0 + limit, weighted=held)
+                held = tables["weighted"] = WeightedCompletion(instance, mu, deadline=t1 + limit)
+            res = box_front_by_labels(instance, box, known, tables["completion"], deadline=t1 + limit, weighted=held)
             tries.append(f"weighted at mu {held.mu:.6g}, {len(sols)} local-search points")
     except LabelsStopped as exc:
         clock.left()

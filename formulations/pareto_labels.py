@@ -51,9 +51,12 @@ from uavbench.formulations.pareto_dp import nondominated_indices
 from uavbench.instances.evaluation import Trips
 from uavbench.instances.instance import Instance
 
-#: the largest K whose tables are built (2^K x K float64 for energy; the weighted table about
-#: 2^(K-1) x K x K float32: K = 20 about 1.1 GB in all, K = 21 about 2.3 GB)
-MAX_SENSORS = 21
+#: the largest K whose energy table is built (2^K x K float32: K = 21 0.2 GB, K = 25 3.4 GB and
+#: about 100 s)
+MAX_SENSORS = 25
+#: the largest K whose weighted table is built (about 2^(K-1) x K x K float32: K = 20 about 1 GB,
+#: K = 21 about 2.1 GB; K = 25 would need about 40 GB)
+WEIGHTED_MAX_SENSORS = 21
 #: labels per layer, and in all layers, at most (memory: about 40 bytes a label)
 LABEL_CAP = 4_000_000
 TOTAL_CAP = 40_000_000
@@ -84,12 +87,24 @@ def _bit_positions(masks: np.ndarray, k: int) -> np.ndarray:
     return np.nonzero(bits)[1].reshape(len(masks), p)
 
 
-def _arc_matrices(instance: Instance) -> tuple[int, np.ndarray, np.ndarray]:
-    """K and the energy and time matrices; ValueError past :data:`MAX_SENSORS` (the tables' size)."""
+def _arc_matrices(instance: Instance, limit: int = MAX_SENSORS) -> tuple[int, np.ndarray, np.ndarray]:
+    """K and the energy and time matrices; ValueError past ``limit`` (the table's size)."""
     k = instance.num_sensors
-    if k > MAX_SENSORS:
-        raise ValueError(f"the box program's completion table is limited to K <= {MAX_SENSORS}; K = {k}")
+    if k > limit:
+        raise ValueError(f"the box program's completion table is limited to K <= {limit}; K = {k}")
     return k, np.asarray(instance.energy_j, dtype=float), np.asarray(instance.time_s, dtype=float)
+
+
+def _available_bytes() -> int | None:
+    """The memory the system can still give (MemAvailable), None where it does not say."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        return None
+    return None
 
 
 def _popcounts(k: int) -> np.ndarray:
@@ -101,15 +116,25 @@ def _popcounts(k: int) -> np.ndarray:
 
 
 class CompletionTables:
-    """The completion bounds of one instance (module docstring), built once per instance."""
+    """The completion bounds of one instance (module docstring), built once per instance. The
+    energy table is float32, scaled down by ``SLACK`` (relative; far above float32's rounding
+    over K steps) so that it stays a lower bound."""
+
+    SLACK = 1e-5
 
     def __init__(self, instance: Instance, deadline: float | None = None) -> None:
         t0 = time.perf_counter()
         k, e, t = _arc_matrices(instance)
+        # the table, the sets' popcounts, sums and depot bounds, and room for the labels
+        need = (1 << k) * (4 * k + 40) + 2 * 10**9
+        have = _available_bytes()
+        if have is not None and need > have:
+            raise LabelsStopped(f"the completion table needs about {need / 1e9:.1f} GB, {have / 1e9:.1f} GB free")
         self.k, self.full = k, (1 << k) - 1
         self.e, self.t = e, t
-        step = np.minimum(e[1:, 1:], e[1:, :1] + e[:1, 1:])  # l -> j, directly or through the depot
-        h = np.full((1 << k, k), np.inf)
+        # l -> j, directly or through the depot; float32 (half the memory), read with SLACK
+        step = np.minimum(e[1:, 1:], e[1:, :1] + e[:1, 1:]).astype(np.float32)
+        h = np.full((1 << k, k), np.inf, dtype=np.float32)
         h[0] = e[1:, 0]
         popcount = _popcounts(k)
         for n in range(1, k + 1):
@@ -119,11 +144,12 @@ class CompletionTables:
             pos = _bit_positions(masks, k)
             for lo in range(0, len(masks), _CHUNK):
                 m, ps = masks[lo : lo + _CHUNK], pos[lo : lo + _CHUNK]
-                best = np.full((len(m), k), np.inf)
+                best = np.full((len(m), k), np.inf, dtype=np.float32)
                 for c in range(n):
                     j = ps[:, c]
                     best = np.minimum(best, step[:, j].T + h[m ^ (1 << j), j][:, None])
                 h[m] = best
+        h *= np.float32(1 - self.SLACK)  # below the exact values despite float32 rounding
         self.h_energy = h
         # from the depot over R: the first trip leaves for some j in R
         h0 = np.full(1 << k, np.inf)
@@ -156,7 +182,7 @@ class WeightedCompletion:
 
     def __init__(self, instance: Instance, mu: float, deadline: float | None = None) -> None:
         t0 = time.perf_counter()
-        k, e, t = _arc_matrices(instance)
+        k, e, t = _arc_matrices(instance, WEIGHTED_MAX_SENSORS)
         self.mu = mu
         popcount = _popcounts(k)
         by_size = [np.nonzero(popcount == n)[0] for n in range(k + 1)]

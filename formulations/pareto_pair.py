@@ -34,6 +34,7 @@ def _staircase_pair(
     box_bound: str = "qroute",
     incumbents: Sequence[Trips] = (),
     scale: tuple[float, float] | None = None,
+    weighted_fallback: bool = True,
 ) -> tuple[str | None, list[Point]]:
     """A pair of neighbouring front points by enumerated trips at small gaps
     (:mod:`uavbench.formulations.pareto_staircase`).
@@ -48,7 +49,9 @@ def _staircase_pair(
     q-route duals is tried once more under the bpc root duals (``box_bound`` "auto";
     :func:`_bpc_bound`; "bpc": those duals from the start, "qroute": never).
     Phase 1 too wide to enumerate even so: the weighted position-rcf solve instead, if the pair
-    is one of neighbouring supported points (``supported``; else its box is left to the caller).
+    is one of neighbouring supported points (``supported``; else its box is left to the caller),
+    unless ``weighted_fallback`` is False: then (None, []) with ``phase1["deferred"]`` set, so
+    that the caller can put that (slow) solve behind the other pairs.
     (None, []) when the box stops at a cap (the caller falls back to the wide-box routes).
 
     ``scale`` (the front's extents in E and A) turns on the box's own weights
@@ -115,8 +118,10 @@ def _staircase_pair(
                 clock.left()
                 stopped = f"stopped: {exc}; under bpc duals: {exc2}"
         if found is None:
-            if not supported:
+            if not supported or not weighted_fallback:
                 info["phase1"] = {"enumeration": stopped, "cpu_s": round(time.process_time() - t0, 4)}
+                if supported:
+                    info["phase1"]["deferred"] = "the weighted solve waits behind the other pairs"
                 return None, []
             p, info["phase1"] = _weighted_below(instance, w, z1, z2, adapter, threads, clock)
             if info["phase1"].get("bound") is not None:

@@ -13,6 +13,7 @@ from tests.formulations.test_pareto import CASES, reference_front
 from uavbench.formulations.pareto import build_front
 from uavbench.formulations.pareto_labels import (
     MAX_SENSORS,
+    WEIGHTED_MAX_SENSORS,
     CompletionTables,
     LabelsStopped,
     WeightedCompletion,
@@ -99,9 +100,12 @@ def test_the_completion_table_is_exact_for_a_path_and_refuses_large_k() -> None:
     # from sensor 1 over {2, 3}: the best of the orders, each step direct or through the depot
     step = np.minimum(e[1:, 1:], e[1:, :1] + e[:1, 1:])
     best = min(step[0, 1] + step[1, 2] + e[3, 0], step[0, 2] + step[2, 1] + e[2, 0])
-    assert tables.h_energy[0b110, 0] == pytest.approx(best, rel=1e-12)
+    # float32, scaled down by its slack: a lower bound, and a close one
+    assert best * (1 - 2 * CompletionTables.SLACK) <= tables.h_energy[0b110, 0] <= best
     with pytest.raises(ValueError, match=f"K <= {MAX_SENSORS}"):
         CompletionTables(generate(MAX_SENSORS + 1, seed=0))
+    with pytest.raises(ValueError, match=f"K <= {WEIGHTED_MAX_SENSORS}"):
+        WeightedCompletion(generate(WEIGHTED_MAX_SENSORS + 1, seed=0), 1.0)
 
 
 @pytest.mark.parametrize("name", ["random-matrices", "uniform-k7-me-data", "clustered-k6-corner"])
