@@ -26,11 +26,13 @@ over its trips), its parts reusing its trips; a hull edge still too wide falls b
 walk over its trips; a box whose enumeration exceeds its cap to the reduced position model below.
 Boxes are taken widest first (normalised area), so the front is usable anytime.
 
-Energy-end boxes by labels (``labels=True``, K <= :data:`LABELS_MAX_SENSORS`). Next to the energy
-end (one to three long trips) every bound above is weak and the trips below a corner number in the
-millions; a pair whose right end lies within :data:`LABEL_BOX_SLACK` of the energy end goes first to
-the label program over routes of :mod:`uavbench.formulations.pareto_labels`, which prunes by the
-exact least energy of a completion and returns every point of the box at once.
+Energy-end boxes by labels (``labels=True``; :mod:`uavbench.formulations.pareto_label_boxes`).
+Next to the energy end (one to three long trips) every bound above is weak and the trips below a
+corner number in the millions; a pair whose right end lies close enough to the energy end (50 %
+up to K = 23, 8 % up to K = 25: ``label_slack``) goes first to the label program over routes of
+:mod:`uavbench.formulations.pareto_labels`, which prunes by the exact least energy of a
+completion (and the least weighted cost, where its table fits) and returns every point of the box
+at once.
 
 Proof record (``Front.extra['proof']``): the extremes (how they were obtained), and per pair its
 weights, bound, U, the size of its reduced model, the points it produced, and whether it was closed.
@@ -53,8 +55,7 @@ from typing import Any
 from uavbench.formulations.base import FormulationError
 from uavbench.formulations.pareto_columns import ColumnRegion, EnumerationStopped
 from uavbench.formulations.pareto_errors import ExactSolveError, ExactTimeLimit
-from uavbench.formulations.pareto_labels import MAX_SENSORS as LABELS_MAX_SENSORS
-from uavbench.formulations.pareto_labels import WEIGHTED_MAX_SENSORS
+from uavbench.formulations.pareto_label_boxes import box_by_labels, label_slack
 from uavbench.formulations.pareto_pair import _staircase_pair, _weighted_below
 from uavbench.formulations.pareto_region import (  # noqa: F401 (Clock, Region, the extremes: this module's API)
     EPS_STEP_RTOL,
@@ -71,7 +72,7 @@ from uavbench.formulations.pareto_region import (  # noqa: F401 (Clock, Region, 
     surviving_arcs_rc,
 )
 from uavbench.formulations.solvers.base import SolverAdapter
-from uavbench.instances.evaluation import Weights, evaluate
+from uavbench.instances.evaluation import Weights
 from uavbench.instances.instance import Instance
 
 #: most trips carried as starting columns of the q-route master LP
@@ -81,32 +82,6 @@ POOL_CAP = 4000
 DP_TRIPS_MAX = 25_000
 #: a box of more trips than this is split by a position-rcf weighted solve, not over its trips
 SPLIT_OVER_TRIPS_MAX = 20_000
-#: the label program (:mod:`uavbench.formulations.pareto_labels`) takes a pair's box first where the
-#: box's right end has at most this much more energy than the energy end, relative (K = 20, uniform,
-#: the boxes the MILP routes left open: 3-42 %, each closed in 0.1-50 s after its 11 s table)
-LABEL_BOX_SLACK = 0.5
-#: up to this slack the first try bounds energy only (6.5 %: 0.3 s); past it, or where the first
-#: try passes :data:`LABEL_FIRST_CAP` labels, the weighted table at the box's slope is built
-LABEL_ENERGY_ONLY_SLACK = 0.08
-#: seconds one box may take in the label program at most
-LABEL_BOX_MAX_S = 150.0
-#: the label program's first try (energy bound only) stops past this many labels; the second adds
-#: the weighted completion table at the box's slope and the points of a local search
-LABEL_FIRST_CAP = 3_000_000
-#: seconds of Pareto local search for the second try's known points
-LABEL_FILL_S = 5.0
-#: past :data:`~uavbench.formulations.pareto_labels.WEIGHTED_MAX_SENSORS` (no weighted table) the
-#: energy bound alone is tried, on pairs up to this much above the energy end, with the caps of
-#: :func:`~uavbench.formulations.pareto_labels.box_front_by_labels` (K = 25, uniform: a box 7 %
-#: above the energy end closed with 31 M labels in 76 s, one 3 % above with 0.1 M in 0.2 s)
-LABEL_ENERGY_ONLY_MAX_SLACK = 0.08
-
-
-def _label_slack(num_sensors: int) -> float:
-    """How far above the energy end (relative) a pair's right end may lie for the label program."""
-    if num_sensors > LABELS_MAX_SENSORS:
-        return -1.0
-    return LABEL_BOX_SLACK if num_sensors <= WEIGHTED_MAX_SENSORS else LABEL_ENERGY_ONLY_MAX_SLACK
 
 
 def _unit(w_e: float, w_a: float) -> Weights:
@@ -180,8 +155,8 @@ def two_phase_front(
     anytime and the proof says which boxes are hard. ``box_weights``: close each
     staircase box at its own best weights, pairs off the hull without phase 1
     (:func:`uavbench.formulations.pareto_pair._box_weights`). ``labels``: a pair at the energy end
-    (:data:`LABEL_BOX_SLACK`) is closed first by the label program over routes
-    (:mod:`uavbench.formulations.pareto_labels`, K <= its ``MAX_SENSORS``), every point of its box
+    (:func:`~uavbench.formulations.pareto_label_boxes.label_slack`) is closed first by the label
+    program over routes (:mod:`uavbench.formulations.pareto_labels`), every point of its box
     at once; the routes above only where it stops at its caps."""
     if instance.num_sensors < 1:
         raise FormulationError("an instance without sensors has no front")
@@ -262,9 +237,9 @@ def two_phase_front(
                     labels
                     and parent is None
                     and first is None
-                    and z2.energy <= lo.energy * (1 + _label_slack(instance.num_sensors))
+                    and z2.energy <= lo.energy * (1 + label_slack(instance.num_sensors))
                 ):
-                    got = _box_by_labels(instance, tables, z1, z2, found, lo.energy, clock, rec)
+                    got = box_by_labels(instance, tables, z1, z2, found, lo.energy, clock, rec)
                     if got is not None:
                         for found_point in got:
                             keep(found_point)
@@ -529,96 +504,6 @@ def _box_by_dp(region: ColumnRegion, z1: Point, z2: Point, clock: Clock, rec: Pa
                     f"the box dynamic program returned a point dominated by ({z.energy:.12g}, {z.aoi_sum:.12g})"
                 )
     rec.region = {**rec.region, **region.record(), "box_dp_s": round(time.perf_counter() - t0, 4)}
-    return points
-
-
-def _box_by_labels(
-    instance: Instance,
-    tables: dict[str, Any],
-    z1: Point,
-    z2: Point,
-    found: list[Point],
-    lowest: float,
-    clock: Clock,
-    rec: PairRecord,
-) -> list[Point] | None:
-    """Every non-dominated point strictly inside the box z1, z2 by the label program over routes
-    (:mod:`uavbench.formulations.pareto_labels`), the front's points so far pruning; None if it
-    stopped at its caps or its share of the time (the pair then goes the other routes)."""
-    from uavbench.formulations.pareto_fill import fill_front
-    from uavbench.formulations.pareto_labels import (
-        TOTAL_CAP,
-        CompletionTables,
-        LabelsStopped,
-        WeightedCompletion,
-        box_front_by_labels,
-    )
-
-    t0 = time.perf_counter()
-    box = ((z1.energy, z1.aoi_sum), (z2.energy, z2.aoi_sum))
-    known = [(p.energy, p.aoi_sum, p.trips) for p in found]
-    tries: list[str] = []
-    weighted_fits = instance.num_sensors <= WEIGHTED_MAX_SENSORS
-    try:
-        if "completion" not in tables:
-            # built once per front (K = 25: about 100 s), outside the boxes' own time
-            left = clock.left()
-            tables["completion"] = CompletionTables(instance, deadline=None if left is None else t0 + left)
-            tries.append(f"energy table built in {tables['completion'].build_s:.1f} s")
-        t1 = time.perf_counter()
-        left = clock.left()
-        limit = LABEL_BOX_MAX_S if left is None else min(left, LABEL_BOX_MAX_S)
-        try:
-            if weighted_fits and z2.energy > lowest * (1 + LABEL_ENERGY_ONLY_SLACK):
-                raise LabelsStopped(f"more than {LABEL_ENERGY_ONLY_SLACK:.0%} above the energy end")
-            res = box_front_by_labels(
-                instance,
-                box,
-                known,
-                tables["completion"],
-                deadline=t1 + limit,
-                total_cap=LABEL_FIRST_CAP if weighted_fits else TOTAL_CAP,
-            )
-        except LabelsStopped as exc:
-            tries.append(f"energy bound: skipped or stopped: {exc}")
-            if not weighted_fits:
-                raise LabelsStopped(f"no weighted table past K = {WEIGHTED_MAX_SENSORS}") from exc
-            # the second try: the points of a local search prune, and the half-plane at the box's slope
-            starts = [p.trips for p in found] + tables.get("fill", [])
-            sols = fill_front(instance, starts, min(time.perf_counter() + LABEL_FILL_S, t1 + limit))
-            tables["fill"] = sols
-            known += [(ev.energy_j, ev.aoi_sum_s, ev.trips) for ev in (evaluate(instance, sol) for sol in sols)]
-            mu = (z1.aoi_sum - z2.aoi_sum) / (z2.energy - z1.energy)
-            held = tables.get("weighted")
-            if held is None or not 0.5 < held.mu / mu < 2.0:
-                tables.pop("weighted", None)  # one table at a time (about 1 GB at K = 20)
-                held = tables["weighted"] = WeightedCompletion(instance, mu, deadline=t1 + limit)
-            res = box_front_by_labels(instance, box, known, tables["completion"], deadline=t1 + limit, weighted=held)
-            tries.append(f"weighted at mu {held.mu:.6g}, {len(sols)} local-search points")
-    except LabelsStopped as exc:
-        clock.left()
-        tries.append(f"stopped: {exc}")
-        rec.region = {**rec.region, "labels": "; ".join(tries), "labels_s": round(time.perf_counter() - t0, 4)}
-        return None
-    points = []
-    for _e, _a, trips in res.points:
-        p = checked_point(instance, trips, clock.elapsed())
-        if any(same_value(p.energy, q.energy) and same_value(p.aoi_sum, q.aoi_sum) for q in found):
-            continue  # a known point (it pruned, and the program hands it back)
-        for z in (z1, z2):
-            if p.energy >= z.energy * (1 - SAME_RTOL) and p.aoi_sum >= z.aoi_sum * (1 - SAME_RTOL):
-                raise ExactSolveError(
-                    f"the label program returned a point dominated by ({z.energy:.12g}, {z.aoi_sum:.12g})"
-                )
-        points.append(p)
-    rec.region = {
-        **rec.region,
-        "route": "labels",
-        "labels": res.labels,
-        "labels_tries": tries,
-        "labels_peak_layer": res.peak_layer,
-        "labels_s": round(time.perf_counter() - t0, 4),
-    }
     return points
 
 

@@ -176,14 +176,56 @@ class WeightedCompletion:
     ``l`` with ``p`` sensors on its current trip and the set ``R`` (``|R| = n``) still to collect, and
     ``H[R]`` the same from the depot: the scalar program over (R, l, p), exact (float32, read with a
     relative slack). With the energy table it turns a label's completions into the ideal point cut
-    by one half-plane, which prunes the long-trip prefixes whose every completion ages too much."""
+    by one half-plane, which prunes the long-trip prefixes whose every completion ages too much.
+
+    Past :data:`WEIGHTED_MAX_SENSORS` the table does not fit; ``drop`` (0-based sensors) then
+    leaves sensors out of it, and it is read as a lower bound (:meth:`route_bound`): a completion
+    with the dropped sensors cut out (each arc ``a -> d -> b`` replaced by ``a -> b``) is a
+    completion over the kept ones, no dearer in time wherever the times obey the triangle
+    inequality (checked), and cutting out ``d`` saves at least its insertion energy
+    ``min_ab E_ad + E_db - E_ab`` (cut one at a time, each saving is such a difference) and its
+    own age, at least its shortest time back."""
 
     SLACK = 1e-5
 
-    def __init__(self, instance: Instance, mu: float, deadline: float | None = None) -> None:
+    def __init__(self, instance: Instance, mu: float, deadline: float | None = None, drop: Sequence[int] = ()) -> None:
         t0 = time.perf_counter()
-        k, e, t = _arc_matrices(instance, WEIGHTED_MAX_SENSORS)
-        self.mu = mu
+        kf = instance.num_sensors
+        e_all, t_all = np.asarray(instance.energy_j, dtype=float), np.asarray(instance.time_s, dtype=float)
+        self.mu, self.k_full = mu, kf
+        self.dropped = sorted(set(int(d) for d in drop))
+        kept = [j for j in range(kf) if j not in self.dropped]
+        nodes = [0, *(j + 1 for j in kept)]
+        if self.dropped:
+            _check_time_triangle(t_all)
+        if len(kept) > WEIGHTED_MAX_SENSORS:
+            raise ValueError(
+                f"the box program's completion table is limited to K <= {WEIGHTED_MAX_SENSORS}; K = {len(kept)}"
+            )
+        e, t = e_all[np.ix_(nodes, nodes)], t_all[np.ix_(nodes, nodes)]
+        k = len(kept)
+        self.k = k
+        self.kept_index = np.full(kf, -1, dtype=np.int64)  # full sensor -> its index among the kept
+        self.kept_index[kept] = np.arange(k)
+        self._kept = np.array(kept, dtype=np.int64)
+        # the full set's mask -> the kept sensors' mask, by 9-bit chunks
+        self._luts = []
+        for lo in range(0, max(kf, 1), 9):
+            chunk = np.arange(1 << min(9, kf - lo))
+            lut = np.zeros(len(chunk), dtype=np.int64)
+            for b in range(min(9, kf - lo)):
+                if self.kept_index[lo + b] >= 0:
+                    lut |= ((chunk >> b) & 1) << self.kept_index[lo + b]
+            self._luts.append(lut)
+        # what each dropped sensor saves at least, cut out of any route: mu * insertion energy + age
+        dist = t_all.copy()
+        for via in range(kf + 1):
+            dist = np.minimum(dist, dist[:, via : via + 1] + dist[via : via + 1, :])
+        self._saving = np.zeros(kf)
+        for d in self.dropped:
+            others = [a for a in range(kf + 1) if a != d + 1]
+            ins = e_all[others, d + 1][:, None] + e_all[d + 1, others][None, :] - e_all[np.ix_(others, others)]
+            self._saving[d] = mu * float(ins.min()) + float(dist[d + 1, 0])
         popcount = _popcounts(k)
         by_size = [np.nonzero(popcount == n)[0] for n in range(k + 1)]
         rank = np.zeros(1 << k, dtype=np.int64)
@@ -192,10 +234,13 @@ class WeightedCompletion:
         self.rank = rank
         back_e, back_t = e[1:, 0].astype(np.float32), t[1:, 0].astype(np.float32)
         es, ts = (mu * e[1:, 1:]).astype(np.float32), t[1:, 1:].astype(np.float32)
+        self._es, self._ts = es, ts
+        self._back = (mu * e_all[1:, 0], t_all[1:, 0])
+        self._arc = (mu * e_all[1:, :][:, nodes[1:]], t_all[1:, :][:, nodes[1:]])  # full sensor -> kept
         out_e = mu * e[0, 1:]
         h = np.zeros(1 << k)
         table: list[np.ndarray] = []
-        ps = np.arange(k + 1, dtype=np.float32)
+        ps = np.arange(kf + 1, dtype=np.float32)  # p counts every sensor of the trip, kept or not
         mu32 = np.float32(mu)
         table.append(mu32 * back_e[None, :, None] + ps[None, None, :] * back_t[None, :, None])
         for n in range(1, k + 1):
@@ -204,7 +249,7 @@ class WeightedCompletion:
             masks = by_size[n]
             pos = _bit_positions(masks, k)
             prev = table[n - 1]
-            width = k - n + 1  # p = 0 .. k - n
+            width = kf - n + 1  # p = 0 .. kf - n
             layer = np.empty((len(masks), k, width), dtype=np.float32)
             step = max(1, (1 << 22) // (k * width))
             pw = ps[:width]
@@ -226,8 +271,73 @@ class WeightedCompletion:
                     np.minimum(best, cand, out=best)
                 layer[lo : lo + step] = best
             table.append(layer)
-        self.table, self.h_depot = table, h
+        self.table, self.h_depot = table, h  # H over the kept sensors' masks
         self.build_s = time.perf_counter() - t0
+
+    def _kept_mask(self, rest: np.ndarray) -> np.ndarray:
+        if not self.dropped:
+            return rest
+        out = np.zeros(len(rest), dtype=np.int64)
+        for c, lut in enumerate(self._luts):
+            out |= lut[(rest >> (9 * c)) & (len(lut) - 1)]
+        return out
+
+    def _savings(self, rest: np.ndarray) -> np.ndarray | float:
+        total: np.ndarray | float = 0.0
+        for d in self.dropped:
+            total = total + ((rest >> d) & 1) * self._saving[d]
+        return total
+
+    def route_bound(self, rest: np.ndarray, j: int, p: np.ndarray) -> np.ndarray:
+        """A lower bound on ``G(R, j, p)`` for the full sets ``rest`` (exact without ``drop``). At a
+        dropped ``j`` the route's next kept sensor ``i`` (or the depot) is looked ahead to: the cut
+        route flies ``j -> i`` with ``p + 1`` or more on board after ``i``, and G grows with p."""
+        kept = self._kept_mask(rest)
+        n = _popcount_array(kept)
+        ji = int(self.kept_index[j])
+        if ji >= 0:
+            return self._gather(n, kept, ji, p) + self._savings(rest)
+        me, te = self._arc
+        best = self._back[0][j] + p * self._back[1][j] + self.h_depot[kept]
+        for i in range(self.k):
+            has = ((kept >> i) & 1) == 1
+            if not has.any():
+                continue
+            idx = np.nonzero(has)[0]
+            sub = kept[idx] ^ (1 << i)
+            val = me[j, i] + p[idx] * te[j, i] + self._gather(n[idx] - 1, sub, i, p[idx] + 1)
+            best[idx] = np.minimum(best[idx], val)
+        return best + self._savings(rest)
+
+    def _gather(self, n: np.ndarray, kept: np.ndarray, ji: int, p: np.ndarray) -> np.ndarray:
+        out = np.empty(len(kept))
+        for size in np.unique(n):
+            at = n == size
+            out[at] = self.table[int(size)][self.rank[kept[at]], ji, p[at]]
+        return out
+
+    def depot_bound(self, rest: np.ndarray) -> np.ndarray:
+        """A lower bound on ``H(R)`` for the full sets ``rest`` (exact without ``drop``)."""
+        return self.h_depot[self._kept_mask(rest)] + self._savings(rest)
+
+
+def _popcount_array(masks: np.ndarray) -> np.ndarray:
+    out = np.zeros(len(masks), dtype=np.int64)
+    m = masks.copy()
+    while m.any():
+        out += m & 1
+        m >>= 1
+    return out
+
+
+def _check_time_triangle(t: np.ndarray) -> None:
+    """Cutting a sensor out of a route must not lengthen it: T_ab <= T_ad + T_db (relative 1e-9)."""
+    worst = 0.0
+    for d in range(t.shape[0]):
+        excess = t - (t[:, d : d + 1] + t[d : d + 1, :])
+        worst = max(worst, float(excess.max()) / max(float(t.max()), 1e-12))
+    if worst > 1e-9:
+        raise ValueError("the flight times break the triangle inequality: no reduced weighted table")
 
 
 class _Staircase:
@@ -338,8 +448,7 @@ def box_front_by_labels(
             if weighted is None:
                 ok = alive(ie, ia)
             else:
-                rest_table = weighted.table[k - n - 1]
-                ok = alive(ie, ia, mu * ne + na + rest_table[weighted.rank[rest], j, npos])
+                ok = alive(ie, ia, mu * ne + na + weighted.route_bound(rest, j, npos))
             if ok.any():
                 sel = free[ok]
                 parts.append((nm[ok], np.full(len(sel), j), npos[ok], ne[ok], na[ok], sel))
@@ -362,7 +471,7 @@ def box_front_by_labels(
         ok = alive(
             de + tables.h_depot[rest],
             da + tables.t_back_sum[rest],
-            None if weighted is None else mu * de + da + weighted.h_depot[rest],
+            None if weighted is None else mu * de + da + weighted.depot_bound(rest),
         )
         idx = np.nonzero(ok)[0]
         keep = nondominated_indices(de[idx], da[idx], group=s_mask[idx])

@@ -143,3 +143,22 @@ def test_a_box_whose_staircase_stops_is_deferred_and_still_closed(monkeypatch) -
     assert any("under bpc duals" in str(r["deferred"].get("stopped", "")) for r in deferred)
     got = np.array(sorted((p.energy, p.aoi_sum / k) for p in result.points))
     np.testing.assert_allclose(got, build_front(inst, "pareto-dp", "dp").objective_array(), rtol=1e-7)
+
+
+def test_a_hull_pair_too_wide_to_enumerate_waits_for_its_weighted_solve(monkeypatch) -> None:
+    import uavbench.formulations.pareto_staircase as ps
+
+    inst = generate(7, seed=1)
+    k = inst.num_sensors
+    monkeypatch.setattr(ps, "PHASE1_LABEL_CAP", 5)  # every phase 1 enumeration stops at its cap
+    result = two_phase_front(inst, HIGHS, labels=False, box_bound="qroute")
+    assert result.complete and result.proof["all_closed"]
+    pairs = result.proof["pairs"]
+    waited = [i for i, r in enumerate(pairs) if "deferred" in r.get("deferred", {}).get("phase1", {})]
+    assert waited
+    # each came back behind every pair not deferred, and then had its weighted solve
+    first_waited = min(waited)
+    assert all("deferred" in r for r in pairs[first_waited:])
+    assert all(pairs[i]["phase1"]["status"] == "optimal" for i in waited)
+    got = np.array(sorted((p.energy, p.aoi_sum / k) for p in result.points))
+    np.testing.assert_allclose(got, build_front(inst, "pareto-dp", "dp").objective_array(), rtol=1e-7)

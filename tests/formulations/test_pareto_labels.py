@@ -138,3 +138,35 @@ def test_the_half_plane_prunes_and_keeps_every_point(k: int, seed: int) -> None:
             np.testing.assert_allclose(np.array([(e, a) for e, a, _ in res.points]), want, rtol=1e-9)
             _checked(inst, res.points)
         assert cut.labels < plain.labels
+
+
+@pytest.mark.parametrize(("k", "seed", "drop"), [(10, 2, (0, 4)), (12, 1, (3, 7, 11))])
+def test_a_table_without_some_sensors_is_a_lower_bound_that_keeps_every_point(k: int, seed: int, drop) -> None:
+    inst = paper_instance(k, seed=seed)
+    dp = _dp_points(inst)
+    tables = CompletionTables(inst)
+    n = len(dp)
+    z1, z2 = dp[0], dp[n // 3]
+    mu = (z1[1] - z2[1]) / (z2[0] - z1[0])
+    full = WeightedCompletion(inst, mu)
+    reduced = WeightedCompletion(inst, mu, drop=drop)
+    rng = np.random.default_rng(0)
+    rest = rng.integers(0, 1 << k, size=4000)
+    sizes = np.array([bin(int(r)).count("1") for r in rest])
+    for j in range(k):
+        at = ((rest >> j) & 1) == 0  # j is the current sensor: not still to collect
+        r, p = rest[at], rng.integers(1, k - sizes[at] + 1)
+        exact = full.route_bound(r, j, p)
+        np.testing.assert_allclose(exact, [full.table[bin(int(m)).count("1")][full.rank[m], j, q] for m, q in zip(r, p)])
+        lower = reduced.route_bound(r, j, p)
+        assert np.all(lower <= exact * (1 + 1e-6))
+        assert np.mean(lower) > 0.5 * np.mean(exact)  # a bound that still bites
+    assert np.all(reduced.depot_bound(rest) <= full.depot_bound(rest) * (1 + 1e-6))
+    box = ((z1[0], z1[1]), (z2[0], z2[1]))
+    known = [z1, z2, *dp[1 : n // 3 : 3]]
+    plain = box_front_by_labels(inst, box, known, tables)
+    cut = box_front_by_labels(inst, box, known, tables, weighted=reduced)
+    want = np.array([(e, a) for e, a, _ in dp[1 : n // 3]])
+    np.testing.assert_allclose(np.array([(e, a) for e, a, _ in cut.points]), want, rtol=1e-9)
+    _checked(inst, cut.points)
+    assert cut.labels < plain.labels
