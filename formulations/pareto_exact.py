@@ -287,7 +287,10 @@ def two_phase_front(
                         # behind every other pair (keys of the others are <= 0)
                         records.remove(rec)
                         deferred[id(z1), id(z2)] = rec.region
-                        heapq.heappush(heap, (1.0, next(order), z1, z2, None, None))
+                        # the energy end's last: its solves are the slowest (K = 25: one held up
+                        # all pairs deferred after it), so the pairs nearest the AoI end come first
+                        far = (hi.energy - z2.energy) / scale[0]
+                        heapq.heappush(heap, (1.0 + far, next(order), z1, z2, None, None))
                         continue
                 # a pair deferred before its weighted solve: its triangle holds more trips still
                 weighted_next = first is not None and "deferred" in first.get("phase1", {})

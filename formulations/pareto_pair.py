@@ -307,21 +307,31 @@ def _inside(instance: Instance, solutions: list[Trips], z1: Point, z2: Point, cl
     return points
 
 
+#: from this K phase 1's weighted solves go to branch-price-and-cut, not position-rcf (K = 25,
+#: seed 0, 1 thread: bpc 0.6, 0.6, 0.8 and 46 s at w_E = 0.0023, 0.011, 0.031 and 0.097, against
+#: 1.6, 2.1, 2.2 s and more than 90 s)
+WEIGHTED_BY_BPC_MIN_K = 22
+
+
 def _weighted_below(
     instance: Instance, w: Weights, z1: Point, z2: Point, adapter: SolverAdapter, threads: int, clock: Clock
 ) -> tuple[Point | None, dict[str, Any]]:
     """Phase 1 for a pair: the exact minimum of w.z (w normal to the segment z1-z2; by the
     dichotomic argument it lies between them) by ``position-rcf`` (its heuristic incumbent, or
-    the pair's end if better). The new supported
+    the pair's end if better), from :data:`WEIGHTED_BY_BPC_MIN_K` by ``bpc``. The new supported
     point, or None when the segment is a hull edge."""
+    from uavbench.formulations.bpc import solve_bpc
     from uavbench.formulations.position_rcf import solve_exact
 
     level = w.energy * z1.energy + w.aoi_sum * z1.aoi_sum
-    # the heuristic's incumbent at w (the pair's end is a poor one: fixing needs a tight UB)
-    res = solve_exact(
-        instance, w, adapter, SolveOptions(time_limit_s=clock.left(), threads=threads), incumbent=z1.trips
-    )
+    options = SolveOptions(time_limit_s=clock.left(), threads=threads)
+    if instance.num_sensors >= WEIGHTED_BY_BPC_MIN_K:
+        res, route = solve_bpc(instance, w, adapter, options), "bpc"
+    else:
+        # the heuristic's incumbent at w (the pair's end is a poor one: fixing needs a tight UB)
+        res, route = solve_exact(instance, w, adapter, options, incumbent=z1.trips), "position-rcf"
     info = {
+        "route": route,
         "status": res.status,
         "time_s": round(res.solve_time_s, 4),
         "arcs_left": res.extra.get("fixed_arcs_left"),

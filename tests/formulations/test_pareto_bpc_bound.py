@@ -145,12 +145,16 @@ def test_a_box_whose_staircase_stops_is_deferred_and_still_closed(monkeypatch) -
     np.testing.assert_allclose(got, build_front(inst, "pareto-dp", "dp").objective_array(), rtol=1e-7)
 
 
-def test_a_hull_pair_too_wide_to_enumerate_waits_for_its_weighted_solve(monkeypatch) -> None:
+@pytest.mark.parametrize("route", ["position-rcf", "bpc"])
+def test_a_hull_pair_too_wide_to_enumerate_waits_for_its_weighted_solve(monkeypatch, route: str) -> None:
+    import uavbench.formulations.pareto_pair as pp
     import uavbench.formulations.pareto_staircase as ps
 
     inst = generate(7, seed=1)
     k = inst.num_sensors
     monkeypatch.setattr(ps, "PHASE1_LABEL_CAP", 5)  # every phase 1 enumeration stops at its cap
+    # the weighted solves by bpc (as from K = 22) or by position-rcf
+    monkeypatch.setattr(pp, "WEIGHTED_BY_BPC_MIN_K", 1 if route == "bpc" else 99)
     result = two_phase_front(inst, HIGHS, labels=False, box_bound="qroute")
     assert result.complete and result.proof["all_closed"]
     pairs = result.proof["pairs"]
@@ -160,5 +164,6 @@ def test_a_hull_pair_too_wide_to_enumerate_waits_for_its_weighted_solve(monkeypa
     first_waited = min(waited)
     assert all("deferred" in r for r in pairs[first_waited:])
     assert all(pairs[i]["phase1"]["status"] == "optimal" for i in waited)
+    assert all(pairs[i]["phase1"]["route"] == route for i in waited)
     got = np.array(sorted((p.energy, p.aoi_sum / k) for p in result.points))
     np.testing.assert_allclose(got, build_front(inst, "pareto-dp", "dp").objective_array(), rtol=1e-7)

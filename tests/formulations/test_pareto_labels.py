@@ -157,7 +157,9 @@ def test_a_table_without_some_sensors_is_a_lower_bound_that_keeps_every_point(k:
         at = ((rest >> j) & 1) == 0  # j is the current sensor: not still to collect
         r, p = rest[at], rng.integers(1, k - sizes[at] + 1)
         exact = full.route_bound(r, j, p)
-        np.testing.assert_allclose(exact, [full.table[bin(int(m)).count("1")][full.rank[m], j, q] for m, q in zip(r, p)])
+        np.testing.assert_allclose(
+            exact, [full.table[bin(int(m)).count("1")][full.rank[m], j, q] for m, q in zip(r, p, strict=True)]
+        )
         lower = reduced.route_bound(r, j, p)
         assert np.all(lower <= exact * (1 + 1e-6))
         assert np.mean(lower) > 0.5 * np.mean(exact)  # a bound that still bites

@@ -101,6 +101,10 @@ def test_phase1_too_wide_falls_back_to_exact_routes(monkeypatch) -> None:
     monkeypatch.setattr(ps, "PHASE1_LABEL_CAP", 20)  # every phase-1 enumeration stops
     result = two_phase_front(inst, HIGHS, labels=False)
     assert result.complete
-    assert any("stopped" in str(r.get("phase1", {}).get("enumeration", "")) for r in result.proof["pairs"])
+    # the stopped enumeration is in the pair's first record, kept under "deferred" (its weighted
+    # solve waited behind the other pairs)
+    assert any(
+        "stopped" in str(r.get("deferred", {}).get("phase1", {}).get("enumeration", "")) for r in result.proof["pairs"]
+    )
     got = np.array(sorted((p.energy, p.aoi_sum / k) for p in result.points))
     np.testing.assert_allclose(got, build_front(inst, "pareto-dp", "dp").objective_array(), rtol=1e-7)
