@@ -87,11 +87,15 @@ def _bit_positions(masks: np.ndarray, k: int) -> np.ndarray:
     return np.nonzero(bits)[1].reshape(len(masks), p)
 
 
-def _arc_matrices(instance: Instance, limit: int = MAX_SENSORS) -> tuple[int, np.ndarray, np.ndarray]:
-    """K and the energy and time matrices; ValueError past ``limit`` (the table's size)."""
-    k = instance.num_sensors
+def _refuse_past(k: int, limit: int) -> None:
     if k > limit:
         raise ValueError(f"the box program's completion table is limited to K <= {limit}; K = {k}")
+
+
+def _arc_matrices(instance: Instance) -> tuple[int, np.ndarray, np.ndarray]:
+    """K and the energy and time matrices; ValueError past :data:`MAX_SENSORS` (the table's size)."""
+    k = instance.num_sensors
+    _refuse_past(k, MAX_SENSORS)
     return k, np.asarray(instance.energy_j, dtype=float), np.asarray(instance.time_s, dtype=float)
 
 
@@ -160,10 +164,7 @@ class CompletionTables:
             h0[has] = np.minimum(h0[has], e[0, first + 1] + h[has ^ (1 << first), first])
         self.h_depot = h0
         # shortest times back to the depot, and their sums over sets
-        dist = t.copy()
-        for via in range(k + 1):
-            dist = np.minimum(dist, dist[:, via : via + 1] + dist[via : via + 1, :])
-        self.t_back = dist[1:, 0]
+        self.t_back = _shortest_times(t)[1:, 0]
         s = np.zeros(1 << k)
         for sensor in range(k):
             s[(every >> sensor) & 1 == 1] += self.t_back[sensor]
@@ -190,18 +191,14 @@ class WeightedCompletion:
 
     def __init__(self, instance: Instance, mu: float, deadline: float | None = None, drop: Sequence[int] = ()) -> None:
         t0 = time.perf_counter()
-        kf = instance.num_sensors
-        e_all, t_all = np.asarray(instance.energy_j, dtype=float), np.asarray(instance.time_s, dtype=float)
+        kf, e_all, t_all = _arc_matrices(instance)
         self.mu, self.k_full = mu, kf
         self.dropped = sorted(set(int(d) for d in drop))
         kept = [j for j in range(kf) if j not in self.dropped]
         nodes = [0, *(j + 1 for j in kept)]
         if self.dropped:
             _check_time_triangle(t_all)
-        if len(kept) > WEIGHTED_MAX_SENSORS:
-            raise ValueError(
-                f"the box program's completion table is limited to K <= {WEIGHTED_MAX_SENSORS}; K = {len(kept)}"
-            )
+        _refuse_past(len(kept), WEIGHTED_MAX_SENSORS)
         e, t = e_all[np.ix_(nodes, nodes)], t_all[np.ix_(nodes, nodes)]
         k = len(kept)
         self.k = k
@@ -218,9 +215,7 @@ class WeightedCompletion:
                     lut |= ((chunk >> b) & 1) << self.kept_index[lo + b]
             self._luts.append(lut)
         # what each dropped sensor saves at least, cut out of any route: mu * insertion energy + age
-        dist = t_all.copy()
-        for via in range(kf + 1):
-            dist = np.minimum(dist, dist[:, via : via + 1] + dist[via : via + 1, :])
+        dist = _shortest_times(t_all)
         self._saving = np.zeros(kf)
         for d in self.dropped:
             others = [a for a in range(kf + 1) if a != d + 1]
@@ -231,10 +226,9 @@ class WeightedCompletion:
         rank = np.zeros(1 << k, dtype=np.int64)
         for masks in by_size:
             rank[masks] = np.arange(len(masks))
-        self.rank = rank
+        self.rank, self._popcount = rank, popcount
         back_e, back_t = e[1:, 0].astype(np.float32), t[1:, 0].astype(np.float32)
         es, ts = (mu * e[1:, 1:]).astype(np.float32), t[1:, 1:].astype(np.float32)
-        self._es, self._ts = es, ts
         self._back = (mu * e_all[1:, 0], t_all[1:, 0])
         self._arc = (mu * e_all[1:, :][:, nodes[1:]], t_all[1:, :][:, nodes[1:]])  # full sensor -> kept
         out_e = mu * e[0, 1:]
@@ -293,7 +287,7 @@ class WeightedCompletion:
         dropped ``j`` the route's next kept sensor ``i`` (or the depot) is looked ahead to: the cut
         route flies ``j -> i`` with ``p + 1`` or more on board after ``i``, and G grows with p."""
         kept = self._kept_mask(rest)
-        n = _popcount_array(kept)
+        n = self._popcount[kept]
         ji = int(self.kept_index[j])
         if ji >= 0:
             return self._gather(n, kept, ji, p) + self._savings(rest)
@@ -321,13 +315,12 @@ class WeightedCompletion:
         return self.h_depot[self._kept_mask(rest)] + self._savings(rest)
 
 
-def _popcount_array(masks: np.ndarray) -> np.ndarray:
-    out = np.zeros(len(masks), dtype=np.int64)
-    m = masks.copy()
-    while m.any():
-        out += m & 1
-        m >>= 1
-    return out
+def _shortest_times(t: np.ndarray) -> np.ndarray:
+    """The shortest flight times between all nodes (Floyd-Warshall over the arcs)."""
+    dist = t.copy()
+    for via in range(t.shape[0]):
+        dist = np.minimum(dist, dist[:, via : via + 1] + dist[via : via + 1, :])
+    return dist
 
 
 def _check_time_triangle(t: np.ndarray) -> None:
